@@ -189,6 +189,41 @@ def test_scenario_targets_best_peer_and_strict_scenarios():
     assert "**missed** by 0.00 deg" in text and "`qimu-f32`: 2 of 3 scenario checks met" in text
 
 
+def test_draw_targets_use_the_mean_over_draws_and_count_single_draws():
+    # two draws of "slow": madgwick is best on draw a, vqf on draw b; by the mean vqf is best
+    runs = [_run("vqf", "slow-a", "6d", 1.2, scenario="slow"),
+            _run("madgwick", "slow-a", "6d", 1.0, scenario="slow"),
+            _run("qimu-f32", "slow-a", "6d", 1.15, scenario="slow"),
+            _run("vqf", "slow-b", "6d", 1.0, scenario="slow"),
+            _run("madgwick", "slow-b", "6d", 1.6, scenario="slow"),
+            _run("qimu-f32", "slow-b", "6d", 1.05, scenario="slow"),
+            # a single trace of another scenario is not a set of draws
+            _run("vqf", "tapping", "6d", 1.0), _run("qimu-f32", "tapping", "6d", 1.0),
+            # vehicle: the strict rule applies to the means as well
+            _run("vqf", "vehicle-a", "9d", 3.0, scenario="vehicle"),
+            _run("qimu-f32", "vehicle-a", "9d", 2.0, scenario="vehicle"),
+            _run("vqf", "vehicle-b", "9d", 3.0, scenario="vehicle"),
+            _run("qimu-f32", "vehicle-b", "9d", 4.1, scenario="vehicle")]
+    names = ["vqf", "madgwick", "qimu-f32"]
+    cs = {(c["scenario"], c["mode"]): c for c in targets.draw_checks(runs, names)}
+    assert set(cs) == {("slow", "6d"), ("vehicle", "9d")}
+    slow = cs[("slow", "6d")]
+    assert slow["best_peer"] == "vqf" and slow["best_peer_deg"] == pytest.approx(1.1)
+    assert slow["value"] == pytest.approx(1.1) and slow["met"]
+    # draw a: 1.15 > 1.1 x 1.0 (missed); draw b: 1.05 <= 1.1 x 1.0 (met)
+    assert slow["n_draws"] == 2 and slow["draws_met"] == 1
+    assert slow["worst_ratio"] == pytest.approx(1.15)
+    veh = cs[("vehicle", "9d")]
+    assert veh["value"] == pytest.approx(3.05) and not veh["met"] and veh["draws_met"] == 1
+    text = "\n".join(targets.markdown(runs, [], names))
+    assert "### Scenarios over several draws" in text
+    assert "`qimu-f32`: 1 of 2 mean-over-draws checks met: missed on vehicle 9D." in text
+    # an estimator missing one draw leaves that draw out of every mean
+    cs = targets.draw_checks([r for r in runs if (r["estimator"], r["trace"]) != ("vqf", "slow-b")],
+                             names)
+    assert not [c for c in cs if c["scenario"] == "slow"]
+
+
 def test_broad_targets_against_vqf_and_the_others():
     def g(est, mode, total, incl):
         return {"dataset": "BROAD", "estimator": est, "mode": mode, "group": "all",

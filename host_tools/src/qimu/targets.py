@@ -10,6 +10,10 @@ of its own except the target rules:
 - Simulated scenarios: on each trace and mode, the total RMSE no worse than the best peer by
   more than SCENARIO_SLACK; better than every peer on the scenarios of STRICT_SCENARIOS (in the
   modes named there).
+- Several draws of one scenario (the same motion simulated with other seeds, i.e. other sensor
+  errors and noise; `make accuracy-draws`): the same rule on the mean over the draws, and how
+  many single draws meet it. One draw's calibration residual or scale-factor error can favour
+  one filter; the mean over draws is the figure that does not depend on that luck.
 
 A check is `met` when the value is within its bound; the margin is bound - value (positive:
 met with room to spare; negative: missed by that much), also in percent of the bound.
@@ -100,20 +104,65 @@ def scenario_checks(runs, names):
             if not pv:
                 continue
             best, who = min(pv)
-            scenario = next((r["groups"][0] for r in sim if r["trace"] == tr and r["groups"]), tr)
-            strict = STRICT_SCENARIOS.get(scenario)
+            scenario = next(_scenario_of(r) for r in sim if r["trace"] == tr)
+            text, factor, strict = _rule(scenario, mode)
             for est in ours(names):
                 if est not in by:
                     continue
-                if strict and mode in strict[1]:
-                    c = _check(f"{tr} {mode.upper()}: better than every peer ({strict[0]})", est,
-                               by[est], best, f"< `{who}` {best:.2f}")
+                bound_text = f"< `{who}` {best:.2f}" if strict else f"{factor:g} x `{who}` {best:.2f}"
+                c = _check(f"{tr} {mode.upper()}: {text}", est, by[est], factor * best, bound_text)
+                if strict:
                     c["met"] = bool(by[est] < best)
-                else:
-                    c = _check(f"{tr} {mode.upper()}: <= best peer + {100 * SCENARIO_SLACK:g} %", est,
-                               by[est], (1.0 + SCENARIO_SLACK) * best,
-                               f"{1 + SCENARIO_SLACK:g} x `{who}` {best:.2f}")
                 c.update(trace=tr, mode=mode, best_peer=who, best_peer_deg=best)
+                out.append(c)
+    return out
+
+
+def _scenario_of(run):
+    return run["groups"][0] if run["groups"] else run["trace"]
+
+
+def _rule(scenario, mode):
+    """(text, bound factor, strict) of the scenario rule for one scenario and mode."""
+    strict = STRICT_SCENARIOS.get(scenario)
+    if strict and mode in strict[1]:
+        return f"better than every peer ({strict[0]})", 1.0, True
+    return f"<= best peer + {100 * SCENARIO_SLACK:g} %", 1.0 + SCENARIO_SLACK, False
+
+
+def draw_checks(runs, names):
+    """Per simulated scenario with more than one trace (draws) and mode: each of our filters'
+    mean total RMSE over the draws against the best peer's mean over the same draws, with the
+    number of draws on which the single-trace check is met. Only draws that every estimator
+    of the scenario ran count."""
+    out = []
+    sim = [r for r in runs if r["dataset"] == SIM_DATASET]
+    per_trace = {(c["trace"], c["mode"], c["estimator"]): c for c in scenario_checks(runs, names)}
+    pnames = peers(names)
+    for scenario in OrderedDict.fromkeys(_scenario_of(r) for r in sim):
+        for mode in ("6d", "9d"):
+            sel = [r for r in sim if _scenario_of(r) == scenario and r["mode"] == mode]
+            traces = list(OrderedDict.fromkeys(r["trace"] for r in sel))
+            by = {(r["estimator"], r["trace"]): r["total_deg"] for r in sel}
+            ran = [n for n in names if any(r["estimator"] == n for r in sel)]
+            traces = [t for t in traces if all((n, t) in by for n in ran)]
+            rpeers = [p for p in pnames if p in ran]
+            if len(traces) < 2 or not rpeers:
+                continue
+            mean = {n: sum(by[(n, t)] for t in traces) / len(traces) for n in ran}
+            best, who = min((mean[p], p) for p in rpeers)
+            text, factor, strict = _rule(scenario, mode)
+            for est in ours(ran):
+                bound_text = f"< `{who}` {best:.2f}" if strict else f"{factor:g} x `{who}` {best:.2f}"
+                c = _check(f"{scenario} {mode.upper()}, mean of {len(traces)} draws: {text}", est,
+                           mean[est], factor * best, bound_text)
+                if strict:
+                    c["met"] = bool(mean[est] < best)
+                singles = [per_trace[(t, mode, est)]["met"] for t in traces]
+                c.update(scenario=scenario, mode=mode, best_peer=who, best_peer_deg=best,
+                         n_draws=len(traces), draws_met=sum(singles),
+                         worst_ratio=max(by[(est, t)] / min(by[(p, t)] for p in rpeers)
+                                         for t in traces))
                 out.append(c)
     return out
 
@@ -176,8 +225,27 @@ def markdown(runs, groups, names):
                       + (": missed on " + ", ".join(f"{c['trace']} {c['mode'].upper()}"
                                                     for c in miss) if miss else "") + "."]
         lines.append("")
+    dc = draw_checks(runs, names)
+    if dc:
+        lines += ["### Scenarios over several draws (mean total RMSE [deg])", "",
+                  "The same motion simulated with other seeds (other sensor errors, calibration "
+                  "residuals and noise); each estimator's mean over the draws, the same rule on "
+                  "the means. *draws met*: single draws on which the per-trace check is met; "
+                  "*worst ratio*: the largest value / best peer of one draw.", "",
+                  "| scenario | mode | draws | estimator | mean | bound | result | draws met | "
+                  "worst ratio |", "|---|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {c['scenario']} | {c['mode'].upper()} | {c['n_draws']} | `{c['estimator']}` "
+                  f"| {c['value']:.2f} | {c['bound_text']} | {_verdict(c)} | "
+                  f"{c['draws_met']} of {c['n_draws']} | {c['worst_ratio']:.2f} |" for c in dc]
+        for est in ours(names):
+            mine = [c for c in dc if c["estimator"] == est]
+            miss = [c for c in mine if not c["met"]]
+            lines += ["", f"`{est}`: {len(mine) - len(miss)} of {len(mine)} mean-over-draws checks "
+                      "met" + (": missed on " + ", ".join(f"{c['scenario']} {c['mode'].upper()}"
+                                                          for c in miss) if miss else "") + "."]
+        lines.append("")
     return lines
 
 
 def all_checks(runs, groups, names):
-    return broad_checks(groups, names) + scenario_checks(runs, names)
+    return broad_checks(groups, names) + scenario_checks(runs, names) + draw_checks(runs, names)
