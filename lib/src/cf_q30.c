@@ -640,10 +640,22 @@ NOINLINE static uint16_t mag_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q1
     return bits;
 }
 
+/* One step of the restoring division: the next quotient bit of r / den (r < 2^31). */
+static inline void div_bit(uint32_t *r, uint32_t *q, uint32_t den)
+{
+    uint32_t x = *r << 1;
+    *q <<= 1;
+    if (x >= den) {
+        x -= den;
+        *q |= 1u;
+    }
+    *r = x;
+}
+
 /* dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46) for 2 dt <= t: restoring division
  * to 15 significant bits (no division helper; at rest only). The quotient's leading zero bits
  * are skipped four and one at a time (the remainder only doubles there), then its 15 bits
- * follow in 15 steps. */
+ * follow in 15 steps, unrolled (16 when no leading bit was skipped). */
 static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
 {
     if (den >= ((uint32_t)1 << 31)) {
@@ -665,17 +677,27 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
         r <<= 1;
         e++;
     }
-    for (unsigned k = 0; (k < 15u || e < 16u) && e < 46u; k++) {
-        r <<= 1;
-        q <<= 1;
-        if (r >= den) {
-            r -= den;
-            q |= 1u;
-        }
+    if (e == 0u) {
+        div_bit(&r, &q, den);
         e++;
     }
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
     *m = (uint16_t)q;
-    *s = (uint8_t)e;
+    *s = (uint8_t)(e + 15u);
 }
 
 /* The rest phase, for a sample whose gyro is still (docs/filter.md, "Rest" and "Gyro bias";
