@@ -81,7 +81,7 @@ static inline int32_t rnd32(int32_t v, unsigned n)
  * [-2^15, 2^15]. */
 static inline int32_t lo16(int32_t v)
 {
-    return (int32_t)(((uint32_t)v & 0xFFFFu) ^ 0x8000u) - 0x8000;
+    return asr32((int32_t)((uint32_t)v << 16), 16u);
 }
 
 static inline int32_t hi16(int32_t v)
