@@ -86,7 +86,7 @@ static inline int32_t lo16(int32_t v)
 
 static inline int32_t hi16(int32_t v)
 {
-    return asr32(v, 16u) + (int32_t)(((uint32_t)v >> 15) & 1u);
+    return asr32(v, 16u) + (int32_t)(((uint32_t)v << 16) >> 31);
 }
 
 /* round(x m / 2^s) for |m| <= 2^15, 16 <= s <= 46: two 16 x 16 -> 32 products (the low half
