@@ -716,8 +716,9 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
     int32_t blim = rnd32(c->bias_limit, 5u); /* Q7.25 */
     const int32_t m = gm[G_REST];
     const unsigned sh = gs[G_REST];
-    uint32_t d2 = 0u, l2 = 0u;
-    int never = 0, lbig = 0;
+    /* Each range test is one unsigned comparison of the largest (or, for power-of-two
+     * bounds, of the OR of the) per-axis offset values. */
+    uint32_t d2 = 0u, l2 = 0u, amax = 0u, eor = 0u, lpmax = 0u, lor = 0u;
     if (av[0] == 0 && av[1] == 0 && av[2] == 0) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
@@ -726,24 +727,29 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
     for (unsigned i = 0; i < 3u; i++) {
         int32_t r = t > 0u ? cf->acc_ref[i] * 32 : av[i]; /* Q16.16 */
         int32_t e = av[i] - r;
-        int32_t lp = cf->gyro_lp[i];
-        /* Not still: an axis at 15.5 m/s^2, a low-passed rate beyond the bias limit, or the
-         * accelerometer 2 m/s^2 from its low-pass (far beyond rest_accel); each range test
-         * is one unsigned comparison. */
-        int lp_out = (uint32_t)lp + (uint32_t)blim > (uint32_t)(2 * blim);
-        never |= (uint32_t)av[i] + (uint32_t)(acc_ref_max - 1) >= (uint32_t)(2 * acc_ref_max - 1) ||
-                 lp_out || (uint32_t)e + 0x20000u >= 0x40000u;
+        uint32_t ao = (uint32_t)av[i] + (uint32_t)(acc_ref_max - 1);
+        uint32_t lpo = (uint32_t)cf->gyro_lp[i] + (uint32_t)blim;
+        amax = ao > amax ? ao : amax;
+        lpmax = lpo > lpmax ? lpo : lpmax;
+        eor |= (uint32_t)e + 0x20000u;
         /* Q2.14 m/s^2, |eq| <= 2^15 when in range (out of range the square is not used) */
         uint32_t eq = (uint32_t)rnd32(e, 2u);
         d2 += eq * eq;
-        /* the low-pass from the rest-phase mean, Q13.19 rad/s (in range: |lp| <= blim) */
-        int32_t l = lp_out ? 0 : lp - rnd32(b[i], 5u);
-        lbig |= (uint32_t)l + 0x200000u >= 0x400000u;
-        uint32_t lq = (uint32_t)rnd32(l, 6u);
+        /* the low-pass from the rest-phase mean, Q13.19 rad/s; used only when the low-pass
+         * is in range (|lp| <= blim), so the wrapped difference of an out-of-range one and
+         * its square do not matter */
+        uint32_t l = (uint32_t)cf->gyro_lp[i] - (uint32_t)rnd32(b[i], 5u);
+        lor |= l + 0x200000u;
+        uint32_t lq = (uint32_t)asr32((int32_t)(l + 32u), 6u);
         l2 += lq * lq;
         int32_t v = rnd32(r + mul16(e, m, sh), 5u); /* Q5.11 */
         cf->acc_ref[i] = (int16_t)clamp32(v, 0x7FFF);
     }
+    /* Not still: an axis at 15.5 m/s^2, a low-passed rate beyond the bias limit, or the
+     * accelerometer 2 m/s^2 from its low-pass (far beyond rest_accel). */
+    int never = amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) ||
+                eor >= 0x40000u;
+    int lbig = lor >= 0x400000u;
     /* rest_gyro / 16 in Q13.19 is rest_gyro's Q1.15 value. */
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
     if (never || !(d2 < (uint32_t)c->rest_accel2 << 14) ||
