@@ -643,13 +643,13 @@ NOINLINE static uint16_t mag_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q1
 /* One step of the restoring division: the next quotient bit of r / den (r < 2^31). */
 static inline void div_bit(uint32_t *r, uint32_t *q, uint32_t den)
 {
-    uint32_t x = *r << 1;
-    *q <<= 1;
+    uint32_t x = *r << 1, y = *q << 1;
     if (x >= den) {
         x -= den;
-        *q |= 1u;
+        y++;
     }
     *r = x;
+    *q = y;
 }
 
 /* dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46) for 2 dt <= t: restoring division
