@@ -788,6 +788,57 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
     return bits;
 }
 
+/* (g - b)^2 in Q1.15 rad/s, each axis saturated at 2^15: the slow-rotation test of the rest
+ * detector for rates far from the bias (cold). */
+COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
+{
+    uint32_t u2 = 0u;
+    for (unsigned i = 0; i < 3u; i++) {
+        /* g clamped to +-2^30 first: the difference then fits, and q16 saturates it at
+         * 2^25 either way (|b| < 2^26 in Q7.25) */
+        int32_t uq = q16(clamp32(g[i], (int32_t)1 << 30) - rnd32(b[i], 5u), 10u);
+        u2 += (uint32_t)(uq * uq);
+    }
+    return u2;
+}
+
+/* The rest detector's gyro test (docs/filter.md, "Rest"): the rate close to its low-pass
+ * (which it updates; deviation in Q1.15 rad/s for the test) and, once the bias is known, close
+ * to the bias. Out of line: fewer values live in the update on Cortex-M0+. */
+NOINLINE static int q30_still(qimu_cf_q30 *cf, const int32_t g[3], const int32_t b[3],
+                              const uint16_t *gm, const uint8_t *gs, uint16_t bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    uint32_t d2 = 0u;
+    for (unsigned i = 0; i < 3u; i++) {
+        int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
+        cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
+        int32_t dq = q16(d, 10u);
+        d2 += (uint32_t)(dq * dq);
+    }
+    uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
+    int still = d2 < rg2;
+    if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
+        /* Once the bias is known, a slow steady rotation is not rest (as cf_f32.c). */
+        /* The rate from the bias (Q7.25) in wrapped differences: below 2^24 in magnitude
+         * (as at rest) none has wrapped or needs saturating. */
+        uint32_t ux = (uint32_t)g[0] - (uint32_t)rnd32(b[0], 5u);
+        uint32_t uy = (uint32_t)g[1] - (uint32_t)rnd32(b[1], 5u);
+        uint32_t uz = (uint32_t)g[2] - (uint32_t)rnd32(b[2], 5u);
+        const uint32_t half = (uint32_t)1 << 24;
+        uint32_t u2;
+        if (((ux + half) | (uy + half) | (uz + half)) < 2u * half) {
+            int32_t qx = asr32((int32_t)(ux + 512u), 10u), qy = asr32((int32_t)(uy + 512u), 10u);
+            int32_t qz = asr32((int32_t)(uz + 512u), 10u);
+            u2 = (uint32_t)(qx * qx) + (uint32_t)(qy * qy) + (uint32_t)(qz * qz);
+        } else {
+            u2 = rest_rate2_exact(g, b);
+        }
+        still = u2 < rg2;
+    }
+    return still;
+}
+
 /* One update with a valid time step dt and its per-step gains gm / gs (docs/filter.md, "One
  * update"); both entry points share it. */
 NOINLINE static void q30_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
@@ -848,27 +899,7 @@ NOINLINE static void q30_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
     int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
 
-    /* Rest detector: gyro close to its low-pass (deviation in Q1.15 rad/s for the test). */
-    uint32_t d2 = 0u;
-    for (unsigned i = 0; i < 3u; i++) {
-        int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
-        cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
-        int32_t dq = q16(d, 10u);
-        d2 += (uint32_t)(dq * dq);
-    }
-    uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
-    int still = d2 < rg2;
-    if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
-        /* Once the bias is known, a slow steady rotation is not rest (as cf_f32.c). */
-        uint32_t u2 = 0u;
-        for (unsigned i = 0; i < 3u; i++) {
-            /* g clamped to +-2^30 first: the difference then fits, and q16 saturates it at
-             * 2^25 either way (|b| < 2^26 in Q7.25) */
-            int32_t uq = q16(clamp32(g[i], (int32_t)1 << 30) - rnd32(b[i], 5u), 10u);
-            u2 += (uint32_t)(uq * uq);
-        }
-        still = u2 < rg2;
-    }
+    int still = q30_still(cf, g, b, gm, gs, bits);
 
     if (accel_ok) {
         /* Specific force in the earth frame (Q2.14 rows x Q8 m/s^2 = Q10.22), low-passed
