@@ -429,13 +429,9 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const
  * normalization. */
 static inline void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
 {
-    int32_t nh[4];
-    int32_t s = 0, cr = 0;
-    for (unsigned i = 0; i < 4u; i++) {
-        nh[i] = hi16(n[i]);
-        s += nh[i] * nh[i];
-        cr += nh[i] * lo16(n[i]);
-    }
+    int32_t h0 = hi16(n[0]), h1 = hi16(n[1]), h2 = hi16(n[2]), h3 = hi16(n[3]);
+    int32_t s = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
+    int32_t cr = h0 * lo16(n[0]) + h1 * lo16(n[1]) + h2 * lo16(n[2]) + h3 * lo16(n[3]);
     /* e = 1 - |n|^2 in LSB of Q2.30: |n|^2 = 4 S + C / 2^13 + (sum of lo^2) / 2^30, the last
      * term 4/3 on average (counted as 1). */
     int32_t e = (((int32_t)1 << 28) - s) * 4 - rnd32(cr, 13u) - 1;
@@ -447,10 +443,10 @@ static inline void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
         normalize_state(q);
         return;
     }
-    q->w = n[0] + rnd32(nh[0] * e, 15u);
-    q->x = n[1] + rnd32(nh[1] * e, 15u);
-    q->y = n[2] + rnd32(nh[2] * e, 15u);
-    q->z = n[3] + rnd32(nh[3] * e, 15u);
+    q->w = n[0] + rnd32(h0 * e, 15u);
+    q->x = n[1] + rnd32(h1 * e, 15u);
+    q->y = n[2] + rnd32(h2 * e, 15u);
+    q->z = n[3] + rnd32(h3 * e, 15u);
 }
 
 /* q <- q exp(theta) for every |theta_i| < 2^15 LSB of Q2.30 (3e-5 rad: rest and slow motion).
