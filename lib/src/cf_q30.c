@@ -650,8 +650,8 @@ static inline void div_bit(uint32_t *r, uint32_t *q, uint32_t den)
 
 /* dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46) for 2 dt <= t: restoring division
  * to 15 significant bits (no division helper; at rest only). The quotient's leading zero bits
- * are skipped four and one at a time (the remainder only doubles there), then its 15 bits
- * follow in 15 steps, unrolled (16 when no leading bit was skipped). */
+ * are skipped at once (the remainder only doubles there), then its 15 bits follow in 15 steps,
+ * unrolled (16 when no leading bit was skipped). */
 static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
 {
     if (den >= ((uint32_t)1 << 31)) {
@@ -665,11 +665,26 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
         *s = 46u;
         return;
     }
-    while (r < (den >> 4) && e + 4u <= 31u) {
+    /* e = the largest shift (at most 31) with num 2^e < den, i.e. num 2^e <= den - 1, found
+     * by a binary search */
+    uint32_t dm1 = den - 1u;
+    if (r <= (dm1 >> 16)) {
+        r <<= 16;
+        e = 16u;
+    }
+    if (r <= (dm1 >> 8)) {
+        r <<= 8;
+        e += 8u;
+    }
+    if (r <= (dm1 >> 4)) {
         r <<= 4;
         e += 4u;
     }
-    while ((r << 1) < den && e < 31u) {
+    if (r <= (dm1 >> 2)) {
+        r <<= 2;
+        e += 2u;
+    }
+    if (r <= (dm1 >> 1)) {
         r <<= 1;
         e++;
     }
