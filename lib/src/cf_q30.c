@@ -758,8 +758,8 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
     }
     /* Not still: an axis at 15.5 m/s^2, a low-passed rate beyond the bias limit, or the
      * accelerometer 2 m/s^2 from its low-pass (far beyond rest_accel). */
-    int never = amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) ||
-                eor >= 0x40000u;
+    int never =
+        amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) || eor >= 0x40000u;
     int lbig = lor >= 0x400000u;
     /* rest_gyro / 16 in Q13.19 is rest_gyro's Q1.15 value. */
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
