@@ -60,9 +60,11 @@
 #if defined(__GNUC__)
 #define COLD     __attribute__((noinline, cold))
 #define NOINLINE __attribute__((noinline))
+#define INLINE   __attribute__((always_inline)) inline
 #else
 #define COLD
 #define NOINLINE
+#define INLINE inline
 #endif
 
 /* floor(v / 2^n), 0 <= n <= 31, without shifting a negative value (one arithmetic shift). */
@@ -384,7 +386,7 @@ COLD static void normalize_state(qimu_quat_q30 *q)
  * Then one first-order normalization step q <- q (1 + e/2), e = 1 - |q|^2 (exact to
  * 1.5 e^2 / 4; |e| <= 2^-16 here), with |q|^2 from the 16-bit halves.
  */
-static inline void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
 
 NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const int32_t ql[4],
                                     const int32_t th[3])
@@ -427,7 +429,7 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const
 /* The first-order normalization of docs/fixed-point.md ("Normalization"): q <- n (1 + e/2),
  * e = 1 - |n|^2 from the 16-bit halves of n; a norm further from 1 takes the full
  * normalization. */
-static inline void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
 {
     int32_t h0 = hi16(n[0]), h1 = hi16(n[1]), h2 = hi16(n[2]), h3 = hi16(n[3]);
     int32_t s = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
