@@ -790,9 +790,14 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
             km = 0u;
             ks = 16u;
         }
-        for (unsigned i = 0; i < 3u; i++) {
-            int32_t lp30 = cf->gyro_lp[i] * 32; /* |lp| <= blim < 2^26 at rest (never) */
-            b[i] = km == 0u ? lp30 : b[i] + mul16(sub_sat(lp30, b[i]), km, ks);
+        if (km == 0u) {
+            for (unsigned i = 0; i < 3u; i++) {
+                b[i] = cf->gyro_lp[i] * 32; /* |lp| <= blim < 2^26 at rest (never) */
+            }
+        } else {
+            for (unsigned i = 0; i < 3u; i++) {
+                b[i] += mul16(sub_sat(cf->gyro_lp[i] * 32, b[i]), km, ks);
+            }
         }
         if (t_in >= tau - tau / 2u) {
             bits |= QIMU_CF_FLAG_BIAS_VALID;
