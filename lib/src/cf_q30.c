@@ -454,8 +454,10 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
 /* q <- q exp(theta) for every |theta_i| < 2^15 LSB of Q2.30 (3e-5 rad: rest and slow motion).
  * exp(theta) = (cos t, sinc(t) theta) differs from (1, theta) by a scale, which the
  * normalization removes, and a rotation by t - atan(t) < t^3/3 < 5e-14 rad. q (0, theta) = per
- * component sum qh theta / 2^14; the dropped ql theta / 2^30 is below 1 LSB and zero-mean. */
-NOINLINE static void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const int32_t th[3])
+ * component sum qh theta / 2^14; the dropped ql theta / 2^30 is below 1 LSB and zero-mean.
+ * Inlined into the update: at rest (where it runs) that saves 21 instructions on Cortex-M0+, in
+ * motion it costs 21 (more spills in the update). */
+static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const int32_t th[3])
 {
     int32_t tx = th[0], ty = th[1], tz = th[2];
     int32_t n[4] = {q->w - rnd32(qh[1] * tx + qh[2] * ty + qh[3] * tz, 14u),
