@@ -60,9 +60,11 @@
 #if defined(__GNUC__)
 #define COLD     __attribute__((noinline, cold))
 #define NOINLINE __attribute__((noinline))
+#define INLINE   __attribute__((always_inline)) inline
 #else
 #define COLD
 #define NOINLINE
+#define INLINE inline
 #endif
 
 /* floor(v / 2^n), 0 <= n <= 31, without shifting a negative value (one arithmetic shift). */
@@ -81,12 +83,12 @@ static inline int32_t rnd32(int32_t v, unsigned n)
  * [-2^15, 2^15]. */
 static inline int32_t lo16(int32_t v)
 {
-    return (int32_t)(((uint32_t)v & 0xFFFFu) ^ 0x8000u) - 0x8000;
+    return asr32((int32_t)((uint32_t)v << 16), 16u);
 }
 
 static inline int32_t hi16(int32_t v)
 {
-    return asr32(v, 16u) + (int32_t)(((uint32_t)v >> 15) & 1u);
+    return asr32(v, 16u) + (int32_t)(((uint32_t)v << 16) >> 31);
 }
 
 /* round(x m / 2^s) for |m| <= 2^15, 16 <= s <= 46: two 16 x 16 -> 32 products (the low half
@@ -384,7 +386,7 @@ COLD static void normalize_state(qimu_quat_q30 *q)
  * Then one first-order normalization step q <- q (1 + e/2), e = 1 - |q|^2 (exact to
  * 1.5 e^2 / 4; |e| <= 2^-16 here), with |q|^2 from the 16-bit halves.
  */
-static inline void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
 
 NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const int32_t ql[4],
                                     const int32_t th[3])
@@ -427,15 +429,11 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const
 /* The first-order normalization of docs/fixed-point.md ("Normalization"): q <- n (1 + e/2),
  * e = 1 - |n|^2 from the 16-bit halves of n; a norm further from 1 takes the full
  * normalization. */
-static inline void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
 {
-    int32_t nh[4];
-    int32_t s = 0, cr = 0;
-    for (unsigned i = 0; i < 4u; i++) {
-        nh[i] = hi16(n[i]);
-        s += nh[i] * nh[i];
-        cr += nh[i] * lo16(n[i]);
-    }
+    int32_t h0 = hi16(n[0]), h1 = hi16(n[1]), h2 = hi16(n[2]), h3 = hi16(n[3]);
+    int32_t s = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
+    int32_t cr = h0 * lo16(n[0]) + h1 * lo16(n[1]) + h2 * lo16(n[2]) + h3 * lo16(n[3]);
     /* e = 1 - |n|^2 in LSB of Q2.30: |n|^2 = 4 S + C / 2^13 + (sum of lo^2) / 2^30, the last
      * term 4/3 on average (counted as 1). */
     int32_t e = (((int32_t)1 << 28) - s) * 4 - rnd32(cr, 13u) - 1;
@@ -447,17 +445,19 @@ static inline void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
         normalize_state(q);
         return;
     }
-    q->w = n[0] + rnd32(nh[0] * e, 15u);
-    q->x = n[1] + rnd32(nh[1] * e, 15u);
-    q->y = n[2] + rnd32(nh[2] * e, 15u);
-    q->z = n[3] + rnd32(nh[3] * e, 15u);
+    q->w = n[0] + rnd32(h0 * e, 15u);
+    q->x = n[1] + rnd32(h1 * e, 15u);
+    q->y = n[2] + rnd32(h2 * e, 15u);
+    q->z = n[3] + rnd32(h3 * e, 15u);
 }
 
 /* q <- q exp(theta) for every |theta_i| < 2^15 LSB of Q2.30 (3e-5 rad: rest and slow motion).
  * exp(theta) = (cos t, sinc(t) theta) differs from (1, theta) by a scale, which the
  * normalization removes, and a rotation by t - atan(t) < t^3/3 < 5e-14 rad. q (0, theta) = per
- * component sum qh theta / 2^14; the dropped ql theta / 2^30 is below 1 LSB and zero-mean. */
-NOINLINE static void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const int32_t th[3])
+ * component sum qh theta / 2^14; the dropped ql theta / 2^30 is below 1 LSB and zero-mean.
+ * Inlined into the update: at rest (where it runs) that saves 21 instructions on Cortex-M0+, in
+ * motion it costs 21 (more spills in the update). */
+static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const int32_t th[3])
 {
     int32_t tx = th[0], ty = th[1], tz = th[2];
     int32_t n[4] = {q->w - rnd32(qh[1] * tx + qh[2] * ty + qh[3] * tz, 14u),
@@ -640,10 +640,22 @@ NOINLINE static uint16_t mag_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q1
     return bits;
 }
 
+/* One step of the restoring division: the next quotient bit of r / den (r < 2^31). */
+static inline void div_bit(uint32_t *r, uint32_t *q, uint32_t den)
+{
+    uint32_t x = *r << 1, y = *q << 1;
+    if (x >= den) {
+        x -= den;
+        y++;
+    }
+    *r = x;
+    *q = y;
+}
+
 /* dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46) for 2 dt <= t: restoring division
  * to 15 significant bits (no division helper; at rest only). The quotient's leading zero bits
- * are skipped four and one at a time (the remainder only doubles there), then its 15 bits
- * follow in 15 steps. */
+ * are skipped at once (the remainder only doubles there), then its 15 bits follow in 15 steps,
+ * unrolled (16 when no leading bit was skipped). */
 static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
 {
     if (den >= ((uint32_t)1 << 31)) {
@@ -657,25 +669,50 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
         *s = 46u;
         return;
     }
-    while (r < (den >> 4) && e + 4u <= 31u) {
+    /* e = the largest shift (at most 31) with num 2^e < den, i.e. num 2^e <= den - 1, found
+     * by a binary search */
+    uint32_t dm1 = den - 1u;
+    if (r <= (dm1 >> 16)) {
+        r <<= 16;
+        e = 16u;
+    }
+    if (r <= (dm1 >> 8)) {
+        r <<= 8;
+        e += 8u;
+    }
+    if (r <= (dm1 >> 4)) {
         r <<= 4;
         e += 4u;
     }
-    while ((r << 1) < den && e < 31u) {
+    if (r <= (dm1 >> 2)) {
+        r <<= 2;
+        e += 2u;
+    }
+    if (r <= (dm1 >> 1)) {
         r <<= 1;
         e++;
     }
-    for (unsigned k = 0; (k < 15u || e < 16u) && e < 46u; k++) {
-        r <<= 1;
-        q <<= 1;
-        if (r >= den) {
-            r -= den;
-            q |= 1u;
-        }
+    if (e == 0u) {
+        div_bit(&r, &q, den);
         e++;
     }
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
     *m = (uint16_t)q;
-    *s = (uint8_t)e;
+    *s = (uint8_t)(e + 15u);
 }
 
 /* The rest phase, for a sample whose gyro is still (docs/filter.md, "Rest" and "Gyro bias";
@@ -694,8 +731,9 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
     int32_t blim = rnd32(c->bias_limit, 5u); /* Q7.25 */
     const int32_t m = gm[G_REST];
     const unsigned sh = gs[G_REST];
-    uint32_t d2 = 0u, l2 = 0u;
-    int never = 0, lbig = 0;
+    /* Each range test is one unsigned comparison of the largest (or, for power-of-two
+     * bounds, of the OR of the) per-axis offset values. */
+    uint32_t d2 = 0u, l2 = 0u, amax = 0u, eor = 0u, lpmax = 0u, lor = 0u;
     if (av[0] == 0 && av[1] == 0 && av[2] == 0) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
@@ -704,24 +742,29 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
     for (unsigned i = 0; i < 3u; i++) {
         int32_t r = t > 0u ? cf->acc_ref[i] * 32 : av[i]; /* Q16.16 */
         int32_t e = av[i] - r;
-        int32_t lp = cf->gyro_lp[i];
-        /* Not still: an axis at 15.5 m/s^2, a low-passed rate beyond the bias limit, or the
-         * accelerometer 2 m/s^2 from its low-pass (far beyond rest_accel); each range test
-         * is one unsigned comparison. */
-        int lp_out = (uint32_t)lp + (uint32_t)blim > (uint32_t)(2 * blim);
-        never |= (uint32_t)av[i] + (uint32_t)(acc_ref_max - 1) >= (uint32_t)(2 * acc_ref_max - 1) ||
-                 lp_out || (uint32_t)e + 0x20000u >= 0x40000u;
+        uint32_t ao = (uint32_t)av[i] + (uint32_t)(acc_ref_max - 1);
+        uint32_t lpo = (uint32_t)cf->gyro_lp[i] + (uint32_t)blim;
+        amax = ao > amax ? ao : amax;
+        lpmax = lpo > lpmax ? lpo : lpmax;
+        eor |= (uint32_t)e + 0x20000u;
         /* Q2.14 m/s^2, |eq| <= 2^15 when in range (out of range the square is not used) */
         uint32_t eq = (uint32_t)rnd32(e, 2u);
         d2 += eq * eq;
-        /* the low-pass from the rest-phase mean, Q13.19 rad/s (in range: |lp| <= blim) */
-        int32_t l = lp_out ? 0 : lp - rnd32(b[i], 5u);
-        lbig |= (uint32_t)l + 0x200000u >= 0x400000u;
-        uint32_t lq = (uint32_t)rnd32(l, 6u);
+        /* the low-pass from the rest-phase mean, Q13.19 rad/s; used only when the low-pass
+         * is in range (|lp| <= blim), so the wrapped difference of an out-of-range one and
+         * its square do not matter */
+        uint32_t l = (uint32_t)cf->gyro_lp[i] - (uint32_t)rnd32(b[i], 5u);
+        lor |= l + 0x200000u;
+        uint32_t lq = (uint32_t)asr32((int32_t)(l + 32u), 6u);
         l2 += lq * lq;
         int32_t v = rnd32(r + mul16(e, m, sh), 5u); /* Q5.11 */
         cf->acc_ref[i] = (int16_t)clamp32(v, 0x7FFF);
     }
+    /* Not still: an axis at 15.5 m/s^2, a low-passed rate beyond the bias limit, or the
+     * accelerometer 2 m/s^2 from its low-pass (far beyond rest_accel). */
+    int never =
+        amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) || eor >= 0x40000u;
+    int lbig = lor >= 0x400000u;
     /* rest_gyro / 16 in Q13.19 is rest_gyro's Q1.15 value. */
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
     if (never || !(d2 < (uint32_t)c->rest_accel2 << 14) ||
@@ -749,15 +792,71 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
             km = 0u;
             ks = 16u;
         }
-        for (unsigned i = 0; i < 3u; i++) {
-            int32_t lp30 = cf->gyro_lp[i] * 32; /* |lp| <= blim < 2^26 at rest (never) */
-            b[i] = km == 0u ? lp30 : b[i] + mul16(sub_sat(lp30, b[i]), km, ks);
+        if (km == 0u) {
+            for (unsigned i = 0; i < 3u; i++) {
+                b[i] = cf->gyro_lp[i] * 32; /* |lp| <= blim < 2^26 at rest (never) */
+            }
+        } else {
+            for (unsigned i = 0; i < 3u; i++) {
+                b[i] += mul16(sub_sat(cf->gyro_lp[i] * 32, b[i]), km, ks);
+            }
         }
         if (t_in >= tau - tau / 2u) {
             bits |= QIMU_CF_FLAG_BIAS_VALID;
         }
     }
     return bits;
+}
+
+/* (g - b)^2 in Q1.15 rad/s, each axis saturated at 2^15: the slow-rotation test of the rest
+ * detector for rates far from the bias (cold). */
+COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
+{
+    uint32_t u2 = 0u;
+    for (unsigned i = 0; i < 3u; i++) {
+        /* g clamped to +-2^30 first: the difference then fits, and q16 saturates it at
+         * 2^25 either way (|b| < 2^26 in Q7.25) */
+        int32_t uq = q16(clamp32(g[i], (int32_t)1 << 30) - rnd32(b[i], 5u), 10u);
+        u2 += (uint32_t)(uq * uq);
+    }
+    return u2;
+}
+
+/* The rest detector's gyro test (docs/filter.md, "Rest"): the rate close to its low-pass
+ * (which it updates; deviation in Q1.15 rad/s for the test) and, once the bias is known, close
+ * to the bias. Out of line: fewer values live in the update on Cortex-M0+. */
+NOINLINE static int q30_still(qimu_cf_q30 *cf, const int32_t g[3], const int32_t b[3],
+                              const uint16_t *gm, const uint8_t *gs, uint16_t bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    uint32_t d2 = 0u;
+    for (unsigned i = 0; i < 3u; i++) {
+        int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
+        cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
+        int32_t dq = q16(d, 10u);
+        d2 += (uint32_t)(dq * dq);
+    }
+    uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
+    int still = d2 < rg2;
+    if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
+        /* Once the bias is known, a slow steady rotation is not rest (as cf_f32.c). */
+        /* The rate from the bias (Q7.25) in wrapped differences: below 2^24 in magnitude
+         * (as at rest) none has wrapped or needs saturating. */
+        uint32_t ux = (uint32_t)g[0] - (uint32_t)rnd32(b[0], 5u);
+        uint32_t uy = (uint32_t)g[1] - (uint32_t)rnd32(b[1], 5u);
+        uint32_t uz = (uint32_t)g[2] - (uint32_t)rnd32(b[2], 5u);
+        const uint32_t half = (uint32_t)1 << 24;
+        uint32_t u2;
+        if (((ux + half) | (uy + half) | (uz + half)) < 2u * half) {
+            int32_t qx = asr32((int32_t)(ux + 512u), 10u), qy = asr32((int32_t)(uy + 512u), 10u);
+            int32_t qz = asr32((int32_t)(uz + 512u), 10u);
+            u2 = (uint32_t)(qx * qx) + (uint32_t)(qy * qy) + (uint32_t)(qz * qz);
+        } else {
+            u2 = rest_rate2_exact(g, b);
+        }
+        still = u2 < rg2;
+    }
+    return still;
 }
 
 /* One update with a valid time step dt and its per-step gains gm / gs (docs/filter.md, "One
@@ -820,27 +919,7 @@ NOINLINE static void q30_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
     int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
 
-    /* Rest detector: gyro close to its low-pass (deviation in Q1.15 rad/s for the test). */
-    uint32_t d2 = 0u;
-    for (unsigned i = 0; i < 3u; i++) {
-        int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
-        cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
-        int32_t dq = q16(d, 10u);
-        d2 += (uint32_t)(dq * dq);
-    }
-    uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
-    int still = d2 < rg2;
-    if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
-        /* Once the bias is known, a slow steady rotation is not rest (as cf_f32.c). */
-        uint32_t u2 = 0u;
-        for (unsigned i = 0; i < 3u; i++) {
-            /* g clamped to +-2^30 first: the difference then fits, and q16 saturates it at
-             * 2^25 either way (|b| < 2^26 in Q7.25) */
-            int32_t uq = q16(clamp32(g[i], (int32_t)1 << 30) - rnd32(b[i], 5u), 10u);
-            u2 += (uint32_t)(uq * uq);
-        }
-        still = u2 < rg2;
-    }
+    int still = q30_still(cf, g, b, gm, gs, bits);
 
     if (accel_ok) {
         /* Specific force in the earth frame (Q2.14 rows x Q8 m/s^2 = Q10.22), low-passed
