@@ -480,12 +480,22 @@ NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
     }
     if (t < rest_time && t + dt >= rest_time) {
         t = rest_time - dt; /* rest declared now: the mean starts with this sample alone */
+        if ((bits & QIMU_CF_FLAG_BIAS_VALID) && l2 < REST_MEAN_DEV2 * cf->rest_gyro2) {
+            /* A valid estimate that the low-pass confirms counts as a mean over rest_tau_s
+             * (the window of the exponential mean it came from): the rest continues that
+             * mean (gain dt / rest_tau_s) instead of restarting it, so a short rest refines
+             * the bias rather than replacing it with the mean of its last half second (as a
+             * Kalman update weighs a measurement against the prior; cf. VQF's rest-phase bias
+             * update). Once per rest: the division is off the hot path. */
+            t += (REST_LP_RATIO * dt_s) / cf->gain.rest; /* + rest_tau_s */
+        }
     }
     t += dt;
     cf->t_rest = t;
     if (t >= rest_time) {
         /* At rest the gyro reads its bias: the mean of the detector low-pass over the rest
-         * phase so far (gain dt / t_in), over at most the last rest_tau_s. */
+         * phase so far (gain dt / t_in), over at most the last rest_tau_s (from the start
+         * when a confirmed valid estimate continues). */
         float t_in = t - rest_time + dt;
         float tk = t_in * cf->gain.rest; /* REST_LP_RATIO t_in / rest_tau_s, times dt_s */
         float kb = tk > REST_LP_RATIO * dt_s ? (1.0f / REST_LP_RATIO) * k->rest : dt / t_in;

@@ -720,7 +720,8 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
  * the first still sample), the gyro low-pass close to the rest-phase mean once at rest, no axis
  * beyond 15.5 m/s^2 and no low-passed rate beyond the bias limit; at rest the bias is the mean
  * of the gyro low-pass over the rest phase (gain dt / t_in), over at most the last rest_tau_s
- * (gain dt / rest_tau_s beyond). Out of line: in motion it is not reached. */
+ * (gain dt / rest_tau_s beyond; from the start of the rest when a valid estimate is
+ * confirmed). Out of line: in motion it is not reached. */
 NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, const uint16_t *gm,
                                      const uint8_t *gs, uint32_t dt24, int32_t b[3], uint16_t bits)
 {
@@ -774,6 +775,11 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
     }
     if (t < rest_time && time_add(t, dt24) >= rest_time) {
         t = rest_time - dt24; /* rest declared now: the mean starts with this sample alone */
+        if ((bits & QIMU_CF_FLAG_BIAS_VALID) && !lbig && l2 < rg2) {
+            /* a valid estimate the low-pass confirms counts as a mean over rest_tau_s: the
+             * rest continues that mean (as cf_f32.c at_rest) */
+            t = time_add(t, time24(c->rest_tau));
+        }
     }
     t = time_add(t, dt24);
     cf->t_rest = t;

@@ -240,6 +240,57 @@ Test(cf_f32, rest_detected_and_bias_estimated)
     cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_AT_REST, 0);
 }
 
+/* Error of the bias estimate [rad/s] (norm). */
+static double cf_bias_err(const qimu_cf_f32 *cf, const qimu_vec3_f32 *bias)
+{
+    qimu_vec3_f32 b = qimu_cf_bias_f32(cf);
+    qref_vec d = {(double)b.x - bias->x, (double)b.y - bias->y, (double)b.z - bias->z};
+    return qref_vnorm(d);
+}
+
+Test(cf_f32, short_rest_refines_a_valid_bias)
+{
+    /* A long rest makes the bias valid; then smooth turns (rate sin^2 up and down, as a hand
+     * stops) each followed by a 2.5 s rest. Rest is declared near its end, while the
+     * detector's low-pass still carries the end of the turn: restarting the mean there would
+     * replace a good estimate by half a second of that low-pass (0.068 deg/s after each
+     * rest). Continuing the mean keeps the error after each short rest at 0.013-0.025 deg/s
+     * (the motion between the rests moves it too). */
+    const double SHORT_REST_TOL_RAD_S = 0.034 * DEG; /* half the error of a restarted mean */
+    qimu_cf_f32 cf;
+    cf_make(&cf, NULL);
+    cf_truth t = cf_truth_at(0.2, 0.1, -0.3);
+    const qimu_vec3_f32 bias = {0.02f, -0.015f, 0.01f};
+    int rests = 0;
+    for (int i = 0; i < 1500 + 4 * 550; i++) {
+        double s = (i - 1500) % 550 * CF_DT; /* 3 s turn, then 2.5 s still */
+        double w = i >= 1500 && s < 3.0 ? 0.5 * pow(sin(M_PI * s / 3.0), 2.0) : 0.0;
+        int axis = (i - 1500) / 550 % 3;
+        t.w.x = axis == 0 ? w : 0.0;
+        t.w.y = axis == 1 ? w : 0.0;
+        t.w.z = axis == 2 ? w : 0.0;
+        qimu_vec3_f32 g, a, m;
+        cf_sense(&t, &g, &a, &m);
+        g.x += bias.x;
+        g.y += bias.y;
+        g.z += bias.z;
+        qimu_cf_update_f32(&cf, &g, &a, NULL);
+        qref_vec r = {t.w.x * CF_DT, t.w.y * CF_DT, t.w.z * CF_DT};
+        t.q = qref_normalize(qref_mul(t.q, qref_exp(r)));
+        if (i == 1499) {
+            cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID);
+            cr_assert_lt(cf_bias_err(&cf, &bias), BIAS_TOL_RAD_S);
+        }
+        if (i > 1500 && (i - 1500) % 550 == 549) { /* the last sample of a short rest */
+            cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_AT_REST, "rest %d declared", rests);
+            double e = cf_bias_err(&cf, &bias);
+            cr_assert_lt(e, SHORT_REST_TOL_RAD_S, "after short rest %d: %g deg/s", rests, e / DEG);
+            rests++;
+        }
+    }
+    cr_assert_eq(rests, 4);
+}
+
 Test(cf_f32, bias_in_motion_reduces_drift)
 {
     /* Slow rotation about the vertical with a horizontal gyro bias: the tilt correction's
