@@ -3,6 +3,7 @@
 #include <math.h>
 
 #include "madgwick.h"
+#include "peer_vec.h"
 
 void madgwick_init_f32(madgwick_f32 *f, float beta, float dt_s)
 {
@@ -44,20 +45,6 @@ static void integrate(madgwick_f32 *f, float qd[4], const float grad[4])
     q->z *= r;
 }
 
-/* Unit vector or 0 when the input is zero. */
-static int unit(const float v[3], float u[3])
-{
-    float n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    if (!(n2 > 0.0f)) {
-        return 0;
-    }
-    float r = 1.0f / sqrtf(n2);
-    u[0] = v[0] * r;
-    u[1] = v[1] * r;
-    u[2] = v[2] * r;
-    return 1;
-}
-
 /* Gravity part: objective f_g, eq. (25), Jacobian J_g, eq. (26); grad += J_g^T f_g, eq. (20). */
 static void gravity_gradient(const qimu_quat_f32 *q, const float a[3], float grad[4])
 {
@@ -75,7 +62,7 @@ void madgwick_update_imu_f32(madgwick_f32 *f, const float gyro_rad_s[3], const f
 {
     float qd[4], grad[4] = {0.0f, 0.0f, 0.0f, 0.0f}, a[3];
     gyro_rate(&f->q, gyro_rad_s, qd);
-    if (unit(accel, a)) {
+    if (peer_unit3(accel, a)) {
         gravity_gradient(&f->q, a, grad);
     }
     integrate(f, qd, grad);
@@ -85,14 +72,14 @@ void madgwick_update_marg_f32(madgwick_f32 *f, const float gyro_rad_s[3], const 
                               const float mag[3])
 {
     float qd[4], grad[4] = {0.0f, 0.0f, 0.0f, 0.0f}, a[3], m[3];
-    if (!unit(mag, m)) {
+    if (!peer_unit3(mag, m)) {
         madgwick_update_imu_f32(f, gyro_rad_s, accel);
         return;
     }
     const qimu_quat_f32 *q = &f->q;
     float q0 = q->w, q1 = q->x, q2 = q->y, q3 = q->z;
     gyro_rate(q, gyro_rad_s, qd);
-    if (unit(accel, a)) {
+    if (peer_unit3(accel, a)) {
         gravity_gradient(q, a, grad);
         /* Earth field direction, eqs. (45)-(46): h = q (x) m (x) q*, b = [0 |h_xy| 0 h_z]. */
         float hx = m[0] * (1.0f - 2.0f * (q2 * q2 + q3 * q3)) + m[1] * 2.0f * (q1 * q2 - q0 * q3) +

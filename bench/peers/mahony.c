@@ -3,6 +3,7 @@
 #include <math.h>
 
 #include "mahony.h"
+#include "peer_vec.h"
 
 void mahony_init_f32(mahony_f32 *f, float kp, float ki, float dt_s)
 {
@@ -12,19 +13,6 @@ void mahony_init_f32(mahony_f32 *f, float kp, float ki, float dt_s)
     f->kp = kp;
     f->ki = ki;
     f->dt_s = dt_s;
-}
-
-static int unit(const float v[3], float u[3])
-{
-    float n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    if (!(n2 > 0.0f)) {
-        return 0;
-    }
-    float r = 1.0f / sqrtf(n2);
-    u[0] = v[0] * r;
-    u[1] = v[1] * r;
-    u[2] = v[2] * r;
-    return 1;
 }
 
 /* Correction term of eq. (32c), w_mes = -vex(sum_i k_i/2 (v_i vhat_i^T - vhat_i v_i^T)): with
@@ -71,7 +59,7 @@ static void step(mahony_f32 *f, const float gyro[3], const float wmes[3])
 void mahony_update_imu_f32(mahony_f32 *f, const float gyro_rad_s[3], const float accel[3])
 {
     float wmes[3] = {0.0f, 0.0f, 0.0f}, a[3], vh[3];
-    if (unit(accel, a)) {
+    if (peer_unit3(accel, a)) {
         up_in_sensor(&f->q, vh);
         add_cross(wmes, a, vh);
     }
@@ -83,11 +71,11 @@ void mahony_update_marg_f32(mahony_f32 *f, const float gyro_rad_s[3], const floa
 {
     float wmes[3] = {0.0f, 0.0f, 0.0f}, a[3], m[3], vh[3];
     const qimu_quat_f32 *q = &f->q;
-    if (unit(accel, a)) {
+    if (peer_unit3(accel, a)) {
         up_in_sensor(q, vh);
         add_cross(wmes, a, vh);
     }
-    if (unit(mag, m)) {
+    if (peer_unit3(mag, m)) {
         /* The paper assumes a known reference direction v0; as is usual for a magnetometer the
          * reference is taken from the measurement itself, rotated to the earth frame and
          * stripped of its east component (the same construction as Madgwick 2010, eq. (46)),
