@@ -9,15 +9,13 @@
 #include <math.h>
 #include <string.h>
 
+#include "cf_truth_f64.h"
 #include "qimu/cf_f32.h"
 #include "quat_ref_f64.h"
 
-#define CF_RATE_HZ 100.0
-#define CF_DT      (1.0 / CF_RATE_HZ)
-#define CF_G       9.80665
-/* Earth field in ENU [uT]: 20 north, 40 down (a mid-latitude dip of 63 deg). */
-#define CF_MAG_N 20.0
-#define CF_MAG_U (-40.0)
+#define CF_RATE_HZ CFT_RATE_HZ
+#define CF_DT      CFT_DT
+#define CF_G       CFT_G
 
 #define DEG (M_PI / 180.0)
 /* Orientation error after an exact initialization, float rounding only [deg]. */
@@ -36,38 +34,15 @@
 /* Norm bound of the state quaternion. */
 #define NORM_TOL 1e-5
 
-typedef struct {
-    qref_quat q;    /* truth, sensor -> ENU */
-    qref_vec w;     /* body rate [rad/s] */
-    qref_vec lin;   /* linear acceleration, ENU [m/s^2] */
-    qref_vec mdist; /* added field, ENU [uT] */
-} cf_truth;
-
-static void cf_sense(const cf_truth *t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f32 *m)
-{
-    qref_quat qc = qref_conj(t->q);
-    qref_vec f = {t->lin.x, t->lin.y, CF_G + t->lin.z};
-    qref_vec b = {t->mdist.x, CF_MAG_N + t->mdist.y, CF_MAG_U + t->mdist.z};
-    qref_vec fs = qref_rotate(qc, f), bs = qref_rotate(qc, b);
-    g->x = (float)t->w.x;
-    g->y = (float)t->w.y;
-    g->z = (float)t->w.z;
-    a->x = (float)fs.x;
-    a->y = (float)fs.y;
-    a->z = (float)fs.z;
-    m->x = (float)bs.x;
-    m->y = (float)bs.y;
-    m->z = (float)bs.z;
-}
+typedef cft_truth cf_truth;
 
 /* One step: feed the sensors of the truth now, then advance the truth by its body rate. */
 static void cf_step(qimu_cf_f32 *cf, cf_truth *t, int use_mag)
 {
     qimu_vec3_f32 g, a, m;
-    cf_sense(t, &g, &a, &m);
+    cft_sense(t, &g, &a, &m);
     qimu_cf_update_f32(cf, &g, &a, use_mag ? &m : NULL);
-    qref_vec r = {t->w.x * CF_DT, t->w.y * CF_DT, t->w.z * CF_DT};
-    t->q = qref_normalize(qref_mul(t->q, qref_exp(r)));
+    cft_advance(t);
 }
 
 static double cf_err_deg(const qimu_cf_f32 *cf, qref_quat truth)
@@ -100,14 +75,6 @@ static void cf_make(qimu_cf_f32 *cf, qimu_cf_config_f32 *cfg)
     }
     cfg->sample_rate_hz = (float)CF_RATE_HZ;
     cr_assert_eq(qimu_cf_init_f32(cf, cfg), QIMU_CF_OK);
-}
-
-static cf_truth cf_truth_at(double yaw, double pitch, double roll)
-{
-    cf_truth t;
-    memset(&t, 0, sizeof t);
-    t.q = qref_from_euler_zyx(yaw, pitch, roll);
-    return t;
 }
 
 Test(cf_f32, object_fits_budget)
@@ -146,12 +113,12 @@ Test(cf_f32, init_from_first_sample_6d_tilt_and_9d_heading)
     for (int i = 0; i < 50; i++) {
         double yaw = qref_uniform(&rng, -M_PI, M_PI), pitch = qref_uniform(&rng, -1.4, 1.4);
         double roll = qref_uniform(&rng, -M_PI, M_PI);
-        cf_truth t = cf_truth_at(yaw, pitch, roll);
+        cf_truth t = cft_at(yaw, pitch, roll);
         qimu_cf_f32 cf;
         cf_make(&cf, NULL);
         cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING);
         qimu_vec3_f32 g, a, m;
-        cf_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         qimu_cf_update_f32(&cf, &g, &a, NULL);
         cr_assert_lt(cf_incl_deg(&cf, t.q), INIT_TOL_DEG, "case %d", i);
         cf_make(&cf, NULL);
@@ -164,7 +131,7 @@ Test(cf_f32, init_from_first_sample_6d_tilt_and_9d_heading)
 
 Test(cf_f32, init_upside_down_accel_is_handled)
 {
-    cf_truth t = cf_truth_at(0.3, 0.0, M_PI);
+    cf_truth t = cft_at(0.3, 0.0, M_PI);
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
     for (int i = 0; i < 10; i++) {
@@ -176,11 +143,11 @@ Test(cf_f32, init_upside_down_accel_is_handled)
 Test(cf_f32, startup_converges_within_a_second)
 {
     /* The first sample is a shock (45 deg off); afterwards the sensor reads the truth. */
-    cf_truth t = cf_truth_at(1.0, 0.2, -0.3);
+    cf_truth t = cft_at(1.0, 0.2, -0.3);
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
     qimu_vec3_f32 g, a, m;
-    cf_sense(&t, &g, &a, &m);
+    cft_sense(&t, &g, &a, &m);
     qimu_vec3_f32 shock = {a.x + 9.8f, a.y, a.z};
     qimu_cf_update_f32(&cf, &g, &shock, &m);
     cr_assert_gt(cf_err_deg(&cf, t.q), 20.0);
@@ -193,7 +160,7 @@ Test(cf_f32, startup_converges_within_a_second)
 
 Test(cf_f32, tracks_rotation_in_all_axes)
 {
-    cf_truth t = cf_truth_at(0.2, 0.1, 0.0);
+    cf_truth t = cft_at(0.2, 0.1, 0.0);
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
     double worst = 0.0;
@@ -214,11 +181,11 @@ Test(cf_f32, rest_detected_and_bias_estimated)
 {
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.5, 0.3, -0.2);
+    cf_truth t = cft_at(0.5, 0.3, -0.2);
     const qimu_vec3_f32 bias = {0.02f, -0.015f, 0.01f}; /* about 1 deg/s */
     for (int i = 0; i < 1500; i++) {
         qimu_vec3_f32 g, a, m;
-        cf_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         g.x += bias.x;
         g.y += bias.y;
         g.z += bias.z;
@@ -259,7 +226,7 @@ Test(cf_f32, short_rest_refines_a_valid_bias)
     const double SHORT_REST_TOL_RAD_S = 0.034 * DEG; /* half the error of a restarted mean */
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.2, 0.1, -0.3);
+    cf_truth t = cft_at(0.2, 0.1, -0.3);
     const qimu_vec3_f32 bias = {0.02f, -0.015f, 0.01f};
     int rests = 0;
     for (int i = 0; i < 1500 + 4 * 550; i++) {
@@ -270,13 +237,12 @@ Test(cf_f32, short_rest_refines_a_valid_bias)
         t.w.y = axis == 1 ? w : 0.0;
         t.w.z = axis == 2 ? w : 0.0;
         qimu_vec3_f32 g, a, m;
-        cf_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         g.x += bias.x;
         g.y += bias.y;
         g.z += bias.z;
         qimu_cf_update_f32(&cf, &g, &a, NULL);
-        qref_vec r = {t.w.x * CF_DT, t.w.y * CF_DT, t.w.z * CF_DT};
-        t.q = qref_normalize(qref_mul(t.q, qref_exp(r)));
+        cft_advance(&t);
         if (i == 1499) {
             cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID);
             cr_assert_lt(cf_bias_err(&cf, &bias), BIAS_TOL_RAD_S);
@@ -297,15 +263,14 @@ Test(cf_f32, bias_in_motion_reduces_drift)
      * integral learns it without any rest. */
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.0, 0.0, 0.0);
+    cf_truth t = cft_at(0.0, 0.0, 0.0);
     for (int i = 0; i < 60000; i++) {
         t.w.z = 0.3 * sin(i * CF_DT * 0.2);
         qimu_vec3_f32 g, a, m;
-        cf_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         g.x += 0.01f;
         qimu_cf_update_f32(&cf, &g, &a, NULL);
-        qref_vec r = {t.w.x * CF_DT, t.w.y * CF_DT, t.w.z * CF_DT};
-        t.q = qref_normalize(qref_mul(t.q, qref_exp(r)));
+        cft_advance(&t);
     }
     qimu_vec3_f32 b = qimu_cf_bias_f32(&cf);
     cr_assert_lt(fabs(b.x - 0.01), 0.002, "bx %g", (double)b.x);
@@ -329,10 +294,10 @@ Test(cf_f32, bias_is_readable_writable_and_limited)
     qimu_cf_set_bias_f32(&cf, &nan_b);
     cr_assert_float_eq(qimu_cf_bias_f32(&cf).x, 0.01f, 1e-9f);
     /* A huge constant gyro offset at "rest" cannot push the estimate beyond the limit. */
-    cf_truth t = cf_truth_at(0.0, 0.0, 0.0);
+    cf_truth t = cft_at(0.0, 0.0, 0.0);
     for (int i = 0; i < 2000; i++) {
         qimu_vec3_f32 g, a, m;
-        cf_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         g.z = 0.2f;
         qimu_cf_update_f32(&cf, &g, &a, NULL);
         cr_assert_leq(fabsf(qimu_cf_bias_f32(&cf).z), 0.05f);
@@ -346,7 +311,7 @@ Test(cf_f32, sustained_acceleration_without_rejection_tilts)
     cfg.accel_reject_rad = 2.0f;
     qimu_cf_f32 cf;
     cf_make(&cf, &cfg);
-    cf_truth t = cf_truth_at(0.4, 0.0, 0.0);
+    cf_truth t = cft_at(0.4, 0.0, 0.0);
     for (int i = 0; i < 300; i++) {
         cf_step(&cf, &t, 1);
     }
@@ -362,7 +327,7 @@ Test(cf_f32, sustained_acceleration_tilt_bounded_and_never_locks_out)
 {
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.4, 0.0, 0.0);
+    cf_truth t = cft_at(0.4, 0.0, 0.0);
     for (int i = 0; i < 300; i++) {
         cf_step(&cf, &t, 1);
     }
@@ -399,7 +364,7 @@ Test(cf_f32, shocks_do_not_tilt)
 {
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.0, 0.2, 0.1);
+    cf_truth t = cft_at(0.0, 0.2, 0.1);
     for (int i = 0; i < 300; i++) {
         cf_step(&cf, &t, 1);
     }
@@ -419,7 +384,7 @@ Test(cf_f32, magnetic_disturbance_rejected_then_relearned)
     cfg.mag_reject_max_s = 10.0f;
     qimu_cf_f32 cf;
     cf_make(&cf, &cfg);
-    cf_truth t = cf_truth_at(1.0, 0.1, 0.0);
+    cf_truth t = cft_at(1.0, 0.1, 0.0);
     for (int i = 0; i < 300; i++) {
         cf_step(&cf, &t, 1);
     }
@@ -450,7 +415,7 @@ Test(cf_f32, magnetometer_cannot_tilt)
     cfg.mag_tol = 100.0f; /* accept anything */
     qimu_cf_f32 cf;
     cf_make(&cf, &cfg);
-    cf_truth t = cf_truth_at(0.0, 0.3, 0.2);
+    cf_truth t = cft_at(0.0, 0.3, 0.2);
     for (int i = 0; i < 300; i++) {
         cf_step(&cf, &t, 1);
     }
@@ -467,7 +432,7 @@ Test(cf_f32, mag_dropout_holds_heading_on_gyro)
 {
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(-2.0, 0.0, 0.3);
+    cf_truth t = cft_at(-2.0, 0.0, 0.3);
     for (int i = 0; i < 2000; i++) {
         t.w.z = 0.5 * sin(i * CF_DT);
         cf_step(&cf, &t, (i % 10) == 0 && i < 500); /* mag at 10 Hz, then gone */
@@ -482,7 +447,7 @@ Test(cf_f32, gyro_overrange_flagged_and_recovers_fast)
     cfg.gyro_range_rad_s = 4.0f;
     qimu_cf_f32 cf;
     cf_make(&cf, &cfg);
-    cf_truth t = cf_truth_at(0.0, 0.0, 0.0);
+    cf_truth t = cft_at(0.0, 0.0, 0.0);
     for (int i = 0; i < 300; i++) {
         cf_step(&cf, &t, 1);
     }
@@ -490,7 +455,7 @@ Test(cf_f32, gyro_overrange_flagged_and_recovers_fast)
     for (int i = 0; i < 50; i++) {
         qimu_vec3_f32 g, a, m;
         t.w.x = 8.0;
-        cf_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         g.x = 4.0f;
         qimu_cf_update_f32(&cf, &g, &a, &m);
         cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE);
@@ -511,12 +476,12 @@ Test(cf_f32, bad_inputs_never_reach_the_state)
     const float bad[] = {NAN, INFINITY, -INFINITY, 0.0f};
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.7, -0.2, 0.4);
+    cf_truth t = cft_at(0.7, -0.2, 0.4);
     for (int i = 0; i < 200; i++) {
         cf_step(&cf, &t, 1);
     }
     qimu_vec3_f32 g, a, m;
-    cf_sense(&t, &g, &a, &m);
+    cft_sense(&t, &g, &a, &m);
     for (int k = 0; k < 4; k++) {
         for (int axis = 0; axis < 3; axis++) {
             qimu_vec3_f32 gb = g, ab = a, mb = m;
@@ -562,13 +527,13 @@ Test(cf_f32, gap_restarts_startup_and_is_flagged)
 {
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.0, 0.0, 0.0);
+    cf_truth t = cft_at(0.0, 0.0, 0.0);
     for (int i = 0; i < 300; i++) {
         cf_step(&cf, &t, 1);
     }
     cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
     qimu_vec3_f32 g, a, m;
-    cf_sense(&t, &g, &a, &m);
+    cft_sense(&t, &g, &a, &m);
     qimu_cf_update_dt_f32(&cf, &g, &a, &m, 2.0f);
     cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GAP);
     cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING);
@@ -583,11 +548,11 @@ Test(cf_f32, per_sample_dt_matches_fixed_rate)
     qimu_cf_f32 a, b;
     cf_make(&a, NULL);
     cf_make(&b, NULL);
-    cf_truth t = cf_truth_at(0.1, 0.2, 0.3);
+    cf_truth t = cft_at(0.1, 0.2, 0.3);
     for (int i = 0; i < 500; i++) {
         t.w.y = 0.7;
         qimu_vec3_f32 g, ac, m;
-        cf_sense(&t, &g, &ac, &m);
+        cft_sense(&t, &g, &ac, &m);
         qimu_cf_update_f32(&a, &g, &ac, &m);
         qimu_cf_update_dt_f32(&b, &g, &ac, &m, (float)CF_DT);
         qref_vec r = {0.0, 0.7 * CF_DT, 0.0};
@@ -622,7 +587,7 @@ Test(cf_f32, norm_stays_bounded_on_random_finite_inputs)
 
 Test(cf_f32, earth_frames_relate_by_fixed_rotations)
 {
-    cf_truth t = cf_truth_at(0.8, -0.4, 1.1);
+    cf_truth t = cft_at(0.8, -0.4, 1.1);
     qimu_cf_config_f32 cfg;
     qimu_cf_f32 cf[3];
     for (int f = 0; f < 3; f++) {
@@ -674,7 +639,7 @@ Test(cf_f32, alignment_24_permutations)
             cfg.alignment = q;
             qimu_cf_f32 cf;
             cf_make(&cf, &cfg);
-            cf_truth t = cf_truth_at(0.3, 0.2, 0.1);
+            cf_truth t = cft_at(0.3, 0.2, 0.1);
             cf_step(&cf, &t, 1);
             qref_quat t0 = qref_mul(qref_from_euler_zyx(0.3, 0.2, 0.1), qref_from_f32(q));
             cr_assert_lt(cf_err_deg(&cf, t0), INIT_TOL_DEG);
@@ -1080,14 +1045,14 @@ Test(cf_f32, large_time_step_integrates_exactly)
 {
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
-    cf_truth t = cf_truth_at(0.0, 0.0, 0.0);
+    cf_truth t = cft_at(0.0, 0.0, 0.0);
     qimu_vec3_f32 g, a, m;
-    cf_sense(&t, &g, &a, &m);
+    cft_sense(&t, &g, &a, &m);
     qimu_cf_update_f32(&cf, &g, &a, NULL); /* level, heading 0 */
     t.w.z = 10.0;
     const double dt = 0.3;
     for (int i = 0; i < 20; i++) {
-        cf_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         qimu_cf_update_dt_f32(&cf, &g, &a, NULL, (float)dt);
         qref_vec r = {0.0, 0.0, t.w.z * dt};
         t.q = qref_normalize(qref_mul(t.q, qref_exp(r)));

@@ -8,16 +8,12 @@
 #include <criterion/criterion.h>
 #include <math.h>
 
+#include "cf_truth_f64.h"
 #include "qimu/cf_f32.h"
 #include "quat_ref_f64.h"
 
-#define MOT_RATE_HZ 100.0
-#define MOT_DT      (1.0 / MOT_RATE_HZ)
-#define MOT_G       9.80665
+#define MOT_RATE_HZ CFT_RATE_HZ
 #define MOT_DEG     (M_PI / 180.0)
-/* Earth field in ENU [uT]: 20 north, 40 down. */
-#define MOT_MAG_N 20.0
-#define MOT_MAG_U (-40.0)
 /* A steady rotation must leave the bias estimate within this of zero [rad/s]: the motion bias
  * estimate alone moves it by far less on noise-free input; a rate taken for bias moves it by
  * the rate (10 deg/s and more here). */
@@ -31,6 +27,7 @@
 #define MOT_HEADING_LEFT_MIN_DEG 2.5
 #define MOT_HEADING_LEFT_MAX_DEG 5.0
 
+/* Orientation and body rate; the readings have no linear acceleration or field disturbance. */
 typedef struct {
     qref_quat q; /* sensor -> ENU */
     qref_vec w;  /* body rate [rad/s] */
@@ -38,25 +35,15 @@ typedef struct {
 
 static void mot_sense(const mot_truth *t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f32 *m)
 {
-    qref_quat qc = qref_conj(t->q);
-    qref_vec f = {0.0, 0.0, MOT_G};
-    qref_vec b = {0.0, MOT_MAG_N, MOT_MAG_U};
-    qref_vec fs = qref_rotate(qc, f), bs = qref_rotate(qc, b);
-    g->x = (float)t->w.x;
-    g->y = (float)t->w.y;
-    g->z = (float)t->w.z;
-    a->x = (float)fs.x;
-    a->y = (float)fs.y;
-    a->z = (float)fs.z;
-    m->x = (float)bs.x;
-    m->y = (float)bs.y;
-    m->z = (float)bs.z;
+    cft_truth c = {t->q, t->w, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
+    cft_sense(&c, g, a, m);
 }
 
 static void mot_advance(mot_truth *t)
 {
-    qref_vec r = {t->w.x * MOT_DT, t->w.y * MOT_DT, t->w.z * MOT_DT};
-    t->q = qref_normalize(qref_mul(t->q, qref_exp(r)));
+    cft_truth c = {t->q, t->w, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
+    cft_advance(&c);
+    t->q = c.q;
 }
 
 static void mot_make_mag(qimu_cf_f32 *cf, float mag_rate_hz)
@@ -100,7 +87,7 @@ static double mot_run_steady(qimu_cf_f32 *cf, mot_truth *t, double seconds, int 
         qimu_cf_update_f32(cf, &g, &a, use_mag ? &m : NULL);
         mot_advance(t);
         cr_assert_eq(qimu_cf_flags_f32(cf) & QIMU_CF_FLAG_AT_REST, 0,
-                     "a steady rotation taken for rest at t = %.2f s", (double)i * MOT_DT);
+                     "a steady rotation taken for rest at t = %.2f s", (double)i * CFT_DT);
         qimu_vec3_f32 b = qimu_cf_bias_f32(cf);
         double bn = sqrt((double)b.x * b.x + (double)b.y * b.y + (double)b.z * b.z);
         worst = bn > worst ? bn : worst;

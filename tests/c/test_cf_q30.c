@@ -8,17 +8,16 @@
 #include <math.h>
 #include <string.h>
 
+#include "cf_truth_f64.h"
 #include "qimu/cf_f32.h"
 #include "qimu/cf_q30.h"
 #include "qimu/quat_f32.h"
 #include "qimu/quat_q30_float.h"
 #include "quat_ref_f64.h"
 
-#define CQ_RATE_HZ 100.0
-#define CQ_DT      (1.0 / CQ_RATE_HZ)
-#define CQ_G       9.80665
-#define CQ_MAG_N   20.0
-#define CQ_MAG_U   (-40.0)
+#define CQ_RATE_HZ CFT_RATE_HZ
+#define CQ_DT      CFT_DT
+#define CQ_G       CFT_G
 #define CQ_DEG     (M_PI / 180.0)
 
 /* Orientation error after an exact initialization [deg] (Q2.30 and input rounding). */
@@ -44,10 +43,7 @@
 #define CQ_AGREE_TOL_DEG        0.01
 #define CQ_AGREE_BIAS_TOL_RAD_S 1e-5
 
-typedef struct {
-    qref_quat q;
-    qref_vec w, lin, mdist;
-} cq_truth;
+typedef cft_truth cq_truth;
 
 typedef struct {
     qimu_vec3_f32 g, a, m;    /* float readings */
@@ -57,36 +53,18 @@ typedef struct {
 static cq_reading cq_sense(const cq_truth *t)
 {
     cq_reading r;
-    qref_quat qc = qref_conj(t->q);
-    qref_vec f = {t->lin.x, t->lin.y, CQ_G + t->lin.z};
-    qref_vec b = {t->mdist.x, CQ_MAG_N + t->mdist.y, CQ_MAG_U + t->mdist.z};
-    qref_vec fs = qref_rotate(qc, f), bs = qref_rotate(qc, b);
-    r.g.x = (float)t->w.x;
-    r.g.y = (float)t->w.y;
-    r.g.z = (float)t->w.z;
-    r.a.x = (float)fs.x;
-    r.a.y = (float)fs.y;
-    r.a.z = (float)fs.z;
-    r.m.x = (float)bs.x;
-    r.m.y = (float)bs.y;
-    r.m.z = (float)bs.z;
+    cft_sense(t, &r.g, &r.a, &r.m);
     r.gq = qimu_vec3_i32_from_f32(r.g, QIMU_RATE_FRAC);
     r.aq = qimu_vec3_i32_from_f32(r.a, QIMU_ACCEL_FRAC);
     r.mq = qimu_vec3_i32_from_f32(r.m, QIMU_MAG_FRAC_Q30);
     return r;
 }
 
-static void cq_advance(cq_truth *t)
-{
-    qref_vec r = {t->w.x * CQ_DT, t->w.y * CQ_DT, t->w.z * CQ_DT};
-    t->q = qref_normalize(qref_mul(t->q, qref_exp(r)));
-}
-
 static void cq_step(qimu_cf_q30 *cf, cq_truth *t, int use_mag)
 {
     cq_reading r = cq_sense(t);
     qimu_cf_update_q30(cf, &r.gq, &r.aq, use_mag ? &r.mq : NULL);
-    cq_advance(t);
+    cft_advance(t);
 }
 
 static qref_quat cq_quat(const qimu_cf_q30 *cf)
@@ -127,14 +105,6 @@ static void cq_make(qimu_cf_q30 *cf, qimu_cf_config_f32 *cfg)
     cfg->sample_rate_hz = (float)CQ_RATE_HZ;
     cr_assert_eq(qimu_cf_config_to_q30(cfg, &cq), QIMU_CF_OK);
     cr_assert_eq(qimu_cf_init_q30(cf, &cq), QIMU_CF_OK);
-}
-
-static cq_truth cq_truth_at(double yaw, double pitch, double roll)
-{
-    cq_truth t;
-    memset(&t, 0, sizeof t);
-    t.q = qref_from_euler_zyx(yaw, pitch, roll);
-    return t;
 }
 
 Test(cf_q30, bad_config_is_rejected_and_leaves_output)
@@ -178,7 +148,7 @@ Test(cf_q30, init_from_first_sample_6d_tilt_and_9d_heading)
     for (int i = 0; i < 50; i++) {
         double yaw = qref_uniform(&rng, -M_PI, M_PI), pitch = qref_uniform(&rng, -1.4, 1.4);
         double roll = qref_uniform(&rng, -M_PI, M_PI);
-        cq_truth t = cq_truth_at(yaw, pitch, roll);
+        cq_truth t = cft_at(yaw, pitch, roll);
         qimu_cf_q30 cf;
         cq_make(&cf, NULL);
         cr_assert(qimu_cf_flags_q30(&cf) & QIMU_CF_FLAG_INITIALIZING);
@@ -194,7 +164,7 @@ Test(cf_q30, init_from_first_sample_6d_tilt_and_9d_heading)
 
 Test(cf_q30, init_upside_down_accel_is_handled)
 {
-    cq_truth t = cq_truth_at(0.3, 0.0, M_PI);
+    cq_truth t = cft_at(0.3, 0.0, M_PI);
     qimu_cf_q30 cf;
     cq_make(&cf, NULL);
     for (int i = 0; i < 10; i++) {
@@ -205,7 +175,7 @@ Test(cf_q30, init_upside_down_accel_is_handled)
 
 Test(cf_q30, startup_converges_within_a_second)
 {
-    cq_truth t = cq_truth_at(1.0, 0.2, -0.3);
+    cq_truth t = cft_at(1.0, 0.2, -0.3);
     qimu_cf_q30 cf;
     cq_make(&cf, NULL);
     cq_reading r = cq_sense(&t);
@@ -222,7 +192,7 @@ Test(cf_q30, startup_converges_within_a_second)
 
 Test(cf_q30, tracks_rotation_in_all_axes)
 {
-    cq_truth t = cq_truth_at(0.2, 0.1, 0.0);
+    cq_truth t = cft_at(0.2, 0.1, 0.0);
     qimu_cf_q30 cf;
     cq_make(&cf, NULL);
     double worst = 0.0;
@@ -243,7 +213,7 @@ Test(cf_q30, rest_detected_and_bias_estimated)
 {
     qimu_cf_q30 cf;
     cq_make(&cf, NULL);
-    cq_truth t = cq_truth_at(0.5, 0.3, -0.2);
+    cq_truth t = cft_at(0.5, 0.3, -0.2);
     const double bias[3] = {0.02, -0.015, 0.01};
     for (int i = 0; i < 1500; i++) {
         cq_reading r = cq_sense(&t);
@@ -271,13 +241,13 @@ Test(cf_q30, bias_in_motion_reduces_drift)
 {
     qimu_cf_q30 cf;
     cq_make(&cf, NULL);
-    cq_truth t = cq_truth_at(0.0, 0.0, 0.0);
+    cq_truth t = cft_at(0.0, 0.0, 0.0);
     for (int i = 0; i < 60000; i++) {
         t.w.z = 0.3 * sin(i * CQ_DT * 0.2);
         cq_reading r = cq_sense(&t);
         r.gq.x += (int32_t)(0.01 * 33554432.0);
         qimu_cf_update_q30(&cf, &r.gq, &r.aq, NULL);
-        cq_advance(&t);
+        cft_advance(&t);
     }
     qimu_vec3_f32 b = qimu_vec3_i32_to_f32(qimu_cf_bias_q30(&cf), QIMU_RATE_FRAC);
     cr_assert_lt(fabs(b.x - 0.01), 0.002, "bx %g", (double)b.x);
@@ -287,7 +257,7 @@ Test(cf_q30, sustained_acceleration_rejected_and_never_locks_out)
 {
     qimu_cf_q30 cf;
     cq_make(&cf, NULL);
-    cq_truth t = cq_truth_at(0.4, 0.0, 0.0);
+    cq_truth t = cft_at(0.4, 0.0, 0.0);
     for (int i = 0; i < 300; i++) {
         cq_step(&cf, &t, 1);
     }
@@ -326,7 +296,7 @@ Test(cf_q30, magnetic_disturbance_rejected_then_relearned)
     cfg.mag_reject_max_s = 10.0f;
     qimu_cf_q30 cf;
     cq_make(&cf, &cfg);
-    cq_truth t = cq_truth_at(1.0, 0.1, 0.0);
+    cq_truth t = cft_at(1.0, 0.1, 0.0);
     for (int i = 0; i < 300; i++) {
         cq_step(&cf, &t, 1);
     }
@@ -355,7 +325,7 @@ Test(cf_q30, magnetometer_cannot_tilt)
     cfg.mag_tol = 1.9f; /* accept (almost) anything */
     qimu_cf_q30 cf;
     cq_make(&cf, &cfg);
-    cq_truth t = cq_truth_at(0.0, 0.3, 0.2);
+    cq_truth t = cft_at(0.0, 0.3, 0.2);
     for (int i = 0; i < 300; i++) {
         cq_step(&cf, &t, 1);
     }
@@ -376,7 +346,7 @@ Test(cf_q30, overrange_gap_and_bad_inputs_are_flagged_and_skipped)
     cfg.gyro_range_rad_s = 10.0f;
     qimu_cf_q30 cf;
     cq_make(&cf, &cfg);
-    cq_truth t = cq_truth_at(0.3, -0.2, 0.1);
+    cq_truth t = cft_at(0.3, -0.2, 0.1);
     for (int i = 0; i < 300; i++) {
         cq_step(&cf, &t, 1);
     }
@@ -424,7 +394,7 @@ Test(cf_q30, fast_path_norm_stays_within_a_few_lsb)
      * map and the first-order normalization. */
     qimu_cf_q30 cf;
     cq_make(&cf, NULL);
-    cq_truth t = cq_truth_at(0.3, -0.2, 0.1);
+    cq_truth t = cft_at(0.3, -0.2, 0.1);
     qref_rng rng = {29};
     double worst = 0.0;
     for (int i = 0; i < 100000; i++) {
@@ -451,7 +421,7 @@ Test(cf_q30, per_sample_dt_rescales_the_gains)
     qimu_cf_q30 a, b;
     cr_assert_eq(qimu_cf_init_q30(&a, &cq), QIMU_CF_OK);
     cq_make(&b, NULL);
-    cq_truth t = cq_truth_at(0.1, 0.2, 0.3);
+    cq_truth t = cft_at(0.1, 0.2, 0.3);
     const double dts = 1.0 / 75.0;
     uint32_t dt = qimu_fix_dt_from_f32((float)dts);
     for (int i = 0; i < 1500; i++) {
@@ -475,13 +445,13 @@ Test(cf_q30, per_sample_dt_matches_fixed_rate)
     qimu_cf_q30 a, b;
     cq_make(&a, NULL);
     cq_make(&b, NULL);
-    cq_truth t = cq_truth_at(0.1, 0.2, 0.3);
+    cq_truth t = cft_at(0.1, 0.2, 0.3);
     for (int i = 0; i < 500; i++) {
         t.w.y = 0.7;
         cq_reading r = cq_sense(&t);
         qimu_cf_update_q30(&a, &r.gq, &r.aq, &r.mq);
         qimu_cf_update_dt_q30(&b, &r.gq, &r.aq, &r.mq, qimu_fix_dt_from_f32((float)CQ_DT));
-        cq_advance(&t);
+        cft_advance(&t);
     }
     qimu_quat_q30 qa = qimu_cf_quat_q30(&a), qb = qimu_cf_quat_q30(&b);
     cr_assert(memcmp(&qa, &qb, sizeof qa) == 0);
@@ -515,7 +485,7 @@ static void cq_lock_step(qimu_cf_config_f32 *cfg, int mag_every, int per_sample_
     cr_assert_eq(qimu_cf_init_f32(&ff, cfg), QIMU_CF_OK);
     qimu_cf_q30 cf;
     cq_make(&cf, cfg);
-    cq_truth t = cq_truth_at(0.7, -0.3, 0.4);
+    cq_truth t = cft_at(0.7, -0.3, 0.4);
     double worst = 0.0, sum2 = 0.0, worst_bias = 0.0;
     int n = 6000, flag_diffs = 0;
     for (int i = 0; i < n; i++) {
@@ -550,7 +520,7 @@ static void cq_lock_step(qimu_cf_config_f32 *cfg, int mag_every, int per_sample_
         double db =
             fabs((double)(bf.x - bq.x)) + fabs((double)(bf.y - bq.y)) + fabs((double)(bf.z - bq.z));
         worst_bias = db > worst_bias ? db : worst_bias;
-        cq_advance(&t);
+        cft_advance(&t);
     }
     cr_assert_lt(worst, CQ_AGREE_TOL_DEG, "worst %g deg, rms %g deg", worst, sqrt(sum2 / n));
     cr_assert_eq(flag_diffs, 0, "flags differ on %d samples", flag_diffs);
@@ -604,7 +574,7 @@ Test(cf_q30, mag_rate_config_is_checked)
 
 Test(cf_q30, outputs_frames_heading_bias)
 {
-    cq_truth t = cq_truth_at(0.8, 0.2, -0.1);
+    cq_truth t = cft_at(0.8, 0.2, -0.1);
     cq_reading r = cq_sense(&t);
     qimu_cf_config_f32 cfg;
     qimu_cf_q30 enu, ned;
