@@ -75,6 +75,9 @@ static void usage(FILE *f)
                "                       (default: 5)\n"
                "filter:\n");
     qimu_cli_filter_help(f, "sensor", "enu", "the --gyro-range");
+    fprintf(f, "                       (mag_rate_hz default: the magnetometer's configured\n"
+               "                       rate when it is slower than the part's data rate,\n"
+               "                       e.g. 80 for the LIS3MDL at 104 Hz; else 0)\n");
     fprintf(f, "  --fixed-dt           dt = 1 / (the part's data rate) for every sample\n"
                "                       (default: from the sample times)\n");
     fprintf(f, "output:\n"
@@ -372,14 +375,18 @@ static void write_trace_header(daemon_state *d)
             "# acc_range_m_s2: %.9g\n"
             "# source: recorded\n"
             "# device: %s address 0x%02x\n"
-            "# sensor: %s\n"
-            "t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz,truth,eval,rest\n",
+            "# sensor: %s\n",
             d->o.cfg.earth_frame == QIMU_EARTH_NED   ? "NED"
             : d->o.cfg.earth_frame == QIMU_EARTH_NWU ? "NWU"
                                                      : "ENU",
             d->dev.drv->description, (double)d->dev.config.odr_hz,
             (double)d->o.cfg.gyro_range_rad_s, (double)d->o.accel_g * 9.80665, d->i2c.path,
             d->o.addr, d->dev.drv->name);
+    if (d->o.cfg.mag_rate_hz > 0.0f) {
+        /* The rate the filter was given, so that qimu-replay gives it the same. */
+        fprintf(d->trace, "# mag_rate_hz: %.9g\n", (double)d->o.cfg.mag_rate_hz);
+    }
+    fputs("t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz,truth,eval,rest\n", d->trace);
 }
 
 /* The trace holds the floats exactly as the filter got them (%.9g round-trips a float). */
@@ -699,6 +706,11 @@ int main(int argc, char **argv)
     d.period_ns = (uint64_t)llround(1e9 / (double)d.dev.config.odr_hz);
 
     o->cfg.sample_rate_hz = d.dev.config.odr_hz; /* the rate the part runs at */
+    if (!o->fopt.mag_rate_given) {
+        /* A magnetometer slower than the gyro: each reading's heading correction spans its
+         * own interval (qimu/cf_f32.h mag_rate_hz), not one gyro sample's. */
+        o->cfg.mag_rate_hz = d.dev.mag_rate_hz;
+    }
     if (qimu_filter_run_init(&d.filt, &o->cfg, o->fopt.use_q30) != 0) {
         die("%s", "the filter configuration is out of range (see qimu/cf_f32.h)");
     }

@@ -15,6 +15,8 @@ static const float odr_hz_table[10] = {12.5f,  26.0f,  52.0f,   104.0f,  208.0f,
 /* LIS3MDL: 6842 LSB/gauss at +-4 gauss, 2281 at +-12 gauss (DS3M table 3); 1 gauss = 100 uT. */
 #define LIS3MDL_LSB_PER_GAUSS_4  6842.0f
 #define LIS3MDL_LSB_PER_GAUSS_12 2281.0f
+/* LIS3MDL output data rate with DO = 7 and FAST_ODR = 0 (DS3M, CTRL_REG1 description). */
+#define LIS3MDL_ODR_HZ 80.0f
 
 /* Software reset: the bit clears itself within 50 us (DSOX CTRL3_C); turn-on time 35 ms
  * (DSOX table 4). LIS3MDL: SOFT_RST, then wait (DS3M table 3: 1 ms boot is ample). */
@@ -62,7 +64,7 @@ static int mag_configure(qimu_sensor *dev, int fs_12_gauss)
     }
     {
         const uint8_t regs[][2] = {
-            {LIS3MDL_CTRL_REG1, 0x7Cu}, /* OM = 3, DO = 7 (80 Hz) */
+            {LIS3MDL_CTRL_REG1, 0x7Cu}, /* OM = 3, DO = 7 (LIS3MDL_ODR_HZ) */
             {LIS3MDL_CTRL_REG2, fs_12_gauss ? 0x40u : 0x00u},
             {LIS3MDL_CTRL_REG4, 0x0Cu}, /* OMZ = 3 */
             {LIS3MDL_CTRL_REG5, 0x40u}, /* BDU */
@@ -136,6 +138,9 @@ static int lsm_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
     dev->temp_c_per_lsb = 1.0f / 256.0f;
     dev->temp_offset_c = 25.0f;
     dev->fifo_packet_bytes = cfg->fifo ? (uint8_t)(2u * LSM_FIFO_WORD_BYTES) : 0u;
+    /* Slower than the gyro, the LIS3MDL has a new reading on some samples only (ZYXDA). */
+    dev->mag_rate_hz =
+        dev->mag_addr != 0u && LIS3MDL_ODR_HZ < dev->config.odr_hz ? LIS3MDL_ODR_HZ : 0.0f;
     return QIMU_SENSOR_OK;
 }
 

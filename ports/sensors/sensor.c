@@ -69,6 +69,7 @@ int qimu_sensor_init(qimu_sensor *dev, const qimu_bus *bus, uint8_t addr,
     dev->fifo_packet_bytes = 0;
     dev->mag_addr = drv != NULL ? drv->mag_addr : 0u;
     dev->mag_ut_per_lsb = 0.0f;
+    dev->mag_rate_hz = 0.0f;
     return QIMU_SENSOR_OK;
 }
 

@@ -863,6 +863,11 @@ Test(sensor_lsm6dsox, with_lis3mdl_mag_and_self_test)
     sensor_rig_up(&r, 208.0f, 500.0f, 4.0f, 0);
     cr_assert_eq(r.m.mag_regs[LIS3MDL_CTRL_REG3], 0);
     cr_assert_float_eq(r.dev.mag_ut_per_lsb, 100.0f / 6842.0f, 1e-9f);
+    /* The rate the LIS3MDL was set to: DO (CTRL_REG1 bits 4:2) = 7 without FAST_ODR is 80 Hz
+     * (LIS3MDL datasheet, CTRL_REG1), below the 208 Hz of the LSM6DSOX. */
+    cr_assert_eq((r.m.mag_regs[LIS3MDL_CTRL_REG1] >> 2) & 7u, 7u);
+    cr_assert_eq(r.m.mag_regs[LIS3MDL_CTRL_REG1] & 0x02u, 0u);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 80.0f, 1e-6f);
     /* The first sample came while the LIS3MDL was still powered down. */
     cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
     cr_assert_eq(s.has_mag, 0);
@@ -893,4 +898,11 @@ Test(sensor_lsm6dsox, with_lis3mdl_mag_and_self_test)
     cr_assert_eq(qimu_sensor_self_test(&r.dev, &res), QIMU_SENSOR_ERR_SELFTEST);
     cr_assert(!res.mag_pass && res.gyro_pass && res.accel_pass);
     cr_assert_eq(r.dev.configured, 1);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 80.0f, 1e-6f, "restored after the self-test");
+    /* At 52 Hz every sample has a new reading: 0, as without a magnetometer. */
+    sensor_rig_up(&r, 52.0f, 500.0f, 4.0f, 0);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 0.0f, 1e-9f);
+    r.dev.mag_addr = 0;
+    sensor_rig_up(&r, 208.0f, 500.0f, 4.0f, 0);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 0.0f, 1e-9f);
 }

@@ -194,14 +194,49 @@ def test_every_part_is_detected_and_streams(daemon, tmp_path, part, name, addr):
     assert info.sensor == part and abs(info.sample_rate_mhz - 200_000) <= 10_000
 
 
+# The LSM6DSOX at 104 Hz with the LIS3MDL at the rate its driver configures (DO = 7: 80 Hz,
+# LIS3MDL datasheet, CTRL_REG1).
+LSM_RATE_HZ = 104.0
+LIS3MDL_RATE_HZ = 80.0
+
+
+def lis3mdl_source(tmp_path, n):
+    """The first n rows of TRACE as the samples of an LSM6DSOX at LSM_RATE_HZ with a LIS3MDL at
+    LIS3MDL_RATE_HZ beside it: a new field on the samples k at which a LIS3MDL reading j (at
+    j / LIS3MDL_RATE_HZ) is the newest, each the trace's latest field (held between the trace's
+    own magnetometer rows). The emulated LIS3MDL serves the field of the rows that have one, so
+    this is what the real pair delivers. Returns the path and the rows with a reading."""
+    src = trace.read(TRACE)
+    k = np.arange(n)
+    new_reading = np.floor(k * LIS3MDL_RATE_HZ / LSM_RATE_HZ)
+    has = np.r_[True, np.diff(new_reading) > 0]
+    held = np.maximum.accumulate(np.where(~np.isnan(src.mag[:n, 0]), k, 0))
+    mag = np.where(has[:, None], src.mag[held], np.nan)
+    tr = trace.Trace(t=k / LSM_RATE_HZ, gyr=src.gyr[:n], acc=src.acc[:n], mag=mag,
+                     quat=src.quat[:n], truth_valid=src.truth_valid[:n],
+                     evaluate=src.evaluate[:n], at_rest=src.at_rest[:n],
+                     meta=dict(src.meta, rate_hz=f"{LSM_RATE_HZ:g}",
+                               mag_rate_hz=f"{LIS3MDL_RATE_HZ:g}"))
+    path = tmp_path / "lis3mdl-source.csv"
+    trace.write(tr, path)
+    return path, has
+
+
+def heading_deg(q):
+    """Heading of the sensor x axis in the earth frame (ENU: from east, counterclockwise)."""
+    w, x, y, z = q.T
+    return np.degrees(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+
+
 def test_9d_part_streams_the_magnetometer_and_matches_qimu_replay(daemon, tmp_path):
     """LSM6DSOX with a LIS3MDL: the magnetometer samples reach the filter (9D) and the raw
     frames; --fixed-dt quaternions equal qimu-replay --mode 9d on the samples qimud read
     (--raw-trace: the magnetometer on the rows where the driver reported a new one)."""
     raw_trace = tmp_path / "raw.csv"
+    source, _ = lis3mdl_source(tmp_path, N_E2E)
     r, st, emu = run_qimud(daemon, tmp_path, "--sensor", "lsm6dsox+lis3mdl", "--rate", "104",
                            "--fixed-dt", "--raw-trace", raw_trace, samples=N_E2E,
-                           QIMU_I2CEMU_PART="lsm6dsox+lis3mdl")
+                           QIMU_I2CEMU_PART="lsm6dsox+lis3mdl", QIMU_I2CEMU_TRACE=str(source))
     frames, counters = decode(tmp_path / "out.qwire")
     raws = [wire.parse(f) for f in frames if f.type == wire.TYPE_RAW]
     mine = trace.read(raw_trace)
@@ -218,6 +253,46 @@ def test_9d_part_streams_the_magnetometer_and_matches_qimu_replay(daemon, tmp_pa
           f"vs 6d {np.abs(q_stream - q_6d).max():.3g}")
     assert diff <= QUAT_TOL
     assert np.abs(q_stream - q_6d).max() > 100 * QUAT_TOL  # the heading did use the mag
+
+
+def test_9d_heading_gain_spans_the_magnetometer_interval(daemon, tmp_path):
+    """The LIS3MDL is slower than the LSM6DSOX: qimud gives the filter its rate (mag_rate_hz,
+    from the driver), writes it into the --raw-trace header, passes each reading once (NULL
+    on the samples without a new one), and so equals qimu-replay with the trace's mag_rate_hz.
+    Without it (--set mag_rate_hz=0, the old behaviour) each reading gets one gyro sample's
+    heading gain; that run equals qimu-replay with mag_rate_hz 0 and differs from the first."""
+    source, has = lis3mdl_source(tmp_path, N_E2E)
+    runs = {}
+    for name, extra in [("rate", []), ("per-sample", ["--set", "mag_rate_hz=0"])]:
+        raw_trace = tmp_path / f"raw-{name}.csv"
+        run_qimud(daemon, tmp_path, "--sensor", "lsm6dsox+lis3mdl", "--rate", "104",
+                  "--fixed-dt", "--raw-trace", raw_trace, *extra, samples=N_E2E,
+                  QIMU_I2CEMU_PART="lsm6dsox+lis3mdl", QIMU_I2CEMU_TRACE=str(source))
+        frames, _ = decode(tmp_path / "out.qwire")
+        q = np.array([wire.parse(f).q for f in frames if f.type == wire.TYPE_ORIENTATION])
+        runs[name] = (trace.read(raw_trace), q)
+    mine, q_rate = runs["rate"]
+    assert mine.meta["mag_rate_hz"] == f"{LIS3MDL_RATE_HZ:g}"
+    assert "mag_rate_hz" not in runs["per-sample"][0].meta
+    # Each LIS3MDL reading reached the filter once, on the sample it came with (the first
+    # sample came before the LIS3MDL was configured).
+    got = ~np.isnan(mine.mag[:, 0])
+    assert np.array_equal(got[1:], has[1:]) and len(got) == N_E2E
+    print(f"magnetometer on {got.sum()} of {N_E2E} samples "
+          f"({got.sum() / N_E2E * LSM_RATE_HZ:.1f} Hz)")
+    _, q_replay = replay_quats(tmp_path / "raw-rate.csv", tmp_path, "--rate", "104", "--mode",
+                               "9d")
+    _, q_replay0 = replay_quats(tmp_path / "raw-per-sample.csv", tmp_path, "--rate", "104",
+                                "--mode", "9d")
+    q_old = runs["per-sample"][1]
+    d_new = np.abs(q_rate - q_replay).max()
+    d_old = np.abs(q_old - q_replay0).max()
+    dq = np.abs(q_rate - q_old).max()
+    dh = np.abs((heading_deg(q_rate) - heading_deg(q_old) + 180) % 360 - 180).max()
+    print(f"{Path(daemon).name}: max |q - q_replay| {d_new:.3g} (mag_rate_hz 80), {d_old:.3g} "
+          f"(0); mag_rate_hz 80 vs 0: max |dq| {dq:.3g}, max heading difference {dh:.3g} deg")
+    assert d_new <= QUAT_TOL and d_old <= QUAT_TOL
+    assert dq > 100 * QUAT_TOL
 
 
 def test_missing_gpio_chip_is_a_one_line_error(daemon, tmp_path):
