@@ -118,10 +118,17 @@ static void icm_convert(const qimu_sensor *dev, const uint8_t *a, const uint8_t 
     out->has_mag = 0;
 }
 
+/* The burst runs on over TMST_FSYNCH/L to INT_STATUS: reading it clears DATA_RDY_INT (DS42688
+ * INT_STATUS), so a sample read on its INT pulse is not announced again to a later status
+ * poll (qimud polls when the line stops toggling) and read twice. With the FIFO on the data
+ * alone: the read would clear FIFO_FULL, which icm_fifo_read() must see. */
+#define ICM_READ_BYTES ((size_t)(ICM_INT_STATUS - ICM_TEMP_DATA1 + 1))
+
 static int icm_read(qimu_sensor *dev, qimu_sensor_sample *out)
 {
-    uint8_t b[ICM_DATA_BYTES];
-    int rc = qimu_sensor_rd_(dev, ICM_TEMP_DATA1, b, sizeof b);
+    uint8_t b[ICM_READ_BYTES];
+    int rc = qimu_sensor_rd_(dev, ICM_TEMP_DATA1, b,
+                             dev->config.fifo ? (size_t)ICM_DATA_BYTES : sizeof b);
 
     if (rc != QIMU_SENSOR_OK) {
         return rc;

@@ -164,13 +164,22 @@ static void mpu_convert(const qimu_sensor *dev, const uint8_t *b, qimu_sensor_sa
     out->temp_c = (float)qimu_sensor_be16_(&b[6]) * dev->temp_c_per_lsb + dev->temp_offset_c;
 }
 
+#if MPU_INT_STATUS + 1 != MPU_ACCEL_XOUT_H
+#error "INT_STATUS must come just before the data registers"
+#endif
+
+/* INT_STATUS in the same burst as the data: reading it clears DATA_RDY_INT (RM6050 reg 58),
+ * so a sample read on its INT pulse is not announced again to a later status poll (qimud
+ * polls when the line stops toggling) and read twice. With the FIFO on the data alone: the
+ * read would clear FIFO_OFLOW_INT, which mpu_fifo_read() must see. */
 static int mpu_read(qimu_sensor *dev, qimu_sensor_sample *out)
 {
-    uint8_t b[MPU_DATA_BYTES];
-    int rc = qimu_sensor_rd_(dev, MPU_ACCEL_XOUT_H, b, sizeof b);
+    uint8_t b[1 + MPU_DATA_BYTES];
+    size_t skip = dev->config.fifo ? 1u : 0u;
+    int rc = qimu_sensor_rd_(dev, (uint8_t)(MPU_INT_STATUS + skip), &b[skip], sizeof b - skip);
 
     if (rc == QIMU_SENSOR_OK) {
-        mpu_convert(dev, b, out);
+        mpu_convert(dev, &b[1], out);
     }
     return rc;
 }

@@ -231,7 +231,10 @@ int qimu_sensor_data_ready(qimu_sensor *dev);
 
 /**
  * @brief Burst-reads the data registers (one transfer, so the sample is consistent) and
- *        converts them: gyro [rad/s], accel [m/s^2], temperature [degC].
+ *        converts them: gyro [rad/s], accel [m/s^2], temperature [degC]. The read clears the
+ *        part's data-ready status (the InvenSense parts without the FIFO: INT_STATUS is read
+ *        in the same burst; the LSM6DSOX: reading the outputs clears it), so that after a
+ *        read on the INT pin a qimu_sensor_data_ready() announces only a newer sample.
  * @param[out] out the sample (unchanged on error)
  * @return QIMU_SENSOR_OK, QIMU_SENSOR_ERR_ARG when not configured, or a bus error.
  */

@@ -445,6 +445,40 @@ Test(sensor_drdy, clocked_status_clears_on_read)
     }
 }
 
+/* Edge timing reads the data without the status (qimu_sensor_read() after the INT pin); if
+ * the line then stops and the program polls, the status must not announce the sample it
+ * already has: reading a sample clears its data-ready (MPU/ICM: INT_STATUS in the burst;
+ * LSM6DSOX: GDA clears when the gyro outputs are read). Else it is read twice. */
+Test(sensor_drdy, read_after_an_edge_clears_data_ready)
+{
+    int p;
+    for (p = 0; p < SENSOR_N_PARTS; p++) {
+        sensor_rig r;
+        qimu_sensor_sample s;
+        uint64_t consumed;
+        int k;
+        sensor_rig_init(&r, sensor_parts[p].part, EMU_TIME_CLOCKED, sensor_parts[p].name);
+        sensor_rig_up(&r, 100.0f, 2000.0f, 16.0f, 0);
+        for (k = 0; k < 3; k++) {
+            /* A tenth of a period after the next sample (announced by its INT pulse). */
+            double period = 1.0 / r.m.run_odr_hz;
+            r.b.sim_now_s = r.m.run_start_s + (double)(r.m.run_samples + 1u) * period + 0.1 * period;
+            consumed = r.m.n.consumed;
+            cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+            cr_assert_eq(r.m.n.consumed, consumed + 1, "%s: a new sample", sensor_parts[p].name);
+            r.b.sim_now_s += 0.5 * period; /* no new sample yet */
+            cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA,
+                         "%s sample %d: data ready for the sample already read",
+                         sensor_parts[p].name, k);
+        }
+        r.b.sim_now_s += 1.0 / r.m.run_odr_hz;
+        cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK, "%s", sensor_parts[p].name);
+        consumed = r.m.n.consumed;
+        cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+        cr_assert_eq(r.m.n.consumed, consumed + 1, "%s: polled sample", sensor_parts[p].name);
+    }
+}
+
 Test(sensor_drdy, mpu_int_rd_clear_and_disabled_source)
 {
     sensor_rig r;

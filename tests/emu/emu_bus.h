@@ -17,7 +17,7 @@
  *     short     a read of 2 bytes or more returns only half of them (first half; transfers
  *               without such a read are not affected and not counted)
  *     drdy_low  data-ready status reads as clear (a stuck data-ready line)
- *     drdy_high data-ready status reads as set (stuck high); both counted per status read
+ *     drdy_high data-ready status reads as set (stuck high); both counted per status poll
  *               in the window
  *     vanish    the device is gone (every transfer ENXIO); on the first transfer after the
  *               window it is back in its power-on state, so the caller must re-probe and

@@ -679,7 +679,8 @@ void emu_imu_write(emu_imu *m, const uint8_t *data, size_t n)
     check_run(m);
 }
 
-static uint8_t read_status(emu_imu *m, uint8_t reg_val, uint8_t drdy_bit)
+/* The status register as read; a poll (poll = 1: not in a read of the data) is counted. */
+static uint8_t read_status(emu_imu *m, uint8_t reg_val, uint8_t drdy_bit, int poll)
 {
     uint8_t v = reg_val;
     if (m->drdy_force == 0) {
@@ -687,9 +688,11 @@ static uint8_t read_status(emu_imu *m, uint8_t reg_val, uint8_t drdy_bit)
     } else if (m->drdy_force == 1) {
         v = (uint8_t)(v | drdy_bit);
     }
-    m->n.status_reads++;
-    if (v & drdy_bit) {
-        m->n.drdy_seen++;
+    if (poll) {
+        m->n.status_reads++;
+        if (v & drdy_bit) {
+            m->n.drdy_seen++;
+        }
     }
     return v;
 }
@@ -703,6 +706,8 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
     uint8_t who = lsm ? LSM_WHO_AM_I : icm ? ICM_WHO_AM_I : MPU_WHO_AM_I;
     uint8_t lsm_clear = 0;
     int read_last = 0, read_status_reg = 0;
+    /* A read that also covers the data registers is a sample read, not a status poll. */
+    int with_data = (!icm || m->bank == 0) && m->ptr <= last && (size_t)m->ptr + n > last;
 
     /* One snapshot for the whole burst, as the part's shadow registers give. */
     latch_data(m);
@@ -753,10 +758,11 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
              * caller read the status twice, or it was held low): time moves on to the next
              * sample, as it would on the part, and the unread one is lost. */
             if (m->time_mode == EMU_TIME_LOCKSTEP && m->measuring && m->drdy_force != 0 &&
-                !(rd0(m, reg) & bit) && m->have_cur && !m->cur_consumed && !fifo_on(m)) {
+                !with_data && !(rd0(m, reg) & bit) && m->have_cur && !m->cur_consumed &&
+                !fifo_on(m)) {
                 produce(m);
             }
-            buf[i] = read_status(m, rd0(m, reg), bit);
+            buf[i] = read_status(m, rd0(m, reg), bit, !with_data);
             read_status_reg = 1;
         } else {
             buf[i] = rd0(m, reg);

@@ -41,7 +41,8 @@
  * time. In EMU_TIME_LOCKSTEP a new sample is produced as soon as the previous one has been
  * consumed: its data registers read up to the last one (GYRO_ZOUT_L / GYRO_DATA_Z0), or, with
  * the FIFO on, the FIFO read empty (a LIS3MDL status read alone that finds no new field does
- * the same). A status read that finds data-ready clear while the current
+ * the same). A status poll (a read of the status register that does not also cover the data
+ * registers) that finds data-ready clear while the current
  * sample is unread (read twice, or held low by a fault) moves on to the next sample, as time
  * would on the part (the unread one counts as overwritten). Each sample takes the next sample
  * of the source.
@@ -79,8 +80,9 @@ typedef struct {
     uint64_t overwritten;  /**< samples replaced before being read or queued in the FIFO */
     uint64_t fifo_pushed;  /**< FIFO packets queued */
     uint64_t fifo_dropped; /**< FIFO packets lost to a full FIFO */
-    uint64_t status_reads; /**< reads of INT_STATUS */
-    uint64_t drdy_seen;    /**< INT_STATUS reads that returned data-ready set */
+    uint64_t status_reads; /**< status polls: reads of the status register (INT_STATUS,
+                                STATUS_REG) that do not also read the data registers */
+    uint64_t drdy_seen;    /**< status polls that returned data-ready set */
     uint64_t int_pulses;   /**< data-ready pulses on the INT pin (when routed to it) */
     uint64_t resets;       /**< soft resets and power-on resets */
     uint64_t whoami_reads; /**< reads of WHO_AM_I */
