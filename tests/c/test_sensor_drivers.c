@@ -861,9 +861,11 @@ Test(sensor_bus, fault_spec_errors)
         }
         cr_assert_eq(emu_bus_add_faults(&b, bad[i], err, sizeof err), -1, "%s", bad[i]);
     }
-    cr_assert_eq(emu_bus_add_faults(&b, "eio@3x2/10,vanish@100x5", err, sizeof err), 0);
-    cr_assert_eq(b.n_faults, 2);
+    cr_assert_eq(emu_bus_add_faults(&b, "eio@3x2/10,vanish@100x5,again@7x3", err, sizeof err), 0);
+    cr_assert_eq(b.n_faults, 3);
     cr_assert_eq(b.faults[0].every, 10);
+    cr_assert_eq(b.faults[2].kind, EMU_FAULT_AGAIN);
+    cr_assert_eq(b.faults[2].count, 3);
 }
 
 /* ------------------------------------------------------------------------------------------ */

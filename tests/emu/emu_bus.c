@@ -8,7 +8,7 @@
 #include <string.h>
 
 static const char *const fault_names[EMU_FAULT_KINDS] = {
-    "nack", "eio", "timeout", "short", "drdy_low", "drdy_high", "vanish",
+    "nack", "eio", "timeout", "again", "short", "drdy_low", "drdy_high", "vanish",
 };
 
 const char *emu_fault_name(emu_fault_kind k)
@@ -58,7 +58,7 @@ int emu_bus_add_faults(emu_bus *b, const char *spec, char *err, size_t err_len)
         if (f.kind == EMU_FAULT_KINDS || p[len] != '@') {
             snprintf(err, err_len,
                      "fault '%.*s': want KIND@START[xCOUNT][/EVERY], KIND one of "
-                     "nack eio timeout short drdy_low drdy_high vanish",
+                     "nack eio timeout again short drdy_low drdy_high vanish",
                      (int)strcspn(item, ","), item);
             return -1;
         }
@@ -149,6 +149,10 @@ int emu_bus_transfer(emu_bus *b, double now_s, emu_msg *msgs, size_t n)
     if (active(b, EMU_FAULT_TIMEOUT, t)) {
         b->n.injected[EMU_FAULT_TIMEOUT]++;
         return fail(b, -ETIMEDOUT);
+    }
+    if (active(b, EMU_FAULT_AGAIN, t)) {
+        b->n.injected[EMU_FAULT_AGAIN]++;
+        return fail(b, -EAGAIN);
     }
     if (active(b, EMU_FAULT_SHORT, t)) {
         for (i = 0; i < n; i++) {

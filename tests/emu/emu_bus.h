@@ -14,6 +14,8 @@
  *     nack      the transfer fails with ENXIO (no ACK)
  *     eio       the transfer fails with EIO
  *     timeout   the transfer fails with ETIMEDOUT
+ *     again     the transfer fails with EAGAIN (what an adapter returns when it lost
+ *               arbitration: the kernel's Documentation/i2c/fault-codes.rst)
  *     short     a read of 2 bytes or more returns only half of them (first half; transfers
  *               without such a read are not affected and not counted)
  *     drdy_low  data-ready status reads as clear (a stuck data-ready line)
@@ -39,6 +41,7 @@ typedef enum {
     EMU_FAULT_NACK = 0,
     EMU_FAULT_EIO,
     EMU_FAULT_TIMEOUT,
+    EMU_FAULT_AGAIN,
     EMU_FAULT_SHORT,
     EMU_FAULT_DRDY_LOW,
     EMU_FAULT_DRDY_HIGH,
@@ -107,7 +110,7 @@ int emu_bus_add_faults(emu_bus *b, const char *spec, char *err, size_t err_len);
 /**
  * @brief One transfer of n messages at time now_s (the part's clock).
  * @return 0 with every message done, 1 when the transfer was cut short (see done), or
- *         -ENXIO, -EIO, -ETIMEDOUT.
+ *         -ENXIO, -EIO, -ETIMEDOUT, -EAGAIN.
  */
 int emu_bus_transfer(emu_bus *b, double now_s, emu_msg *msgs, size_t n);
 

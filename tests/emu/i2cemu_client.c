@@ -39,7 +39,7 @@ typedef struct {
     int fd;
     int io;    /* 0 rdwr, 1 smbus, 2 read/write */
     int slave; /* address set with I2C_SLAVE (SMBus and read/write go to it) */
-    uint64_t transfers, enxio, eio, etimedout, other, shorts;
+    uint64_t transfers, enxio, eio, etimedout, eagain, other, shorts;
 } client_bus;
 
 static int map_errno(client_bus *c, int err)
@@ -54,6 +54,9 @@ static int map_errno(client_bus *c, int err)
         return QIMU_BUS_ERR_TIMEOUT;
     case EIO:
         c->eio++;
+        return QIMU_BUS_ERR_IO;
+    case EAGAIN:
+        c->eagain++;
         return QIMU_BUS_ERR_IO;
     default:
         c->other++;
@@ -464,9 +467,10 @@ int main(int argc, char **argv)
         failures++;
     }
     printf("client: samples=%ld transfers=%" PRIu64 " enxio=%" PRIu64 " eio=%" PRIu64
-           " etimedout=%" PRIu64 " short=%" PRIu64 " nodata=%ld reprobes=%ld stalls=%ld "
-           "skipped_rows=%ld worst_lsb=%.4f mag_samples=%ld\n",
-           got, c.transfers, c.enxio, c.eio, c.etimedout, c.shorts, nodata, reprobes, stalls,
+           " etimedout=%" PRIu64 " eagain=%" PRIu64 " short=%" PRIu64
+           " nodata=%ld reprobes=%ld stalls=%ld skipped_rows=%ld worst_lsb=%.4f mag_samples=%ld\n",
+           got, c.transfers, c.enxio, c.eio, c.etimedout, c.eagain, c.shorts, nodata, reprobes,
+           stalls,
            skipped, worst_lsb, mags);
     check(c.other == 0, "unexpected errno values", (long long)c.other, 0);
     if (counters != NULL) {
@@ -482,6 +486,8 @@ int main(int argc, char **argv)
               counter(counters, "injected_eio"));
         check((long long)c.etimedout == counter(counters, "injected_timeout"), "ETIMEDOUT seen",
               (long long)c.etimedout, counter(counters, "injected_timeout"));
+        check((long long)c.eagain == counter(counters, "injected_again"), "EAGAIN seen",
+              (long long)c.eagain, counter(counters, "injected_again"));
         check((long long)c.shorts == counter(counters, "injected_short"), "short reads seen",
               (long long)c.shorts, counter(counters, "injected_short"));
         check(reprobes + stalls == counter(counters, "returns") || until_gone,

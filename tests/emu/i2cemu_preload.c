@@ -36,7 +36,7 @@
  *                         data-ready), loop (start again), nack (the device stops answering)
  *                                                                       default hold
  *   QIMU_I2CEMU_FAULTS    faults by transfer number, e.g. "eio@50x2,vanish@200x30,nack@9/100"
- *                         (kinds nack eio timeout short drdy_low drdy_high vanish; see
+ *                         (kinds nack eio timeout again short drdy_low drdy_high vanish; see
  *                         emu_bus.h); a transfer is one ioctl(I2C_RDWR or I2C_SMBUS), read()
  *                         or write() on the node               default none
  *   QIMU_I2CEMU_ST_SCALE  "G,A": self-test response / factory response     default 1,1

@@ -38,14 +38,14 @@ scenario() {
 }
 
 L="QIMU_I2CEMU_TIME=lockstep"
-ALL="nack@30,eio@40x2,timeout@55,short@70x3,drdy_low@100x20,drdy_high@150x5,vanish@300x25"
+ALL="nack@30,eio@40x2,timeout@55,again@62x2,short@70x3,drdy_low@100x20,drdy_high@150x5,vanish@300x25"
 for part in mpu6050 mpu6500 icm42688 lsm6dsox; do
     a=0x68; [ $part = lsm6dsox ] && a=0x6A
     scenario "$part-rdwr" "$L QIMU_I2CEMU_PART=$part" "--lockstep --io rdwr --addr $a --samples 400" \
         "samples_consumed>=400"
     scenario "$part-rdwr-faults" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FAULTS=$ALL" \
         "--lockstep --io rdwr --addr $a --samples 400" \
-        "injected_nack>=1 injected_eio>=2 injected_timeout>=1 injected_short>=1
+        "injected_nack>=1 injected_eio>=2 injected_timeout>=1 injected_again>=2 injected_short>=1
          injected_drdy_low>=20 injected_drdy_high>=1 injected_vanish>=25 returns>=1"
     scenario "$part-smbus-only" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FUNCS=smbus QIMU_I2CEMU_FAULTS=$ALL" \
         "--lockstep --io rdwr --addr $a --samples 400" \

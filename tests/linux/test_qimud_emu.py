@@ -77,6 +77,7 @@ FAULTS = [
     ("nack@33/45", "i2c.nack", "nack"),
     ("timeout@30/41", "i2c.timeout", "timeout"),
     ("short@25/29", "i2c.short", "short"),
+    ("again@35x2/47", "i2c.again", "again"),
 ]
 
 
@@ -101,18 +102,22 @@ def test_bus_fault_is_retried_and_counted(daemon, tmp_path, spec, counter, kind)
 
 
 def test_every_fault_kind_at_once(daemon, tmp_path):
-    spec = "eio@20/50,nack@35/70,short@45/90,timeout@60/110"
+    spec = "eio@20/50,nack@35/70,short@45/90,timeout@60/110,again@75/130"
     r, st, emu = run_qimud(daemon, tmp_path, "--rate", FAST_RATE_HZ, faults=spec)
-    for counter, kind in [("i2c.eio", "eio"), ("i2c.nack", "nack"), ("i2c.short", "short"),
-                          ("i2c.timeout", "timeout")]:
+    kinds = [("i2c.eio", "eio"), ("i2c.nack", "nack"), ("i2c.short", "short"),
+             ("i2c.timeout", "timeout"), ("i2c.again", "again")]
+    for counter, kind in kinds:
         assert emu[f"injected_{kind}"] > 0 and st[counter] == emu[f"injected_{kind}"], kind
+    assert st["i2c.retries"] == sum(emu[f"injected_{kind}"] for _, kind in kinds)
     assert st["i2c.failed"] == 0 and st["samples"] == 300
 
 
-def test_persistent_errors_fail_the_transfer_after_the_retries(daemon, tmp_path):
-    """Five EIOs in a row beat three retries: that read fails (counted), the next one works."""
-    r, st, emu = run_qimud(daemon, tmp_path, "--rate", FAST_RATE_HZ, faults="eio@100x5")
-    assert emu["injected_eio"] == 5 and st["i2c.eio"] == 5
+@pytest.mark.parametrize("kind", ["eio", "again"])
+def test_persistent_errors_fail_the_transfer_after_the_retries(daemon, tmp_path, kind):
+    """Five errors in a row beat three retries: that read fails (counted), the next one
+    works."""
+    r, st, emu = run_qimud(daemon, tmp_path, "--rate", FAST_RATE_HZ, faults=f"{kind}@100x5")
+    assert emu[f"injected_{kind}"] == 5 and st[f"i2c.{kind}"] == 5
     assert st["i2c.failed"] == 1 and st["i2c.retries"] == 4
     assert st["sensor.lost"] == 0 and st["samples"] == 300
 
