@@ -427,6 +427,24 @@ int __openat64_2(int dirfd, const char *path, int flags)
     return openat64(dirfd, path, flags);
 }
 
+/* For the GPIO emulator beside this one (tests/linux/gpioemu_preload.c): the data-ready
+ * pulses of the part's INT pin so far, after producing the samples due now (real time; in
+ * lockstep only transfers move the part on). */
+uint64_t qimu_i2cemu_int_pulses(void);
+uint64_t qimu_i2cemu_int_pulses(void)
+{
+    uint64_t n = 0;
+    pthread_mutex_lock(&g.lock);
+    if (g.inited && !g.failed) {
+        if (g.imu.time_mode == EMU_TIME_CLOCKED && !g.bus.vanished) {
+            emu_imu_advance(&g.imu, now_s());
+        }
+        n = g.imu.n.int_pulses;
+    }
+    pthread_mutex_unlock(&g.lock);
+    return n;
+}
+
 int close(int fd)
 {
     emu_fd *e;

@@ -16,7 +16,10 @@
  *
  * Environment:
  *   QIMU_GPIOEMU_CHIP     N of /dev/gpiochipN (required)
- *   QIMU_GPIOEMU_RATE_HZ  edges per second                                  default 100
+ *   QIMU_GPIOEMU_RATE_HZ  edges per second, or `part`: an edge for each data-ready pulse of
+ *                         the INT pin of the part emulated by libqimu_i2cemu.so in real time
+ *                         (qimu_i2cemu_int_pulses(), looked at every 200 us), so that the line
+ *                         stops when the part stops sampling                default 100
  *   QIMU_GPIOEMU_STALL    "AFTER:MS": after AFTER edges, none for MS milliseconds
  *   QIMU_GPIOEMU_EDGES    file: the timestamp [ns] of every edge, one per line (written
  *                         before the edge is sent)
@@ -52,6 +55,7 @@ static struct {
     char sysfs_v2[96]; /* /sys/dev/char/M:N/subsystem */
     int chip_fd;
     double rate_hz;
+    uint64_t (*int_pulses)(void); /* RATE_HZ=part: the i2c-dev emulator's INT pin */
     long stall_after, stall_ms;
     FILE *edges;
     pthread_t thread;
@@ -75,6 +79,13 @@ static void setup(void)
     snprintf(g.sysfs_v2, sizeof g.sysfs_v2, "/sys/dev/char/%u:%d/subsystem", GPIOEMU_MAJOR, g.chip);
     v = getenv("QIMU_GPIOEMU_RATE_HZ");
     g.rate_hz = v != NULL ? atof(v) : 100.0;
+    if (v != NULL && strcmp(v, "part") == 0) {
+        g.int_pulses = (uint64_t(*)(void))dlsym(RTLD_DEFAULT, "qimu_i2cemu_int_pulses");
+        if (g.int_pulses == NULL) {
+            fprintf(stderr, "qimu-gpioemu: QIMU_GPIOEMU_RATE_HZ=part needs libqimu_i2cemu.so\n");
+            exit(2);
+        }
+    }
     v = getenv("QIMU_GPIOEMU_STALL");
     g.stall_after = -1;
     if (v != NULL && strchr(v, ':') != NULL) {
@@ -93,22 +104,45 @@ static int ours(const char *path)
     return g.chip >= 0 && path != NULL;
 }
 
+static void add_ns(struct timespec *t, long ns)
+{
+    t->tv_nsec += ns;
+    while (t->tv_nsec >= 1000000000L) {
+        t->tv_nsec -= 1000000000L;
+        t->tv_sec++;
+    }
+}
+
+/* Until the next edge is due: the next period, or the next pulse of the part's INT pin. */
+static void wait_edge(struct timespec *next, uint32_t seq, long period_ns, uint64_t *pulses)
+{
+    if (g.int_pulses != NULL) {
+        struct timespec poll = {0, 200000L};
+        while (g.running && g.int_pulses() <= *pulses) {
+            nanosleep(&poll, NULL);
+        }
+        ++*pulses;
+        return;
+    }
+    add_ns(next, period_ns);
+    if (g.stall_after >= 0 && seq == (uint32_t)g.stall_after + 1) {
+        add_ns(next, g.stall_ms * 1000000L);
+    }
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, next, NULL) == EINTR) {
+    }
+}
+
 static void *edge_thread(void *arg)
 {
     (void)arg;
     struct timespec next;
     clock_gettime(CLOCK_MONOTONIC, &next);
-    long period_ns = (long)(1e9 / g.rate_hz);
+    long period_ns = g.int_pulses != NULL ? 0 : (long)(1e9 / g.rate_hz);
+    uint64_t pulses = g.int_pulses != NULL ? g.int_pulses() : 0;
     for (uint32_t seq = 1; g.running; seq++) {
-        next.tv_nsec += period_ns;
-        if (g.stall_after >= 0 && seq == (uint32_t)g.stall_after + 1) {
-            next.tv_nsec += g.stall_ms * 1000000L;
-        }
-        while (next.tv_nsec >= 1000000000L) {
-            next.tv_nsec -= 1000000000L;
-            next.tv_sec++;
-        }
-        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR) {
+        wait_edge(&next, seq, period_ns, &pulses);
+        if (!g.running) {
+            break;
         }
         struct timespec now;
         clock_gettime(CLOCK_MONOTONIC, &now);

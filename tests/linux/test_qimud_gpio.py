@@ -5,7 +5,10 @@ emulator) sends rising edges with CLOCK_MONOTONIC timestamps, like the kernel. E
 must carry the timestamp of an edge, and a line that stops toggling must be reported, polled
 through, and given up once it toggles again."""
 import os
+import signal
 import subprocess
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -69,3 +72,58 @@ def test_line_that_stops_toggling_is_reported_and_polled_through(daemon, tmp_pat
     used, edge = on_edges(edge_ns, t_ns)
     assert 5 <= (~edge).sum() <= 50
     assert np.max(np.diff(used)) < 0.35e9
+
+
+def test_part_that_stops_sampling_is_not_read_twice(daemon, tmp_path):
+    """The line is the emulated part's INT pin (QIMU_GPIOEMU_RATE_HZ=part). The trace ends after
+    ROWS rows and the part keeps its last sample without a new data-ready, so the line stops:
+    qimud reports it stuck and polls the status. Reading a sample on its edge cleared the
+    part's data-ready status, so the polls find nothing new: no sample comes after the last
+    edge (with INT_STATUS left set by the edge reads, the first poll gave the last sample a
+    second time, at a time that is no edge's)."""
+    rows = 80
+    src = trace.read(REPO / "tests" / "data" / "rotations-rests.csv.gz")
+    short = tmp_path / "short.csv"
+    trace.write(trace.Trace(t=src.t[:rows], gyr=src.gyr[:rows], acc=src.acc[:rows],
+                            mag=src.mag[:rows], quat=src.quat[:rows],
+                            truth_valid=src.truth_valid[:rows], evaluate=src.evaluate[:rows],
+                            at_rest=src.at_rest[:rows], meta=src.meta), short)
+    counters, edges, raw = tmp_path / "emu-counters.txt", tmp_path / "edges.txt", tmp_path / "raw.csv"
+    env = dict(os.environ, LD_PRELOAD=f"{need(I2CEMU)} {need(GPIOEMU)}", QIMU_I2CEMU_BUS="7",
+               QIMU_I2CEMU_TIME="real", QIMU_I2CEMU_TRACE=str(short), QIMU_I2CEMU_END="hold",
+               QIMU_I2CEMU_COUNTERS=str(counters), QIMU_GPIOEMU_CHIP="9",
+               QIMU_GPIOEMU_RATE_HZ="part", QIMU_GPIOEMU_EDGES=str(edges))
+    p = subprocess.Popen([daemon, "--bus", "7", "--rate", "100", "--gpio-chip", "gpiochip9",
+                          "--gpio-line", "17", "--drdy-timeout", "20", "--status-interval", "0.1",
+                          "--raw-trace", str(raw), "-o", str(tmp_path / "out.qwire")],
+                         env=env, stderr=subprocess.PIPE, text=True)
+    lines = []
+    deadline = time.monotonic() + 30
+    # The line stuck, then the status stuck too (polls without data), then three more status
+    # lines (0.3 s) of polling a part that has nothing new.
+    while time.monotonic() < deadline:
+        lines.append(p.stderr.readline())
+        stuck = [i for i, line in enumerate(lines) if "data-ready status is stuck" in line]
+        if stuck and len(status_lines("".join(lines[stuck[0]:]))) >= 3:
+            break
+    p.send_signal(signal.SIGTERM)
+    _, rest = p.communicate(timeout=10)
+    stderr = "".join(lines) + rest
+    assert p.returncode == 0, stderr
+    st = status_lines(stderr)[-1]
+    emu = dict(line.split("=", 1) for line in counters.read_text().split())
+    edge_ns = np.loadtxt(edges, dtype=np.int64, ndmin=1)
+    t_ns = np.rint(trace.read(raw).t * 1e9).astype(np.int64)
+    used, on_edge = on_edges(edge_ns, t_ns)
+    # Polled after the part's last sample (a loaded machine may delay edges past the timeout
+    # earlier too: those polls find the part's newer samples).
+    after = ~on_edge & (used > edge_ns.max())
+    print(f"{Path(daemon).name}: samples {st['samples']} ({(~on_edge).sum()} polled, "
+          f"{after.sum()} after the last edge), part "
+          f"served {emu['samples_consumed']} of {rows} rows, edges {len(edge_ns)}, polls "
+          f"without data {st['drdy.not-ready']}")
+    assert "no edge for 20 sample periods; polling the sensor" in stderr
+    assert st["drdy"] == "no-data" and st["drdy.stuck"] >= 2 and st["drdy.not-ready"] > 0
+    assert emu["source_ended"] == "1" and len(edge_ns) == rows
+    assert len(t_ns) == st["samples"] > 0 and on_edge.sum() >= rows // 2
+    assert after.sum() == 0
