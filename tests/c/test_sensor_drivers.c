@@ -462,7 +462,8 @@ Test(sensor_drdy, read_after_an_edge_clears_data_ready)
         for (k = 0; k < 3; k++) {
             /* A tenth of a period after the next sample (announced by its INT pulse). */
             double period = 1.0 / r.m.run_odr_hz;
-            r.b.sim_now_s = r.m.run_start_s + (double)(r.m.run_samples + 1u) * period + 0.1 * period;
+            r.b.sim_now_s =
+                r.m.run_start_s + (double)(r.m.run_samples + 1u) * period + 0.1 * period;
             consumed = r.m.n.consumed;
             cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
             cr_assert_eq(r.m.n.consumed, consumed + 1, "%s: a new sample", sensor_parts[p].name);

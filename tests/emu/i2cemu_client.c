@@ -470,8 +470,7 @@ int main(int argc, char **argv)
            " etimedout=%" PRIu64 " eagain=%" PRIu64 " short=%" PRIu64
            " nodata=%ld reprobes=%ld stalls=%ld skipped_rows=%ld worst_lsb=%.4f mag_samples=%ld\n",
            got, c.transfers, c.enxio, c.eio, c.etimedout, c.eagain, c.shorts, nodata, reprobes,
-           stalls,
-           skipped, worst_lsb, mags);
+           stalls, skipped, worst_lsb, mags);
     check(c.other == 0, "unexpected errno values", (long long)c.other, 0);
     if (counters != NULL) {
         long long inj_nack = counter(counters, "injected_nack");
