@@ -739,11 +739,15 @@ int main(int argc, char **argv)
                                 d.dev.drv->name) != 0) {
         die("cannot write to the output: %s", strerror(errno));
     }
+    char mag_rate[48] = "";
+    if (o->cfg.mag_rate_hz > 0.0f) {
+        snprintf(mag_rate, sizeof mag_rate, ", mag_rate_hz %.6g", (double)o->cfg.mag_rate_hz);
+    }
     logf_(&d, 1,
-          "%s at 0x%02x on %s (%s), %.6g Hz, gyro %.6g deg/s, accel %.6g g, data ready: %s%s",
+          "%s at 0x%02x on %s (%s), %.6g Hz, gyro %.6g deg/s, accel %.6g g, data ready: %s%s%s",
           d.dev.drv->description, o->addr, d.i2c.path, qimu_i2c_mode_name(d.i2c.mode),
           (double)d.dev.config.odr_hz, (double)o->gyro_dps, (double)o->accel_g,
-          d.have_line ? "edges on " : "polled", d.have_line ? d.drdy.chip_name : "");
+          d.have_line ? "edges on " : "polled", d.have_line ? d.drdy.chip_name : "", mag_rate);
 
     d.next_poll_ns = now_ns();
     d.last_ready_ns = d.next_poll_ns;

@@ -270,9 +270,10 @@ def test_9d_heading_gain_spans_the_magnetometer_interval(daemon, tmp_path):
     runs = {}
     for name, extra in [("rate", []), ("per-sample", ["--set", "mag_rate_hz=0"])]:
         raw_trace = tmp_path / f"raw-{name}.csv"
-        run_qimud(daemon, tmp_path, "--sensor", "lsm6dsox+lis3mdl", "--rate", "104",
-                  "--fixed-dt", "--raw-trace", raw_trace, *extra, samples=N_E2E,
-                  QIMU_I2CEMU_PART="lsm6dsox+lis3mdl", QIMU_I2CEMU_TRACE=str(source))
+        r, _, _ = run_qimud(daemon, tmp_path, "--sensor", "lsm6dsox+lis3mdl", "--rate", "104",
+                            "--fixed-dt", "--raw-trace", raw_trace, *extra, samples=N_E2E,
+                            QIMU_I2CEMU_PART="lsm6dsox+lis3mdl", QIMU_I2CEMU_TRACE=str(source))
+        assert ("mag_rate_hz 80" in r.stderr.splitlines()[0]) == (name == "rate")
         frames, _ = decode(tmp_path / "out.qwire")
         q = np.array([wire.parse(f).q for f in frames if f.type == wire.TYPE_ORIENTATION])
         runs[name] = (trace.read(raw_trace), q)
