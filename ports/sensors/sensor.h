@@ -168,6 +168,11 @@ struct qimu_sensor {
     uint8_t mag_addr;          /**< companion magnetometer's address (0: none; from the driver,
                                     may be changed between qimu_sensor_init() and probe) */
     float mag_ut_per_lsb;      /**< magnetometer scale factor */
+    /** Rate of new magnetometer readings as configured [Hz] when it is below the sample rate
+     *  (has_mag set on some samples only): what qimu_cf_config_f32.mag_rate_hz wants. 0 when
+     *  there is no magnetometer or it has a new reading for every sample (its rate at or
+     *  above config.odr_hz). Set by qimu_sensor_configure(). */
+    float mag_rate_hz;
 };
 
 /** Drivers compiled in, NULL-terminated, in detection order. */
@@ -226,7 +231,10 @@ int qimu_sensor_data_ready(qimu_sensor *dev);
 
 /**
  * @brief Burst-reads the data registers (one transfer, so the sample is consistent) and
- *        converts them: gyro [rad/s], accel [m/s^2], temperature [degC].
+ *        converts them: gyro [rad/s], accel [m/s^2], temperature [degC]. The read clears the
+ *        part's data-ready status (the InvenSense parts without the FIFO: INT_STATUS is read
+ *        in the same burst; the LSM6DSOX: reading the outputs clears it), so that after a
+ *        read on the INT pin a qimu_sensor_data_ready() announces only a newer sample.
  * @param[out] out the sample (unchanged on error)
  * @return QIMU_SENSOR_OK, QIMU_SENSOR_ERR_ARG when not configured, or a bus error.
  */

@@ -445,6 +445,41 @@ Test(sensor_drdy, clocked_status_clears_on_read)
     }
 }
 
+/* Edge timing reads the data without the status (qimu_sensor_read() after the INT pin); if
+ * the line then stops and the program polls, the status must not announce the sample it
+ * already has: reading a sample clears its data-ready (MPU/ICM: INT_STATUS in the burst;
+ * LSM6DSOX: GDA clears when the gyro outputs are read). Else it is read twice. */
+Test(sensor_drdy, read_after_an_edge_clears_data_ready)
+{
+    int p;
+    for (p = 0; p < SENSOR_N_PARTS; p++) {
+        sensor_rig r;
+        qimu_sensor_sample s;
+        uint64_t consumed;
+        int k;
+        sensor_rig_init(&r, sensor_parts[p].part, EMU_TIME_CLOCKED, sensor_parts[p].name);
+        sensor_rig_up(&r, 100.0f, 2000.0f, 16.0f, 0);
+        for (k = 0; k < 3; k++) {
+            /* A tenth of a period after the next sample (announced by its INT pulse). */
+            double period = 1.0 / r.m.run_odr_hz;
+            r.b.sim_now_s =
+                r.m.run_start_s + (double)(r.m.run_samples + 1u) * period + 0.1 * period;
+            consumed = r.m.n.consumed;
+            cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+            cr_assert_eq(r.m.n.consumed, consumed + 1, "%s: a new sample", sensor_parts[p].name);
+            r.b.sim_now_s += 0.5 * period; /* no new sample yet */
+            cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA,
+                         "%s sample %d: data ready for the sample already read",
+                         sensor_parts[p].name, k);
+        }
+        r.b.sim_now_s += 1.0 / r.m.run_odr_hz;
+        cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK, "%s", sensor_parts[p].name);
+        consumed = r.m.n.consumed;
+        cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+        cr_assert_eq(r.m.n.consumed, consumed + 1, "%s: polled sample", sensor_parts[p].name);
+    }
+}
+
 Test(sensor_drdy, mpu_int_rd_clear_and_disabled_source)
 {
     sensor_rig r;
@@ -827,9 +862,11 @@ Test(sensor_bus, fault_spec_errors)
         }
         cr_assert_eq(emu_bus_add_faults(&b, bad[i], err, sizeof err), -1, "%s", bad[i]);
     }
-    cr_assert_eq(emu_bus_add_faults(&b, "eio@3x2/10,vanish@100x5", err, sizeof err), 0);
-    cr_assert_eq(b.n_faults, 2);
+    cr_assert_eq(emu_bus_add_faults(&b, "eio@3x2/10,vanish@100x5,again@7x3", err, sizeof err), 0);
+    cr_assert_eq(b.n_faults, 3);
     cr_assert_eq(b.faults[0].every, 10);
+    cr_assert_eq(b.faults[2].kind, EMU_FAULT_AGAIN);
+    cr_assert_eq(b.faults[2].count, 3);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -863,6 +900,11 @@ Test(sensor_lsm6dsox, with_lis3mdl_mag_and_self_test)
     sensor_rig_up(&r, 208.0f, 500.0f, 4.0f, 0);
     cr_assert_eq(r.m.mag_regs[LIS3MDL_CTRL_REG3], 0);
     cr_assert_float_eq(r.dev.mag_ut_per_lsb, 100.0f / 6842.0f, 1e-9f);
+    /* The rate the LIS3MDL was set to: DO (CTRL_REG1 bits 4:2) = 7 without FAST_ODR is 80 Hz
+     * (LIS3MDL datasheet, CTRL_REG1), below the 208 Hz of the LSM6DSOX. */
+    cr_assert_eq((r.m.mag_regs[LIS3MDL_CTRL_REG1] >> 2) & 7u, 7u);
+    cr_assert_eq(r.m.mag_regs[LIS3MDL_CTRL_REG1] & 0x02u, 0u);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 80.0f, 1e-6f);
     /* The first sample came while the LIS3MDL was still powered down. */
     cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
     cr_assert_eq(s.has_mag, 0);
@@ -893,4 +935,11 @@ Test(sensor_lsm6dsox, with_lis3mdl_mag_and_self_test)
     cr_assert_eq(qimu_sensor_self_test(&r.dev, &res), QIMU_SENSOR_ERR_SELFTEST);
     cr_assert(!res.mag_pass && res.gyro_pass && res.accel_pass);
     cr_assert_eq(r.dev.configured, 1);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 80.0f, 1e-6f, "restored after the self-test");
+    /* At 52 Hz every sample has a new reading: 0, as without a magnetometer. */
+    sensor_rig_up(&r, 52.0f, 500.0f, 4.0f, 0);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 0.0f, 1e-9f);
+    r.dev.mag_addr = 0;
+    sensor_rig_up(&r, 208.0f, 500.0f, 4.0f, 0);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 0.0f, 1e-9f);
 }

@@ -36,7 +36,7 @@
  *                         data-ready), loop (start again), nack (the device stops answering)
  *                                                                       default hold
  *   QIMU_I2CEMU_FAULTS    faults by transfer number, e.g. "eio@50x2,vanish@200x30,nack@9/100"
- *                         (kinds nack eio timeout short drdy_low drdy_high vanish; see
+ *                         (kinds nack eio timeout again short drdy_low drdy_high vanish; see
  *                         emu_bus.h); a transfer is one ioctl(I2C_RDWR or I2C_SMBUS), read()
  *                         or write() on the node               default none
  *   QIMU_I2CEMU_ST_SCALE  "G,A": self-test response / factory response     default 1,1
@@ -425,6 +425,24 @@ int __openat64_2(int dirfd, const char *path, int flags);
 int __openat64_2(int dirfd, const char *path, int flags)
 {
     return openat64(dirfd, path, flags);
+}
+
+/* For the GPIO emulator beside this one (tests/linux/gpioemu_preload.c): the data-ready
+ * pulses of the part's INT pin so far, after producing the samples due now (real time; in
+ * lockstep only transfers move the part on). */
+uint64_t qimu_i2cemu_int_pulses(void);
+uint64_t qimu_i2cemu_int_pulses(void)
+{
+    uint64_t n = 0;
+    pthread_mutex_lock(&g.lock);
+    if (g.inited && !g.failed) {
+        if (g.imu.time_mode == EMU_TIME_CLOCKED && !g.bus.vanished) {
+            emu_imu_advance(&g.imu, now_s());
+        }
+        n = g.imu.n.int_pulses;
+    }
+    pthread_mutex_unlock(&g.lock);
+    return n;
 }
 
 int close(int fd)
