@@ -28,9 +28,9 @@ import re
 CONDS = ("eq", "ne", "cs", "hs", "cc", "lo", "mi", "pl", "vs", "vc", "hi", "ls", "ge", "lt",
          "gt", "le")
 COND_BRANCHES = {"b" + c for c in CONDS}
-ALU = set("""adc add adr and asr bfc bfi bic clz cmn cmp eor lsl lsr mov movt movw mvn neg orn
+ALU = set("""adc add addw adr and asr bfc bfi bic clz cmn cmp eor lsl lsr mov movt movw mvn neg orn
 orr qadd qsub rbit rev rev16 revsh ror rrx rsb sbc sbfx sel ssat sub sxtab sxtah sxtb sxth teq
-tst ubfx uxtab uxtah uxtb uxth usat nop""".split())
+tst ubfx uxtab uxtah uxtb uxth usat nop subw""".split())
 MUL1 = {"mul", "smull", "umull", "smlal", "umlal", "smmul", "smulbb", "smulbt", "smultb",
         "smultt", "smulwb", "smulwt"}
 MUL2 = {"mla", "mls", "smmla", "smmls", "smlabb", "smlabt", "smlatb", "smlatt"}

@@ -334,8 +334,10 @@ def measure(args):
             (lo, hi), unknown = cycles.region_cycles(core, sites)
             est[reg] = (lo, hi)
             for mnem, n in unknown.items():
-                notes.append(f"cycle estimate, {target}: '{mnem}' not in the timing table "
-                             f"({n} executions charged 1 cycle)")
+                note = (f"cycle estimate, {target}: '{mnem}' not in the timing table "
+                        f"({n} executions charged 1 cycle)")
+                if note not in notes:
+                    notes.append(note)
         regions, null = t["regions"], t["null"]
         null_count = regions[null["region"]]
         null_stack = t["stacks"][("harness-null", "none")]
@@ -517,6 +519,14 @@ def write_report(path, records, notes, peers_status, command, extra):
               f"(M4F) and {fmt(null0, 1)} (M0+) instructions per update. Host ns are medians "
               "of repeated runs with all cases interleaved in the same run, minus the empty "
               "loop; they vary with the machine and are reported, never asserted.", ""]
+    if any(mode.endswith("-rest") or mode.endswith("-rest-mean") for _, mode in cases):
+        lines += ["The modes `6d` and `9d` are in motion (the bench inputs: rotations with noise "
+                  "and a gyro bias). `6d-rest` and `9d-rest` feed a still, tilted sensor with a "
+                  "gyro bias, so that rest is declared in the warm-up and every measured update "
+                  "takes the at-rest path (the rest-phase bias mean at gain dt / rest_tau_s); "
+                  "`6d-rest-mean` sets rest_tau_s to 8 s, so that the measured updates fall "
+                  "while that mean still forms (gain dt / t_in, a division). "
+                  "bench/cases/qimu.c.", ""]
     ratios = [r for r in records if r["metric"] == "ns_ratio"]
     if ratios:
         peers = sorted({(r["peer"], r["peer_mode"]) for r in ratios})
