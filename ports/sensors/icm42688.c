@@ -97,12 +97,7 @@ static int icm_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
 
 static int icm_data_ready(qimu_sensor *dev)
 {
-    uint8_t st;
-    int rc = qimu_sensor_rd_(dev, ICM_INT_STATUS, &st, 1);
-    if (rc != QIMU_SENSOR_OK) {
-        return rc;
-    }
-    return (st & ICM_INT_DATA_RDY) != 0u ? QIMU_SENSOR_OK : QIMU_SENSOR_ERR_NO_DATA;
+    return qimu_sensor_status_ready_(dev, ICM_INT_STATUS, ICM_INT_DATA_RDY);
 }
 
 /* accel X Y Z then gyro X Y Z, big-endian, at a and g. */

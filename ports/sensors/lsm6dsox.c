@@ -147,12 +147,7 @@ static int lsm_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
 /* GDA is cleared when the gyro output registers are read, not by reading STATUS_REG. */
 static int lsm_data_ready(qimu_sensor *dev)
 {
-    uint8_t st;
-    int rc = qimu_sensor_rd_(dev, LSM_STATUS_REG, &st, 1);
-    if (rc != QIMU_SENSOR_OK) {
-        return rc;
-    }
-    return (st & LSM_STATUS_GDA) != 0u ? QIMU_SENSOR_OK : QIMU_SENSOR_ERR_NO_DATA;
+    return qimu_sensor_status_ready_(dev, LSM_STATUS_REG, LSM_STATUS_GDA);
 }
 
 static int lsm_read(qimu_sensor *dev, qimu_sensor_sample *out)

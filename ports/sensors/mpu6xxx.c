@@ -142,12 +142,7 @@ static int mpu_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
 
 static int mpu_data_ready(qimu_sensor *dev)
 {
-    uint8_t st;
-    int rc = qimu_sensor_rd_(dev, MPU_INT_STATUS, &st, 1);
-    if (rc != QIMU_SENSOR_OK) {
-        return rc;
-    }
-    return (st & MPU_INT_DATA_RDY) != 0u ? QIMU_SENSOR_OK : QIMU_SENSOR_ERR_NO_DATA;
+    return qimu_sensor_status_ready_(dev, MPU_INT_STATUS, MPU_INT_DATA_RDY);
 }
 
 /* ACCEL_XOUT_H .. GYRO_ZOUT_L: accel X Y Z, temperature, gyro X Y Z (RM6050 reg 59-72); the

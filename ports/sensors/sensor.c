@@ -232,6 +232,16 @@ int qimu_sensor_rd_(const qimu_sensor *dev, uint8_t reg, uint8_t *buf, size_t le
     return dev->bus.read_regs(dev->bus.ctx, dev->addr, reg, buf, len);
 }
 
+int qimu_sensor_status_ready_(const qimu_sensor *dev, uint8_t reg, uint8_t mask)
+{
+    uint8_t st;
+    int rc = qimu_sensor_rd_(dev, reg, &st, 1);
+    if (rc != QIMU_SENSOR_OK) {
+        return rc;
+    }
+    return (st & mask) != 0u ? QIMU_SENSOR_OK : QIMU_SENSOR_ERR_NO_DATA;
+}
+
 int qimu_sensor_wr_(const qimu_sensor *dev, uint8_t reg, uint8_t value)
 {
     return dev->bus.write_reg(dev->bus.ctx, dev->addr, reg, value);

@@ -24,6 +24,13 @@ extern const qimu_sensor_driver qimu_sensor_lsm6dsox_lis3mdl;
 /** @brief Reads len bytes from register reg of the device. */
 int qimu_sensor_rd_(const qimu_sensor *dev, uint8_t reg, uint8_t *buf, size_t len);
 
+/**
+ * @brief Data ready from a status register: reads reg and tests mask.
+ * @return QIMU_SENSOR_OK when a bit of mask is set, QIMU_SENSOR_ERR_NO_DATA when none is, or
+ *         the bus error of the read.
+ */
+int qimu_sensor_status_ready_(const qimu_sensor *dev, uint8_t reg, uint8_t mask);
+
 /** @brief Writes one register of the device. */
 int qimu_sensor_wr_(const qimu_sensor *dev, uint8_t reg, uint8_t value);
 
