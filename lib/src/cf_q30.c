@@ -774,14 +774,17 @@ NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, 
         return bits;
     }
     if (t < rest_time && time_add(t, dt24) >= rest_time) {
-        t = rest_time - dt24; /* rest declared now: the mean starts with this sample alone */
+        /* rest declared now: the mean starts with this sample alone (t_in = dt); set, not
+         * stepped back by dt, so that a step longer than rest_time_s cannot wrap it */
+        t = rest_time;
         if ((bits & QIMU_CF_FLAG_BIAS_VALID) && !lbig && l2 < rg2) {
             /* a valid estimate the low-pass confirms counts as a mean over rest_tau_s: the
              * rest continues that mean (as cf_f32.c at_rest) */
             t = time_add(t, time24(c->rest_tau));
         }
+    } else {
+        t = time_add(t, dt24);
     }
-    t = time_add(t, dt24);
     cf->t_rest = t;
     if (t >= rest_time) {
         uint32_t t_in = t - rest_time + dt24;

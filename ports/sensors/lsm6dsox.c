@@ -138,9 +138,11 @@ static int lsm_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
     dev->temp_c_per_lsb = 1.0f / 256.0f;
     dev->temp_offset_c = 25.0f;
     dev->fifo_packet_bytes = cfg->fifo ? (uint8_t)(2u * LSM_FIFO_WORD_BYTES) : 0u;
-    /* Slower than the gyro, the LIS3MDL has a new reading on some samples only (ZYXDA). */
-    dev->mag_rate_hz =
-        dev->mag_addr != 0u && LIS3MDL_ODR_HZ < dev->config.odr_hz ? LIS3MDL_ODR_HZ : 0.0f;
+    /* Slower than the gyro, the LIS3MDL has a new reading on some samples only (ZYXDA); the
+     * FIFO path delivers no magnetometer readings at all. */
+    dev->mag_rate_hz = dev->mag_addr != 0u && !cfg->fifo && LIS3MDL_ODR_HZ < dev->config.odr_hz
+                           ? LIS3MDL_ODR_HZ
+                           : 0.0f;
     return QIMU_SENSOR_OK;
 }
 

@@ -124,6 +124,7 @@ int qimu_sensor_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
         return QIMU_SENSOR_ERR_UNSUPPORTED;
     }
     dev->configured = 0;
+    dev->mag_rate_hz = 0.0f; /* a driver with a slower magnetometer sets it */
     rc = dev->drv->configure(dev, cfg);
     if (rc == QIMU_SENSOR_OK) {
         dev->configured = 1;

@@ -170,8 +170,9 @@ struct qimu_sensor {
     float mag_ut_per_lsb;      /**< magnetometer scale factor */
     /** Rate of new magnetometer readings as configured [Hz] when it is below the sample rate
      *  (has_mag set on some samples only): what qimu_cf_config_f32.mag_rate_hz wants. 0 when
-     *  there is no magnetometer or it has a new reading for every sample (its rate at or
-     *  above config.odr_hz). Set by qimu_sensor_configure(). */
+     *  there is no magnetometer, the FIFO is on (no magnetometer readings), or it has a new
+     *  reading for every sample (its rate at or above config.odr_hz). Set by
+     *  qimu_sensor_configure(). */
     float mag_rate_hz;
 };
 

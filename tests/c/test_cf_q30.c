@@ -618,3 +618,28 @@ Test(cf_q30, outputs_frames_heading_bias)
                      fabs(rl / 536870912.0 - rf),
                  1e-5);
 }
+
+/* A time step longer than rest_time_s on the samples that declare a rest: the fixed-point rest
+ * timer is set, not stepped back by dt (which wrapped), so BIAS_VALID follows the float
+ * filter's after rest_tau_s / 2 and not at once. */
+Test(cf_q30, long_step_at_rest_declares_as_float)
+{
+    qimu_cf_config_f32 cfg;
+    qimu_cf_config_default_f32(&cfg);
+    cfg.rest_time_s = 0.3f;
+    cfg.max_gap_s = 0.9f;
+    qimu_cf_f32 cf;
+    qimu_cf_q30 cq;
+    cr_assert_eq(qimu_cf_init_f32(&cf, &cfg), QIMU_CF_OK);
+    cq_make(&cq, &cfg);
+    cq_truth t = cft_at(0.3, 0.2, -0.1);
+    cq_reading r = cq_sense(&t);
+    for (int i = 0; i < 150; i++) {
+        float dt_s = (i == 2 || i == 3) ? 0.4f : 0.01f;
+        qimu_cf_update_dt_f32(&cf, &r.g, &r.a, NULL, dt_s);
+        qimu_cf_update_dt_q30(&cq, &r.gq, &r.aq, NULL, (uint32_t)(dt_s * 4294967296.0));
+        cr_assert_eq(qimu_cf_flags_q30(&cq), qimu_cf_flags_f32(&cf), "sample %d: 0x%x vs 0x%x",
+                     i, qimu_cf_flags_q30(&cq), qimu_cf_flags_f32(&cf));
+    }
+    cr_assert(qimu_cf_flags_q30(&cq) & QIMU_CF_FLAG_BIAS_VALID);
+}

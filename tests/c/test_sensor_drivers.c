@@ -939,6 +939,11 @@ Test(sensor_lsm6dsox, with_lis3mdl_mag_and_self_test)
     /* At 52 Hz every sample has a new reading: 0, as without a magnetometer. */
     sensor_rig_up(&r, 52.0f, 500.0f, 4.0f, 0);
     cr_assert_float_eq(r.dev.mag_rate_hz, 0.0f, 1e-9f);
+    /* The FIFO path delivers no magnetometer readings: 0 as well. */
+    sensor_rig_up(&r, 208.0f, 500.0f, 4.0f, 1);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 0.0f, 1e-9f, "FIFO");
+    sensor_rig_up(&r, 208.0f, 500.0f, 4.0f, 0);
+    cr_assert_float_eq(r.dev.mag_rate_hz, 80.0f, 1e-6f);
     r.dev.mag_addr = 0;
     sensor_rig_up(&r, 208.0f, 500.0f, 4.0f, 0);
     cr_assert_float_eq(r.dev.mag_rate_hz, 0.0f, 1e-9f);
