@@ -638,8 +638,8 @@ Test(cf_q30, long_step_at_rest_declares_as_float)
         float dt_s = (i == 2 || i == 3) ? 0.4f : 0.01f;
         qimu_cf_update_dt_f32(&cf, &r.g, &r.a, NULL, dt_s);
         qimu_cf_update_dt_q30(&cq, &r.gq, &r.aq, NULL, (uint32_t)(dt_s * 4294967296.0));
-        cr_assert_eq(qimu_cf_flags_q30(&cq), qimu_cf_flags_f32(&cf), "sample %d: 0x%x vs 0x%x",
-                     i, qimu_cf_flags_q30(&cq), qimu_cf_flags_f32(&cf));
+        cr_assert_eq(qimu_cf_flags_q30(&cq), qimu_cf_flags_f32(&cf), "sample %d: 0x%x vs 0x%x", i,
+                     qimu_cf_flags_q30(&cq), qimu_cf_flags_f32(&cf));
     }
     cr_assert(qimu_cf_flags_q30(&cq) & QIMU_CF_FLAG_BIAS_VALID);
 }
