@@ -218,10 +218,28 @@ def test_draw_targets_use_the_mean_over_draws_and_count_single_draws():
     text = "\n".join(targets.markdown(runs, [], names))
     assert "### Scenarios over several draws" in text
     assert "`qimu-f32`: 1 of 2 mean-over-draws checks met: missed on vehicle 9D." in text
-    # an estimator missing one draw leaves that draw out of every mean
-    cs = targets.draw_checks([r for r in runs if (r["estimator"], r["trace"]) != ("vqf", "slow-b")],
-                             names)
-    assert not [c for c in cs if c["scenario"] == "slow"]
+    # a peer missing a draw is left out of the comparison: madgwick is then the only peer
+    cs = {(c["scenario"], c["mode"]): c for c in targets.draw_checks(
+        [r for r in runs if (r["estimator"], r["trace"]) != ("vqf", "slow-b")], names)}
+    slow = cs[("slow", "6d")]
+    assert slow["best_peer"] == "madgwick" and slow["n_peers_left_out"] == 1
+    assert slow["best_peer_deg"] == pytest.approx(1.3) and slow["met"]
+    # one of ours missing a draw fails the check, it does not vanish
+    cs = {(c["scenario"], c["mode"]): c for c in targets.draw_checks(
+        [r for r in runs if (r["estimator"], r["trace"]) != ("qimu-f32", "slow-b")], names)}
+    slow = cs[("slow", "6d")]
+    assert not slow["met"] and slow["missing_draws"] == 1 and slow["n_draws"] == 2
+    assert slow["value"] == pytest.approx(1.15)  # the mean over the draw it has
+    text = "\n".join(targets.markdown(
+        [r for r in runs if (r["estimator"], r["trace"]) != ("qimu-f32", "slow-b")], [], names))
+    assert "**missed**: no result on 1 of 2 draws" in text
+    # the strict rule on means: equal is not better
+    eq = [_run("vqf", "vehicle-a", "9d", 3.0, scenario="vehicle"),
+          _run("qimu-f32", "vehicle-a", "9d", 2.0, scenario="vehicle"),
+          _run("vqf", "vehicle-b", "9d", 3.0, scenario="vehicle"),
+          _run("qimu-f32", "vehicle-b", "9d", 4.0, scenario="vehicle")]
+    (veh,) = targets.draw_checks(eq, ["vqf", "qimu-f32"])
+    assert veh["value"] == pytest.approx(3.0) and not veh["met"]
 
 
 def test_broad_targets_against_vqf_and_the_others():

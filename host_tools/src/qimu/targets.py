@@ -133,41 +133,47 @@ def _rule(scenario, mode):
 def draw_checks(runs, names):
     """Per simulated scenario with more than one trace (draws) and mode: each of our filters'
     mean total RMSE over the draws against the best peer's mean over the same draws, with the
-    number of draws on which the single-trace check is met. Only draws that every estimator
-    of the scenario ran count."""
+    number of draws on which the single-trace check is met. A peer that misses a draw is left
+    out of the comparison (n_peers_left_out); one of our filters that misses a draw fails the
+    check (missing_draws), with its mean over the draws it has."""
     out = []
     sim = [r for r in runs if r["dataset"] == SIM_DATASET]
     per_trace = {(c["trace"], c["mode"], c["estimator"]): c for c in scenario_checks(runs, names)}
-    pnames = peers(names)
     for scenario in OrderedDict.fromkeys(_scenario_of(r) for r in sim):
         for mode in ("6d", "9d"):
             sel = [r for r in sim if _scenario_of(r) == scenario and r["mode"] == mode]
             traces = list(OrderedDict.fromkeys(r["trace"] for r in sel))
             by = {(r["estimator"], r["trace"]): r["total_deg"] for r in sel}
             ran = [n for n in names if any(r["estimator"] == n for r in sel)]
-            traces = [t for t in traces if all((n, t) in by for n in ran)]
-            rpeers = [p for p in pnames if p in ran]
+            rpeers = [p for p in peers(ran) if all((p, t) in by for t in traces)]
             if len(traces) < 2 or not rpeers:
                 continue
-            mean = {n: sum(by[(n, t)] for t in traces) / len(traces) for n in ran}
+            mean = {p: sum(by[(p, t)] for t in traces) / len(traces) for p in rpeers}
             best, who = min((mean[p], p) for p in rpeers)
             text, factor, strict = _rule(scenario, mode)
             for est in ours(ran):
+                have = [t for t in traces if (est, t) in by]
+                value = sum(by[(est, t)] for t in have) / len(have)
+                missing = len(traces) - len(have)
                 bound_text = f"< `{who}` {best:.2f}" if strict else f"{factor:g} x `{who}` {best:.2f}"
                 c = _check(f"{scenario} {mode.upper()}, mean of {len(traces)} draws: {text}", est,
-                           mean[est], factor * best, bound_text)
+                           value, factor * best, bound_text)
                 if strict:
-                    c["met"] = bool(mean[est] < best)
-                singles = [per_trace[(t, mode, est)]["met"] for t in traces]
+                    c["met"] = bool(value < best)
+                c["met"] = c["met"] and not missing
+                singles = [per_trace[(t, mode, est)]["met"] for t in have]
                 c.update(scenario=scenario, mode=mode, best_peer=who, best_peer_deg=best,
-                         n_draws=len(traces), draws_met=sum(singles),
-                         worst_ratio=max(by[(est, t)] / min(by[(p, t)] for p in rpeers)
-                                         for t in traces))
+                         n_draws=len(traces), draws_met=sum(singles), missing_draws=missing,
+                         n_peers_left_out=len(peers(ran)) - len(rpeers),
+                         worst_ratio=max(by[(est, t)] / max(min(by[(p, t)] for p in rpeers),
+                                                            1e-12) for t in have))
                 out.append(c)
     return out
 
 
 def _verdict(c):
+    if c.get("missing_draws"):
+        return f"**missed**: no result on {c['missing_draws']} of {c['n_draws']} draws"
     word = "met" if c["met"] else "**missed**"
     return f"{word} by {abs(c['margin']):.2f} deg ({abs(c['margin_pct']):.0f} %)"
 
