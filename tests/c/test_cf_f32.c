@@ -215,15 +215,11 @@ static double cf_bias_err(const qimu_cf_f32 *cf, const qimu_vec3_f32 *bias)
     return qref_vnorm(d);
 }
 
-Test(cf_f32, short_rest_refines_a_valid_bias)
+/* A long rest makes the bias valid (then the estimate is moved by offset_x [rad/s] about x);
+ * then four smooth turns (rate sin^2 up and down, as a hand stops), each followed by a 2.5 s
+ * rest. err[k]: the bias error at the last sample of short rest k [rad/s]. */
+static void cf_short_rests(double offset_x, double err[4])
 {
-    /* A long rest makes the bias valid; then smooth turns (rate sin^2 up and down, as a hand
-     * stops) each followed by a 2.5 s rest. Rest is declared near its end, while the
-     * detector's low-pass still carries the end of the turn: restarting the mean there would
-     * replace a good estimate by half a second of that low-pass (0.068 deg/s after each
-     * rest). Continuing the mean keeps the error after each short rest at 0.013-0.025 deg/s
-     * (the motion between the rests moves it too). */
-    const double SHORT_REST_TOL_RAD_S = 0.034 * DEG; /* half the error of a restarted mean */
     qimu_cf_f32 cf;
     cf_make(&cf, NULL);
     cf_truth t = cft_at(0.2, 0.1, -0.3);
@@ -246,15 +242,49 @@ Test(cf_f32, short_rest_refines_a_valid_bias)
         if (i == 1499) {
             cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID);
             cr_assert_lt(cf_bias_err(&cf, &bias), BIAS_TOL_RAD_S);
+            qimu_vec3_f32 b = qimu_cf_bias_f32(&cf);
+            b.x += (float)offset_x;
+            qimu_cf_set_bias_f32(&cf, &b);
         }
         if (i > 1500 && (i - 1500) % 550 == 549) { /* the last sample of a short rest */
             cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_AT_REST, "rest %d declared", rests);
-            double e = cf_bias_err(&cf, &bias);
-            cr_assert_lt(e, SHORT_REST_TOL_RAD_S, "after short rest %d: %g deg/s", rests, e / DEG);
-            rests++;
+            err[rests++] = cf_bias_err(&cf, &bias);
         }
     }
     cr_assert_eq(rests, 4);
+}
+
+Test(cf_f32, short_rest_refines_a_valid_bias)
+{
+    /* Rest is declared near the end of each short rest, while the detector's low-pass still
+     * carries the end of the turn: restarting the mean there would replace a good estimate by
+     * half a second of that low-pass (0.068 deg/s after each rest). Continuing the mean keeps
+     * the error after each short rest at 0.013-0.025 deg/s (the motion between the rests moves
+     * it too). */
+    const double SHORT_REST_TOL_RAD_S = 0.034 * DEG; /* half the error of a restarted mean */
+    double err[4];
+    cf_short_rests(0.0, err);
+    for (int k = 0; k < 4; k++) {
+        cr_assert_lt(err[k], SHORT_REST_TOL_RAD_S, "after short rest %d: %g deg/s", k,
+                     err[k] / DEG);
+    }
+}
+
+Test(cf_f32, short_rest_moves_an_offset_bias_towards_the_truth)
+{
+    /* The same, from an estimate 0.05 deg/s off (inside the window in which the low-pass
+     * confirms it, rest_gyro / 16 = 0.125 deg/s): the short rests pull it towards the true
+     * bias rather than hold it (an estimate held at rest stays 0.05 deg/s off, and the turns
+     * move it too), and it stays better than a restarted mean's 0.068 deg/s. Measured after
+     * the four rests: 0.051, 0.043, 0.034, 0.038 deg/s. */
+    const double OFFSET_RAD_S = 0.05 * DEG;
+    const double RESTARTED_RAD_S = 0.068 * DEG;
+    double err[4];
+    cf_short_rests(OFFSET_RAD_S, err);
+    cr_assert_lt(err[3], 0.9 * OFFSET_RAD_S, "after the last rest: %g deg/s", err[3] / DEG);
+    for (int k = 0; k < 4; k++) {
+        cr_assert_lt(err[k], RESTARTED_RAD_S, "after short rest %d: %g deg/s", k, err[k] / DEG);
+    }
 }
 
 Test(cf_f32, bias_in_motion_reduces_drift)
