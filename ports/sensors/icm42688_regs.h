@@ -20,7 +20,7 @@
 #define ICM_ACCEL_DATA_X1      0x1F
 #define ICM_GYRO_DATA_X1       0x25
 #define ICM_GYRO_DATA_Z0       0x2A /**< last data register */
-#define ICM_INT_STATUS         0x2D /**< cleared by reading */
+#define ICM_INT_STATUS         0x2D /**< bits cleared on reading, as INT_CONFIG0 selects */
 #define ICM_FIFO_COUNTH        0x2E /**< bytes in the FIFO, big-endian (FIFO_COUNT_REC = 0) */
 #define ICM_FIFO_DATA          0x30 /**< FIFO read port (does not auto-increment) */
 #define ICM_SIGNAL_PATH_RESET  0x4B /**< FIFO_FLUSH bit 1 */
@@ -30,6 +30,7 @@
 #define ICM_ACCEL_CONFIG0      0x50 /**< ACCEL_FS_SEL bits 7:5, ACCEL_ODR bits 3:0 */
 #define ICM_GYRO_ACCEL_CONFIG0 0x52 /**< UI filter bandwidths; reset 0x11 = ODR/4 */
 #define ICM_FIFO_CONFIG1       0x5F /**< FIFO_TEMP_EN bit 2, FIFO_GYRO_EN bit 1, FIFO_ACCEL_EN bit 0 */
+#define ICM_INT_CONFIG0        0x63 /**< UI_DRDY_INT_CLEAR bits 5:4 (ICM_DRDY_CLEAR_*); reset 0 */
 #define ICM_INT_CONFIG1        0x64 /**< INT_ASYNC_RESET bit 4: must be 0 for the INT pins */
 #define ICM_INT_SOURCE0        0x65 /**< UI_DRDY_INT1_EN bit 3, RESET_DONE_INT1_EN bit 4 */
 #define ICM_SELF_TEST_CONFIG                                                                       \
@@ -51,6 +52,14 @@
 #define ICM_INT_DATA_RDY   0x08u
 #define ICM_INT_FIFO_THS   0x04u
 #define ICM_INT_FIFO_FULL  0x02u
+
+/* INT_CONFIG0 UI_DRDY_INT_CLEAR (bits 5:4): when DATA_RDY_INT clears. 00 and 01: on the status
+ * bit read (INT_STATUS); 10: on a sensor register read; 11: on either. */
+#define ICM_DRDY_CLEAR_SHIFT     4u
+#define ICM_DRDY_CLEAR_MASK      0x30u
+#define ICM_DRDY_CLEAR_ON_STATUS 0x00u
+#define ICM_DRDY_CLEAR_ON_DATA   0x20u
+#define ICM_DRDY_CLEAR_ON_BOTH   0x30u
 
 /* FIFO (DS42688 section 6): 2048 bytes; packet 3 = header, accel (6), gyro (6), temp (1 byte,
  * degC = raw / 2.07 + 25), timestamp (2) = 16 bytes. Header: bit 7 FIFO empty, bit 6 accel,

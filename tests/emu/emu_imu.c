@@ -162,6 +162,7 @@ void emu_imu_init(emu_imu *m, emu_part part, emu_time_mode mode, emu_source_fn s
     m->temp_c = 25.0;
     m->st_mag_scale = 1.0;
     m->drdy_force = -1;
+    m->produce_before_byte = -1;
     for (k = 0; k < 3; k++) {
         /* Mid-range codes, different per axis (MPU-6050 codes are 5 bits). */
         m->st_code_gyro[k] = (uint8_t)(part == EMU_PART_MPU6050 ? 14 + k : 150 + 10 * k);
@@ -705,7 +706,10 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
     uint8_t st_reg = status_reg(m), bit = drdy_bit(m);
     uint8_t who = lsm ? LSM_WHO_AM_I : icm ? ICM_WHO_AM_I : MPU_WHO_AM_I;
     uint8_t lsm_clear = 0;
-    int read_last = 0, read_status_reg = 0;
+    int read_last = 0, read_status_reg = 0, icm_data_cleared = 0, mid_burst = 0;
+    /* ICM INT_CONFIG0.UI_DRDY_INT_CLEAR: 00 and 01 status read, 10 sensor register read, 11 both.
+     */
+    uint8_t icm_clear = icm ? (uint8_t)(rd0(m, ICM_INT_CONFIG0) & ICM_DRDY_CLEAR_MASK) : 0u;
     /* A read that also covers the data registers is a sample read, not a status poll. */
     int with_data = (!icm || m->bank == 0) && m->ptr <= last && (size_t)m->ptr + n > last;
 
@@ -727,6 +731,23 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
     }
     for (i = 0; i < n; i++) {
         uint8_t reg = m->ptr;
+        if (icm && m->produce_before_byte >= 0 && (size_t)m->produce_before_byte == i) {
+            /* Ready during the burst: the data latched above stay those of the sample before. */
+            m->produce_before_byte = -1;
+            if (with_data && m->have_cur && !m->cur_consumed) {
+                m->cur_consumed = 1;
+                m->n.consumed++;
+            }
+            if (m->measuring) {
+                produce(m);
+            }
+            mid_burst = 1;
+        }
+        if (icm && m->bank == 0 && !icm_data_cleared && reg >= ICM_TEMP_DATA1 &&
+            reg <= ICM_GYRO_DATA_Z0 && (icm_clear & ICM_DRDY_CLEAR_ON_DATA) != 0u) {
+            *r0(m, ICM_INT_STATUS) &= (uint8_t)~ICM_INT_DATA_RDY;
+            icm_data_cleared = 1;
+        }
         if (lsm && reg == LSM_FIFO_DATA_OUT_TAG) {
             /* Reading the tag loads the next word into FIFO_DATA_OUT_TAG .. Z_H. */
             size_t k;
@@ -764,6 +785,11 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
             }
             buf[i] = read_status(m, rd0(m, reg), bit, !with_data);
             read_status_reg = 1;
+            if (icm) {
+                /* Cleared as the byte is read: a sample that comes later in the burst stays. */
+                *r0(m, reg) &=
+                    (uint8_t)(icm_clear == ICM_DRDY_CLEAR_ON_DATA ? ICM_INT_DATA_RDY : 0u);
+            }
         } else {
             buf[i] = rd0(m, reg);
             if (reg == who) {
@@ -778,18 +804,14 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
         read_last |= reg == last;
         m->ptr = (uint8_t)(reg + 1u);
     }
-    /* Clear-on-read: ICM always by reading INT_STATUS; MPU by reading INT_STATUS, or by any
+    /* Clear-on-read (the ICM-42688-P above, byte by byte): MPU by reading INT_STATUS, or by any
      * read with INT_RD_CLEAR. */
     if (lsm) {
         *r0(m, LSM_STATUS_REG) &= (uint8_t)~lsm_clear;
-    } else if (icm) {
-        if (read_status_reg) {
-            *r0(m, ICM_INT_STATUS) = 0;
-        }
-    } else if (read_status_reg || (rd0(m, MPU_INT_PIN_CFG) & MPU_INT_RD_CLEAR)) {
+    } else if (!icm && (read_status_reg || (rd0(m, MPU_INT_PIN_CFG) & MPU_INT_RD_CLEAR))) {
         *r0(m, MPU_INT_STATUS) = 0;
     }
-    if (read_last && m->have_cur && !m->cur_consumed) {
+    if (read_last && !mid_burst && m->have_cur && !m->cur_consumed) {
         m->cur_consumed = 1;
         m->n.consumed++;
     }

@@ -17,7 +17,12 @@
  *     an ICM sensor that is off reads -32768;
  *   - data-ready: MPU INT_STATUS.DATA_RDY_INT when INT_ENABLE.DATA_RDY_EN (cleared by reading
  *     INT_STATUS, or by any read with INT_PIN_CFG.INT_RD_CLEAR); ICM INT_STATUS.DATA_RDY_INT
- *     whatever the routing, cleared on read; pulses of the INT pin are counted when routed;
+ *     whatever the routing, cleared as INT_CONFIG0.UI_DRDY_INT_CLEAR selects (00 and 01, the
+ *     reset value: when the INT_STATUS byte is read; 10: by a read of the sensor data
+ *     registers, TEMP_DATA1 .. GYRO_DATA_Z0, at its first such byte, so it clears the flag of
+ *     the sample the burst latched and not that of one that becomes ready during the burst
+ *     (produce_before_byte); 11: either); its other bits cleared when INT_STATUS is read;
+ *     pulses of the INT pin are counted when routed;
  *   - the ICM-42688-P FIFO: packet 3 (16 bytes) per sample, FIFO_COUNT in bytes, FIFO_DATA
  *     without auto-increment (0xFF when empty), stream (oldest overwritten) or stop-on-full
  *     mode, FIFO_FULL status, SIGNAL_PATH_RESET.FIFO_FLUSH;
@@ -105,6 +110,10 @@ typedef struct {
     double st_accel_scale;
     double temp_c;  /**< die temperature reported (default 25) */
     int drdy_force; /**< -1 normal, 0 status reads data-ready clear, 1 set */
+    /** ICM-42688-P: -1 (default) nothing; k >= 0: the next read produces one extra sample just
+     *  before its byte k, after the burst latched its data (a sample that becomes ready during
+     *  the burst), then it is -1 again. */
+    int produce_before_byte;
     /* sample state */
     emu_sample cur;
     int have_cur, cur_consumed, cur_in_fifo, cur_announced;
