@@ -58,9 +58,16 @@ static int icm_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
         /* INT1 pulsed, push-pull, active high (INT_CONFIG); INT_ASYNC_RESET cleared, 100 us
          * pulses (INT_CONFIG1: the datasheet asks for 0 for proper INT pin operation); the
          * data-ready interrupt routed to INT1 or nothing (INT_SOURCE0). The status bit in
-         * INT_STATUS is set either way, so polling works without the pin. */
+         * INT_STATUS is set either way, so polling works without the pin.
+         * Polled, DATA_RDY_INT clears on the sensor data read (INT_CONFIG0 UI_DRDY_INT_CLEAR =
+         * 10), not on the status read: the data_ready() poll leaves it for the read, and the
+         * read clears it without reading INT_STATUS. A burst that ran on to INT_STATUS (after
+         * the data, past TMST_FSYNC) would clear the flag of a sample that became ready during
+         * the burst, and that sample would be lost. With the FIFO on, the reset value: the
+         * FIFO read finds FIFO_FULL in INT_STATUS and the data registers are not read. */
         const uint8_t regs[][2] = {
             {ICM_INT_CONFIG, 0x03u},
+            {ICM_INT_CONFIG0, cfg->fifo ? ICM_DRDY_CLEAR_ON_STATUS : ICM_DRDY_CLEAR_ON_DATA},
             {ICM_INT_CONFIG1, 0x00u},
             {ICM_INT_SOURCE0, cfg->drdy_int ? ICM_INT_DATA_RDY : 0x00u},
             {ICM_GYRO_CONFIG0, (uint8_t)((unsigned)gfs << 5 | odr_code[odr])},
@@ -113,17 +120,13 @@ static void icm_convert(const qimu_sensor *dev, const uint8_t *a, const uint8_t 
     out->has_mag = 0;
 }
 
-/* The burst runs on over TMST_FSYNCH/L to INT_STATUS: reading it clears DATA_RDY_INT (DS42688
- * INT_STATUS), so a sample read on its INT pulse is not announced again to a later status
- * poll (qimud polls when the line stops toggling) and read twice. With the FIFO on the data
- * alone: the read would clear FIFO_FULL, which icm_fifo_read() must see. */
-#define ICM_READ_BYTES ((size_t)(ICM_INT_STATUS - ICM_TEMP_DATA1 + 1))
-
+/* The data alone: polled, reading them clears DATA_RDY_INT (INT_CONFIG0 set in
+ * icm_configure()), so a sample read on its INT pulse is not announced again to a later
+ * status poll (qimud polls when the line stops toggling) and read twice. */
 static int icm_read(qimu_sensor *dev, qimu_sensor_sample *out)
 {
-    uint8_t b[ICM_READ_BYTES];
-    int rc = qimu_sensor_rd_(dev, ICM_TEMP_DATA1, b,
-                             dev->config.fifo ? (size_t)ICM_DATA_BYTES : sizeof b);
+    uint8_t b[ICM_DATA_BYTES];
+    int rc = qimu_sensor_rd_(dev, ICM_TEMP_DATA1, b, sizeof b);
 
     if (rc != QIMU_SENSOR_OK) {
         return rc;

@@ -423,13 +423,18 @@ Test(sensor_drdy, clocked_status_clears_on_read)
         sensor_rig_init(&r, sensor_parts[p].part, EMU_TIME_CLOCKED, sensor_parts[p].name);
         sensor_rig_up(&r, 100.0f, 2000.0f, 16.0f, 0);
         /* Whatever came during the start-up wait: take it, then nothing until 10 ms later. */
-        (void)qimu_sensor_data_ready(&r.dev);
+        if (qimu_sensor_data_ready(&r.dev) == QIMU_SENSOR_OK) {
+            cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+        }
         cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA, "%s",
                      sensor_parts[p].name);
         r.b.sim_now_s += 0.0101;
         cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK, "%s", sensor_parts[p].name);
-        cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA, "clear on read %s",
-                     sensor_parts[p].name);
+        /* The MPUs clear it on the status read; the ICM-42688-P, polled, on the data read. */
+        cr_assert_eq(qimu_sensor_data_ready(&r.dev),
+                     sensor_parts[p].part == EMU_PART_ICM42688P ? QIMU_SENSOR_OK
+                                                                : QIMU_SENSOR_ERR_NO_DATA,
+                     "clear on read %s", sensor_parts[p].name);
         cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
         r.b.sim_now_s += 0.003;
         cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA,
@@ -477,6 +482,91 @@ Test(sensor_drdy, read_after_an_edge_clears_data_ready)
         consumed = r.m.n.consumed;
         cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
         cr_assert_eq(r.m.n.consumed, consumed + 1, "%s: polled sample", sensor_parts[p].name);
+    }
+}
+
+/* The model's INT_CONFIG0.UI_DRDY_INT_CLEAR modes, over the raw bus: 00 and 01 clear
+ * DATA_RDY_INT when INT_STATUS is read, 10 when the sensor data are read (not by the status
+ * read), 11 by either. */
+Test(sensor_drdy, icm_model_drdy_clear_modes)
+{
+    unsigned mode;
+    for (mode = 0; mode < 4; mode++) {
+        sensor_rig r;
+        uint8_t st, d[ICM_DATA_BYTES];
+        int on_status = mode != 2u, on_data = mode >= 2u;
+        sensor_rig_init(&r, EMU_PART_ICM42688P, EMU_TIME_CLOCKED, "icm42688");
+        sensor_rig_up(&r, 100.0f, 2000.0f, 16.0f, 0);
+        cr_assert_eq(
+            r.q.write_reg(r.q.ctx, 0x68, ICM_INT_CONFIG0, (uint8_t)(mode << ICM_DRDY_CLEAR_SHIFT)),
+            0);
+        r.b.sim_now_s += 0.0101;
+        cr_assert_eq(r.q.read_regs(r.q.ctx, 0x68, ICM_INT_STATUS, &st, 1), 0);
+        cr_assert_neq(st & ICM_INT_DATA_RDY, 0, "mode %u: set", mode);
+        cr_assert_eq(r.q.read_regs(r.q.ctx, 0x68, ICM_INT_STATUS, &st, 1), 0);
+        cr_assert_eq((st & ICM_INT_DATA_RDY) != 0, !on_status, "mode %u: after a status read",
+                     mode);
+        r.b.sim_now_s += 0.0101;
+        cr_assert_eq(r.q.read_regs(r.q.ctx, 0x68, ICM_TEMP_DATA1, d, sizeof d), 0);
+        cr_assert_eq(r.q.read_regs(r.q.ctx, 0x68, ICM_INT_STATUS, &st, 1), 0);
+        cr_assert_eq((st & ICM_INT_DATA_RDY) != 0, !on_data, "mode %u: after a data read", mode);
+    }
+}
+
+/* Polled, the driver has the data read clear data-ready (INT_CONFIG0 = 10) and reads no status
+ * in the burst: a status poll does not clear it, so poll, poll, read, poll says ready, ready,
+ * not ready, and the next sample is seen. */
+Test(sensor_drdy, icm_polled_clears_on_the_data_read)
+{
+    sensor_rig r;
+    qimu_sensor_sample s;
+    qimu_sensor_config c;
+    sensor_rig_init(&r, EMU_PART_ICM42688P, EMU_TIME_CLOCKED, "icm42688");
+    sensor_rig_up(&r, 100.0f, 2000.0f, 16.0f, 0);
+    (void)qimu_sensor_read(&r.dev, &s); /* whatever came during the start-up wait */
+    cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA);
+    r.b.sim_now_s += 0.0101;
+    cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK);
+    cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK, "a poll does not clear it");
+    cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+    cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA, "the read clears it");
+    r.b.sim_now_s += 0.0101;
+    cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK, "the next sample");
+    cr_assert_eq(r.m.regs[0][ICM_INT_CONFIG0] & ICM_DRDY_CLEAR_MASK, ICM_DRDY_CLEAR_ON_DATA);
+    /* With the FIFO on, the status read clears (FIFO_FULL must be seen by the FIFO read). */
+    qimu_sensor_config_default(&c);
+    c.fifo = 1;
+    cr_assert_eq(qimu_sensor_configure(&r.dev, &c), QIMU_SENSOR_OK);
+    cr_assert_eq(r.m.regs[0][ICM_INT_CONFIG0] & ICM_DRDY_CLEAR_MASK, ICM_DRDY_CLEAR_ON_STATUS);
+}
+
+/* A sample that becomes ready while a burst reads the one before (after the data were latched)
+ * keeps its data-ready and is read next: before the fix the burst ran on to INT_STATUS, whose
+ * read cleared the new flag, and the sample was lost. */
+Test(sensor_drdy, icm_sample_ready_during_the_read_is_not_lost)
+{
+    sensor_rig r;
+    qimu_sensor_sample s;
+    uint64_t consumed, overwritten;
+    int k;
+    sensor_rig_init(&r, EMU_PART_ICM42688P, EMU_TIME_CLOCKED, "icm42688");
+    sensor_rig_up(&r, 100.0f, 2000.0f, 16.0f, 0);
+    for (k = 0; k < 3; k++) {
+        double period = 1.0 / r.m.run_odr_hz;
+        r.b.sim_now_s = r.m.run_start_s + (double)(r.m.run_samples + 1u) * period + 0.1 * period;
+        cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK);
+        consumed = r.m.n.consumed;
+        overwritten = r.m.n.overwritten;
+        r.m.produce_before_byte = (int)ICM_DATA_BYTES - 1; /* before GYRO_DATA_Z0 */
+        cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+        cr_assert_eq(r.m.produce_before_byte, -1, "the sample came during the burst");
+        cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK,
+                     "burst %d: the sample that came during the read is announced", k);
+        cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+        cr_assert_eq(r.m.n.consumed, consumed + 2, "burst %d: both samples read", k);
+        cr_assert_eq(r.m.n.overwritten, overwritten, "burst %d: none lost", k);
+        cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_ERR_NO_DATA,
+                     "burst %d: not read twice", k);
     }
 }
 
