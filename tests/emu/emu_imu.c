@@ -707,8 +707,7 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
     uint8_t who = lsm ? LSM_WHO_AM_I : icm ? ICM_WHO_AM_I : MPU_WHO_AM_I;
     uint8_t lsm_clear = 0;
     int read_last = 0, read_status_reg = 0, icm_data_cleared = 0, mid_burst = 0;
-    /* ICM INT_CONFIG0.UI_DRDY_INT_CLEAR: 00 and 01 status read, 10 sensor register read, 11 both.
-     */
+    /* ICM INT_CONFIG0.UI_DRDY_INT_CLEAR: 00, 01 status read; 10 sensor register read; 11 both. */
     uint8_t icm_clear = icm ? (uint8_t)(rd0(m, ICM_INT_CONFIG0) & ICM_DRDY_CLEAR_MASK) : 0u;
     /* A read that also covers the data registers is a sample read, not a status poll. */
     int with_data = (!icm || m->bank == 0) && m->ptr <= last && (size_t)m->ptr + n > last;

@@ -110,9 +110,10 @@ typedef struct {
     double st_accel_scale;
     double temp_c;  /**< die temperature reported (default 25) */
     int drdy_force; /**< -1 normal, 0 status reads data-ready clear, 1 set */
-    /** ICM-42688-P: -1 (default) nothing; k >= 0: the next read produces one extra sample just
-     *  before its byte k, after the burst latched its data (a sample that becomes ready during
-     *  the burst), then it is -1 again. */
+    /** ICM-42688-P: -1 (default) nothing; k >= 1: the next read produces one extra sample just
+     *  before its byte k (a sample that becomes ready during the burst, after the burst latched
+     *  its data and, in mode 10 or 11, its first data byte cleared the flag), then it is -1
+     *  again. */
     int produce_before_byte;
     /* sample state */
     emu_sample cur;
