@@ -11,6 +11,7 @@
 #   make check          cppcheck, the strict-warning build with gcc and clang, format check
 #   make format         clang-format the C sources
 #   make accuracy       docs/accuracy.md: every estimator on BROAD and the simulated traces
+#   make accuracy-draws docs/accuracy-draws.md: the same on five more draws of each scenario
 #
 # Build variants (VARIANT=host|o0|asan) go to build/<variant>/; `make test` runs them all.
 
