@@ -27,24 +27,8 @@
 #define MOT_HEADING_LEFT_MIN_DEG 2.5
 #define MOT_HEADING_LEFT_MAX_DEG 5.0
 
-/* Orientation and body rate; the readings have no linear acceleration or field disturbance. */
-typedef struct {
-    qref_quat q; /* sensor -> ENU */
-    qref_vec w;  /* body rate [rad/s] */
-} mot_truth;
-
-static void mot_sense(const mot_truth *t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f32 *m)
-{
-    cft_truth c = {t->q, t->w, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
-    cft_sense(&c, g, a, m);
-}
-
-static void mot_advance(mot_truth *t)
-{
-    cft_truth c = {t->q, t->w, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
-    cft_advance(&c);
-    t->q = c.q;
-}
+/* The motions here have no linear acceleration and no field disturbance (cft_at zeroes them). */
+typedef cft_truth mot_truth;
 
 static void mot_make_mag(qimu_cf_f32 *cf, float mag_rate_hz)
 {
@@ -83,9 +67,9 @@ static double mot_run_steady(qimu_cf_f32 *cf, mot_truth *t, double seconds, int 
     int n = (int)(seconds * MOT_RATE_HZ);
     for (int i = 0; i < n; i++) {
         qimu_vec3_f32 g, a, m;
-        mot_sense(t, &g, &a, &m);
+        cft_sense(t, &g, &a, &m);
         qimu_cf_update_f32(cf, &g, &a, use_mag ? &m : NULL);
-        mot_advance(t);
+        cft_advance(t);
         cr_assert_eq(qimu_cf_flags_f32(cf) & QIMU_CF_FLAG_AT_REST, 0,
                      "a steady rotation taken for rest at t = %.2f s", (double)i * CFT_DT);
         qimu_vec3_f32 b = qimu_cf_bias_f32(cf);
@@ -102,7 +86,7 @@ Test(cf_f32_motion, constant_rate_from_start_is_not_rest)
     for (int mode = 0; mode < 2; mode++) {
         qimu_cf_f32 cf;
         mot_make(&cf);
-        mot_truth t;
+        mot_truth t = cft_at(0.0, 0.0, 0.0);
         t.q = qref_normalize((qref_quat){0.8, 0.2, -0.3, 0.45});
         t.w = (qref_vec){0.3, -0.2, 0.5};
         double worst = mot_run_steady(&cf, &t, 30.0, mode);
@@ -119,7 +103,7 @@ Test(cf_f32_motion, slow_tumble_from_start_is_not_rest)
 {
     qimu_cf_f32 cf;
     mot_make(&cf);
-    mot_truth t;
+    mot_truth t = cft_at(0.0, 0.0, 0.0);
     t.q = qref_axis_angle(0.0, 0.0, 1.0, 0.4);
     t.w = (qref_vec){10.0 * MOT_DEG, 0.0, 0.0};
     double worst = mot_run_steady(&cf, &t, 30.0, 0);
@@ -132,12 +116,12 @@ Test(cf_f32_motion, turntable_after_rest_is_not_rest)
 {
     qimu_cf_f32 cf;
     mot_make(&cf);
-    mot_truth t;
+    mot_truth t = cft_at(0.0, 0.0, 0.0);
     t.q = qref_axis_angle(1.0, 0.0, 0.0, 0.2);
     t.w = (qref_vec){0.0, 0.0, 0.0};
     for (int i = 0; i < 500; i++) {
         qimu_vec3_f32 g, a, m;
-        mot_sense(&t, &g, &a, &m);
+        cft_sense(&t, &g, &a, &m);
         qimu_cf_update_f32(&cf, &g, &a, NULL);
     }
     cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID);
@@ -155,11 +139,11 @@ Test(cf_f32_motion, slow_magnetometer_heading_converges_with_tau_mag)
 {
     qimu_cf_f32 cf;
     mot_make_mag(&cf, 10.0f);
-    mot_truth t;
+    mot_truth t = cft_at(0.0, 0.0, 0.0);
     t.q = qref_axis_angle(0.0, 1.0, 0.0, 0.3);
     t.w = (qref_vec){0.0, 0.0, 0.0};
     qimu_vec3_f32 g, a, m;
-    mot_sense(&t, &g, &a, &m);
+    cft_sense(&t, &g, &a, &m);
     for (int i = 0; i < 200; i++) { /* past the 1 s start-up */
         qimu_cf_update_f32(&cf, &g, &a, (i % 10 == 0) ? &m : NULL);
     }
