@@ -130,15 +130,18 @@ def _rule(scenario, mode):
     return f"<= best peer + {100 * SCENARIO_SLACK:g} %", 1.0 + SCENARIO_SLACK, False
 
 
-def draw_checks(runs, names):
+def draw_checks(runs, names, singles=None):
     """Per simulated scenario with more than one trace (draws) and mode: each of our filters'
     mean total RMSE over the draws against the best peer's mean over the same draws, with the
     number of draws on which the single-trace check is met. A peer that misses a draw is left
     out of the comparison (n_peers_left_out); one of our filters that misses a draw fails the
-    check (missing_draws), with its mean over the draws it has."""
+    check (missing_draws), with its mean over the draws it has. singles: the scenario_checks of
+    the same runs, when the caller has them."""
     out = []
     sim = [r for r in runs if r["dataset"] == SIM_DATASET]
-    per_trace = {(c["trace"], c["mode"], c["estimator"]): c for c in scenario_checks(runs, names)}
+    if singles is None:
+        singles = scenario_checks(runs, names)
+    per_trace = {(c["trace"], c["mode"], c["estimator"]): c for c in singles}
     for scenario in OrderedDict.fromkeys(_scenario_of(r) for r in sim):
         for mode in ("6d", "9d"):
             sel = [r for r in sim if _scenario_of(r) == scenario and r["mode"] == mode]
@@ -161,9 +164,9 @@ def draw_checks(runs, names):
                 if strict:
                     c["met"] = bool(value < best)
                 c["met"] = c["met"] and not missing
-                singles = [per_trace[(t, mode, est)]["met"] for t in have]
+                met_draws = [per_trace[(t, mode, est)]["met"] for t in have]
                 c.update(scenario=scenario, mode=mode, best_peer=who, best_peer_deg=best,
-                         n_draws=len(traces), draws_met=sum(singles), missing_draws=missing,
+                         n_draws=len(traces), draws_met=sum(met_draws), missing_draws=missing,
                          n_peers_left_out=len(peers(ran)) - len(rpeers),
                          worst_ratio=max(by[(est, t)] / max(min(by[(p, t)] for p in rpeers),
                                                             1e-12) for t in have))
@@ -231,7 +234,7 @@ def markdown(runs, groups, names):
                       + (": missed on " + ", ".join(f"{c['trace']} {c['mode'].upper()}"
                                                     for c in miss) if miss else "") + "."]
         lines.append("")
-    dc = draw_checks(runs, names)
+    dc = draw_checks(runs, names, sc)
     if dc:
         lines += ["### Scenarios over several draws (mean total RMSE [deg])", "",
                   "The same motion simulated with other seeds (other sensor errors, calibration "
@@ -254,4 +257,5 @@ def markdown(runs, groups, names):
 
 
 def all_checks(runs, groups, names):
-    return broad_checks(groups, names) + scenario_checks(runs, names) + draw_checks(runs, names)
+    sc = scenario_checks(runs, names)
+    return broad_checks(groups, names) + sc + draw_checks(runs, names, sc)
