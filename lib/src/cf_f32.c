@@ -40,6 +40,13 @@
 #define GAIN_MAX 0.5f
 /* Squared norms below this are treated as zero input [unit^2]. */
 #define TINY2 1e-12f
+/* Input bounds (cf_f32.h, "Input range"): every axis is saturated at these before any
+ * arithmetic that could overflow, as cf_q30's input formats saturate. A squared norm up to the
+ * square of a bound implies that every axis is within it, so the common case is decided by the
+ * norm test the update makes anyway. The heading path tests the earth-frame field, whose norm
+ * may exceed |m| by 1e-5 relative (|q| within 1e-5 of 1): MAG_FAST2 leaves that margin. */
+#define ACCEL_LIM2 (QIMU_CF_ACCEL_LIMIT_M_S2 * QIMU_CF_ACCEL_LIMIT_M_S2)
+#define MAG_FAST2  (0.999f * QIMU_CF_MAG_LIMIT_UT * QIMU_CF_MAG_LIMIT_UT)
 /* Over-range when an axis reaches this fraction of the full scale. */
 #define OVERRANGE_FRACTION 0.98f
 /* Below this squared half-angle [rad^2] the fourth-order terms of the exponential map's series
@@ -175,6 +182,15 @@ int qimu_cf_init_f32(qimu_cf_f32 *cf, const qimu_cf_config_f32 *c)
             return QIMU_CF_BAD_CONFIG;
         }
     }
+    /* Bounds that keep every product of the update finite for bounded inputs (cf_f32.h,
+     * "Input range"): the largest rotation one step can integrate, the bias and the rates. */
+    if (!(c->sample_rate_hz <= QIMU_CF_RATE_LIMIT_HZ) || !(c->max_gap_s <= QIMU_CF_MAX_GAP_LIMIT_S) ||
+        !(c->gyro_range_rad_s <= QIMU_CF_GYRO_LIMIT_RAD_S) ||
+        !(c->bias_limit_rad_s <= QIMU_CF_GYRO_LIMIT_RAD_S) || !(c->mag_rate_hz <= FLT_MAX) ||
+        !(c->rest_gyro_rad_s <= QIMU_CF_GYRO_LIMIT_RAD_S) ||
+        !(c->rest_accel_m_s2 <= QIMU_CF_ACCEL_LIMIT_M_S2) || !(c->mag_tol <= 1e3f)) {
+        return QIMU_CF_BAD_CONFIG;
+    }
     if (!(fabsf(n2 - 1.0f) < 1e-3f) || !(c->mag_rate_hz >= 0.0f) ||
         (c->earth_frame != QIMU_EARTH_ENU && c->earth_frame != QIMU_EARTH_NED &&
          c->earth_frame != QIMU_EARTH_NWU)) {
@@ -204,8 +220,11 @@ int qimu_cf_init_f32(qimu_cf_f32 *cf, const qimu_cf_config_f32 *c)
     k.bias = c->bias_tau_motion_s > 0.0f ? 2.0f / c->bias_tau_motion_s : 0.0f;
     k.rest = (REST_LP_RATIO / c->rest_tau_s) * dt_s; /* the rest detector's low-pass */
     /* (the start-up heading gain spans a magnetometer interval too) */
+    /* The motion bias gain per sample, k.bias k.accel / 2 = dt / (tau_accel tau_bias), at most
+     * GAIN_MAX as the others (cf_q30 keeps it as a gain too); this also keeps k.bias finite. */
     if (!(k.accel <= GAIN_MAX && k.mag <= 0.5f * GAIN_MAX && k.fast <= GAIN_MAX && k.rest <= 1.0f &&
-          (STARTUP_TAUS / c->startup_s) * mag_dt_s <= GAIN_MAX)) {
+          (STARTUP_TAUS / c->startup_s) * mag_dt_s <= GAIN_MAX &&
+          0.5f * k.bias * k.accel <= GAIN_MAX)) {
         return QIMU_CF_BAD_CONFIG;
     }
     cf->align = qimu_quat_normalize_f32(align);
@@ -222,10 +241,11 @@ int qimu_cf_init_f32(qimu_cf_f32 *cf, const qimu_cf_config_f32 *c)
     cf->accel_recovery_b16 = to_b16(c->accel_recovery_s);
     cf->mag_tol2 = c->mag_tol * c->mag_tol;
     cf->mag_reject_max_b16 = to_b16(c->mag_reject_max_s);
-    /* +inf when the full scale is unknown: then no finite rate counts as over-range. */
+    /* QIMU_CF_GYRO_LIMIT_RAD_S stands for an unknown full scale: beyond any gyro's. */
     {
-        float r = OVERRANGE_FRACTION * c->gyro_range_rad_s;
-        cf->gyro_range2 = c->gyro_range_rad_s > 0.0f ? r * r : HUGE_VALF;
+        float fs = c->gyro_range_rad_s > 0.0f ? c->gyro_range_rad_s : QIMU_CF_GYRO_LIMIT_RAD_S;
+        float r = OVERRANGE_FRACTION * fs;
+        cf->gyro_range2 = r * r;
     }
     cf->max_gap_s = c->max_gap_s;
     cf->mag_dt_b16 = to_b16(mag_dt_s);
@@ -322,12 +342,13 @@ COLD static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float 
 /* cos|t| and sin|t| / |t| beyond the series range (gaps and extreme rates only): the angle
  * halved n times into the fourth-order range, then doubled back with cos 2a = cos^2 a -
  * sin^2 a and sin(2a) / (2a) = (sin a / a) cos a; the truncation error (below 1e-8) grows by
- * at most 2^n, n <= 7 for any half-angle reached within max_gap_s at a gyro's full scale, and
- * the norm of the result is restored by one Newton step. */
+ * at most 2^n, and the norm of the result is restored by one Newton step. The input bounds
+ * (QIMU_CF_GYRO_LIMIT_RAD_S, bias limit and max_gap_s, QIMU_CF_MAX_GAP_LIMIT_S) keep the
+ * half-angle below 2000 rad, so n <= 13; the loop is bounded regardless. */
 COLD static void exp_large(float t2, float *c, float *s)
 {
     unsigned n = 0;
-    while (t2 > EXP_SERIES_MAX2) {
+    while (t2 > EXP_SERIES_MAX2 && n < 64u) {
         t2 *= 0.25f;
         n++;
     }
@@ -376,11 +397,22 @@ static void integrate(qimu_quat_f32 *q, float n2, float tx, float ty, float tz)
     q->z = MADD(-y, tx, MADD(x, ty, MADD(w, tz, z * c)));
 }
 
-/* Skip the whole sample: b holds DT_INVALID, BAD_GYRO or GAP (docs/filter.md, "Start-up, gaps,
- * over-range, bad input"). */
-COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b)
+/* Skip the whole sample, which spans dt_s: b holds DT_INVALID, BAD_GYRO or GAP (docs/filter.md,
+ * "Start-up, gaps, over-range, bad input"). Skipped samples in a row are a gap once they span
+ * more than max_gap_s: the rotation they would have measured is lost, and left to the slow
+ * tilt correction it would be learned as gyro bias. While the filter runs (not INITIALIZING)
+ * t_startup is free and times the run; every way into the start-up phase sets it to zero. */
+COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
 {
     cf->skipped.samples = sat_inc(cf->skipped.samples);
+    if (!(b & QIMU_CF_FLAG_GAP) && !(cf->bits & QIMU_CF_FLAG_INITIALIZING)) {
+        int in_run = (cf->bits & (QIMU_CF_FLAG_BAD_GYRO | QIMU_CF_FLAG_DT_INVALID)) != 0;
+        float t = (in_run ? cf->t_startup : 0.0f) + dt_s;
+        cf->t_startup = t;
+        if (t > cf->max_gap_s) {
+            b |= QIMU_CF_FLAG_GAP;
+        }
+    }
     if (b & QIMU_CF_FLAG_GAP) {
         b |= QIMU_CF_FLAG_INITIALIZING;
         cf->t_startup = 0.0f;
@@ -393,14 +425,20 @@ COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b)
 
 /* A gyro sample that failed the update's combined test (|gyro|^2 below the over-range
  * threshold squared): NaN/Inf skips the sample (BAD_GYRO in the result), an axis at the
- * threshold is over-range. */
-COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_t b)
+ * threshold is over-range; *out is the sample saturated at QIMU_CF_GYRO_LIMIT_RAD_S. */
+COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_t b,
+                                qimu_vec3_f32 *out, float dt_s)
 {
-    if (!isfinite(g->x * g->x + g->y * g->y + g->z * g->z)) {
+    float lim = sqrtf(cf->gyro_range2);
+    if (!isfinite(g->x) || !isfinite(g->y) || !isfinite(g->z)) {
         b |= QIMU_CF_FLAG_BAD_GYRO;
-        skip_sample(cf, b);
-    } else if (fabsf(g->x) >= sqrtf(cf->gyro_range2) || fabsf(g->y) >= sqrtf(cf->gyro_range2) ||
-               fabsf(g->z) >= sqrtf(cf->gyro_range2)) {
+        skip_sample(cf, b, dt_s);
+        return b;
+    }
+    out->x = clampf(g->x, QIMU_CF_GYRO_LIMIT_RAD_S);
+    out->y = clampf(g->y, QIMU_CF_GYRO_LIMIT_RAD_S);
+    out->z = clampf(g->z, QIMU_CF_GYRO_LIMIT_RAD_S);
+    if (fabsf(g->x) >= lim || fabsf(g->y) >= lim || fabsf(g->z) >= lim) {
         /* The gyro clipped: the orientation is off by an unknown angle. Integrate what we
          * have and re-converge with the start-up gains once back in range. */
         b |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
@@ -438,6 +476,41 @@ static int norm2_usable(float x)
     return u - lo - 1u < hi - lo;
 }
 
+/* a2 > TINY2 and a2 <= ACCEL_LIM2 for a squared norm a2 >= 0 (so also not NaN), in one unsigned
+ * comparison of the bit patterns, as norm2_usable(). */
+static int accel_in_range(float x)
+{
+    uint32_t u, lo, hi;
+    const float tiny = TINY2, big = ACCEL_LIM2;
+    memcpy(&u, &x, sizeof u);
+    memcpy(&lo, &tiny, sizeof lo);
+    memcpy(&hi, &big, sizeof hi);
+    return u - lo - 1u < hi - lo;
+}
+
+/* *out = v with each axis saturated at lim; 0 (out unspecified) when an axis is NaN or Inf
+ * or the saturated vector's squared norm is at most TINY2 (zero input). */
+COLD static int saturate(const qimu_vec3_f32 *v, float lim, qimu_vec3_f32 *out)
+{
+    if (!isfinite(v->x) || !isfinite(v->y) || !isfinite(v->z)) {
+        return 0;
+    }
+    out->x = clampf(v->x, lim);
+    out->y = clampf(v->y, lim);
+    out->z = clampf(v->z, lim);
+    return NORM2(out->x, out->y, out->z) > TINY2;
+}
+
+static int saturate_accel(const qimu_vec3_f32 *a, qimu_vec3_f32 *out)
+{
+    return saturate(a, QIMU_CF_ACCEL_LIMIT_M_S2, out);
+}
+
+static int saturate_mag(const qimu_vec3_f32 *m, qimu_vec3_f32 *out)
+{
+    return saturate(m, QIMU_CF_MAG_LIMIT_UT, out);
+}
+
 /* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"). Out of
  * line: in motion it is not reached. */
 NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
@@ -470,7 +543,9 @@ NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
         if (!(fabsf(a[i]) < ACC_REF_MAX) || !(lp[i] * lp[i] <= cf->bias_limit2)) {
             d2 = HUGE_VALF;
         }
-        float v = MADD(k->rest, e[i], r) * ACC_REF_SCALE;
+        /* Saturated to the 16 bits it is kept in (as cf_q30): an axis beyond ACC_REF_MAX, not
+         * still anyway, may take it there (a first still sample of 2 g, say). */
+        float v = clampf(MADD(k->rest, e[i], r) * ACC_REF_SCALE, 32767.0f);
         cf->acc_ref[i] = (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
     }
     if (!(d2 < from_b16(cf->rest_accel2_b16)) ||
@@ -529,13 +604,15 @@ COLD static float mag_interval(const qimu_cf_f32 *cf, float hdt)
 COLD static void gains_for(const qimu_cf_f32 *cf, float dt, qimu_cf_gains_f32 *k)
 {
     float r = dt / (cf->gain.half_dt_s + cf->gain.half_dt_s);
+    float ka = cf->gain.accel * r;
     k->half_dt_s = 0.5f * dt;
-    k->accel = minf(cf->gain.accel * r, GAIN_MAX);
+    k->accel = minf(ka, GAIN_MAX);
     /* (per magnetometer interval with mag_rate_hz: scaled as the others, 1 on average) */
     k->mag = minf(cf->gain.mag * r, 0.5f * GAIN_MAX);
     k->fast = minf(cf->gain.fast * r, GAIN_MAX);
-    /* relative to the tilt gain: (2 / tau_bias) exactly while that gain is not limited */
-    k->bias = cf->gain.bias * ((cf->gain.accel * r) / k->accel);
+    /* relative to the tilt gain: (2 / tau_bias) exactly while that gain is not limited (no
+     * quotient of two tiny gains: dt may be as short as QIMU_CF_DT_MIN_S) */
+    k->bias = ka > GAIN_MAX ? cf->gain.bias * (ka / GAIN_MAX) : cf->gain.bias;
     k->rest = minf(cf->gain.rest * r, 1.0f);
 }
 
@@ -564,27 +641,42 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
      * threshold implies every axis is below it. */
     float g2 = NORM2(gx, gy, gz);
     if (!(g2 < cf->gyro_range2)) {
-        bits = check_gyro(cf, gyro_rad_s, (uint16_t)bits);
+        qimu_vec3_f32 gs;
+        bits = check_gyro(cf, gyro_rad_s, (uint16_t)bits, &gs, hdt + hdt);
         if (bits & QIMU_CF_FLAG_BAD_GYRO) {
             return;
         }
+        gx = gs.x;
+        gy = gs.y;
+        gz = gs.z;
     }
 
+    /* Saturated copies of the accelerometer and magnetometer samples, made in the cold paths
+     * that find them beyond the input bounds (cf_f32.h, "Input range"). */
+    qimu_vec3_f32 acc_sat, mag_sat;
+    const qimu_vec3_f32 *acc = accel_m_s2, *mag = mag_ut;
     if (!(bits & STATE_INIT)) {
-        if (!(a2 > TINY2 && a2 <= FLT_MAX)) {
+        if (!saturate_accel(accel_m_s2, &acc_sat)) {
             cf->skipped.accel = sat_inc(cf->skipped.accel);
             cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
             return;
         }
-        const qimu_vec3_f32 *m = mag_ut;
-        if (m != NULL && !isfinite(m->x * m->x + m->y * m->y + m->z * m->z)) {
-            m = NULL;
+        ax = acc_sat.x;
+        ay = acc_sat.y;
+        az = acc_sat.z;
+        a2 = NORM2(ax, ay, az);
+        acc = &acc_sat;
+        const qimu_vec3_f32 *m = NULL;
+        if (mag_ut != NULL && saturate_mag(mag_ut, &mag_sat)) {
+            m = &mag_sat;
         }
         cf->bits = (uint16_t)bits;
         init_from(cf, ax, ay, az, 1.0f / sqrtf(a2), m);
         /* The rest detector's low-pass starts at the first rate, not at zero: a gyro bias of a
          * few deg/s would otherwise keep it moving through the first rest. */
-        cf->gyro_lp = *gyro_rad_s;
+        cf->gyro_lp.x = gx;
+        cf->gyro_lp.y = gy;
+        cf->gyro_lp.z = gz;
         bits = cf->bits;
     }
 
@@ -622,7 +714,8 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
         still = NORM2(ux, uy, uz) < cf->rest_gyro2;
     }
 
-    if (norm2_usable(a2)) { /* nonzero and finite */
+tilt:
+    if (accel_in_range(a2)) { /* nonzero, every axis within the bound */
         /* Specific force in the earth frame of the estimate; its horizontal part, low-passed,
          * is the tilt innovation (docs/filter.md, item 2, eqs. (3)-(5)). Not normalized per
          * sample: averaging raw vectors cancels zero-mean accelerations, averaging unit
@@ -669,6 +762,15 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
         } else {
             bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
         }
+    } else if (acc == accel_m_s2 && saturate_accel(accel_m_s2, &acc_sat)) {
+        /* Finite but beyond the bound (cold): the tilt correction takes the saturated sample,
+         * as cf_q30 does. */
+        acc = &acc_sat;
+        ax = acc_sat.x;
+        ay = acc_sat.y;
+        az = acc_sat.z;
+        a2 = NORM2(ax, ay, az);
+        goto tilt;
     } else {
         /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
          * accelerometer sample. */
@@ -682,7 +784,7 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
         cf->bias.x = bx;
         cf->bias.y = by;
         cf->bias.z = bz;
-        bits = at_rest(cf, accel_m_s2, k, bits);
+        bits = at_rest(cf, acc, k, bits);
         bx = cf->bias.x;
         by = cf->bias.y;
         bz = cf->bias.z;
@@ -705,20 +807,32 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
         bits &= ~(unsigned)QIMU_CF_FLAG_MAG_REJECTED;
         float mx = mag_ut->x, my = mag_ut->y, mz = mag_ut->z;
         float vx = xz - wy, vy = yz + wx, vz = 1.0f - (xx + yy);
-        float mex = DOT3(r1x, r1y, r1z, mx, my, mz); /* field in the earth frame */
-        float mey = DOT3(r2x, r2y, r2z, mx, my, mz);
-        float mez = DOT3(vx, vy, vz, mx, my, mz);
-        float h2 = MADD(mey, mey, mex * mex);
-        /* |m_E| = |m| (|q| = 1 within 1e-5): a finite |m_E|^2 well inside the float range and
-         * a horizontal part well above zero imply the exact test holds; else it is run. */
-        float me2 = MADD(mez, mez, h2);
-        if (!(h2 > 2.0f * TINY2 && me2 <= 0.5f * FLT_MAX) && !mag_usable(mag_ut, h2)) {
+        float mex, mey, mez, h2, me2;
+    heading:
+        mex = DOT3(r1x, r1y, r1z, mx, my, mz); /* field in the earth frame */
+        mey = DOT3(r2x, r2y, r2z, mx, my, mz);
+        mez = DOT3(vx, vy, vz, mx, my, mz);
+        h2 = MADD(mey, mey, mex * mex);
+        /* |m_E| = |m| (|q| = 1 within 1e-5): |m_E|^2 below MAG_FAST2 and a horizontal part
+         * well above zero imply the exact test holds and no axis needs saturating; else the
+         * cold path decides. */
+        me2 = MADD(mez, mez, h2);
+        if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && mag == mag_ut &&
+            saturate_mag(mag_ut, &mag_sat)) {
+            /* Finite and nonzero: within the bound or saturated to it, tested again. */
+            mag = &mag_sat;
+            mx = mag_sat.x;
+            my = mag_sat.y;
+            mz = mag_sat.z;
+            goto heading;
+        }
+        if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && !mag_usable(mag, h2)) {
             bits |= QIMU_CF_FLAG_BAD_MAG;
             cf->skipped.mag = sat_inc(cf->skipped.mag);
         } else if (!(bits & STATE_HEADING)) {
             cf->bits = (uint16_t)bits;
             snap_heading(cf, mex, mey, sqrtf(h2));
-            mag_learn(cf, mag_ut);
+            mag_learn(cf, mag);
             bits = cf->bits | STATE_HEADING;
         } else {
             float h = sqrtf(fabsf(h2)); /* h2 > 0 here; fabsf lets the compiler see it */
@@ -792,19 +906,22 @@ void qimu_cf_update_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
 void qimu_cf_update_dt_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
                            const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut, float dt)
 {
-    if (!(dt > 0.0f && dt <= cf->max_gap_s)) {
-        /* In the documented order: a bad dt, then a bad gyro, then a gap. */
+    if (!(dt >= QIMU_CF_DT_MIN_S && dt <= cf->max_gap_s)) {
+        /* In the documented order: a bad dt, then a bad gyro, then a gap. A bad dt spans an
+         * unknown time: the configured step is counted towards a run of skipped samples. */
         const qimu_vec3_f32 *g = gyro_rad_s;
         uint16_t b = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
                                             QIMU_CF_FLAG_BIAS_VALID));
-        if (!(dt > 0.0f) || !isfinite(dt)) {
+        float span = dt;
+        if (!(dt >= QIMU_CF_DT_MIN_S) || !isfinite(dt)) {
             b |= QIMU_CF_FLAG_DT_INVALID;
-        } else if (!isfinite(g->x * g->x + g->y * g->y + g->z * g->z)) {
+            span = cf->gain.half_dt_s + cf->gain.half_dt_s;
+        } else if (!isfinite(g->x) || !isfinite(g->y) || !isfinite(g->z)) {
             b |= QIMU_CF_FLAG_BAD_GYRO;
         } else {
             b |= QIMU_CF_FLAG_GAP;
         }
-        skip_sample(cf, b);
+        skip_sample(cf, b, span);
         return;
     }
     qimu_cf_gains_f32 k;
@@ -831,6 +948,20 @@ qimu_quat_f32 qimu_cf_quat_f32(const qimu_cf_f32 *cf)
 void qimu_cf_set_quat_f32(qimu_cf_f32 *cf, const qimu_quat_f32 *q_eb)
 {
     qimu_quat_f32 q = *q_eb;
+    /* Scaled by its largest component first, so that any finite nonzero q (1e30, 1e-40) has a
+     * squared norm in [1, 4]: one factor for all four components keeps the direction. */
+    if (!isfinite(q.w) || !isfinite(q.x) || !isfinite(q.y) || !isfinite(q.z)) {
+        return;
+    }
+    float m = fmaxf(fmaxf(fabsf(q.w), fabsf(q.x)), fmaxf(fabsf(q.y), fabsf(q.z)));
+    if (!(m > 0.0f)) {
+        return;
+    }
+    if (m < 0x1p-64f) { /* 1 / m would overflow for a denormal m */
+        q = qimu_quat_scale_f32(q, 0x1p64f);
+        m *= 0x1p64f;
+    }
+    q = qimu_quat_scale_f32(q, 1.0f / m);
     if (!qnormalize(&q)) {
         return;
     }

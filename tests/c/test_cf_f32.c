@@ -1169,7 +1169,7 @@ Test(cf_f32_trace, clipping_gyro_is_flagged_and_recovered)
     c.gyro_range_rad_s = TRACE_CLIP_RAD_S;
     cf_trace_run r = cf_trace_mut("fast-rotations", 1, &c, cf_mut_clip);
     qimu_cf_config_f32 u = c;
-    u.gyro_range_rad_s = 1e9f; /* no over-range check */
+    u.gyro_range_rad_s = QIMU_CF_GYRO_LIMIT_RAD_S; /* no over-range below the input bound */
     cf_trace_run n = cf_trace_mut("fast-rotations", 1, &u, cf_mut_clip);
     int episodes = 0, same = 0;
     double least, worst, least_unchecked, worst_unchecked;

@@ -16,6 +16,18 @@
  *
  * Updates never fail: a NaN, Inf or zero input skips the part of the update that needs it,
  * sets a flag and counts the skip; the state stays finite and |q| stays within 1e-5 of 1.
+ *
+ * Input range: every finite input is accepted and bounded before any arithmetic that could
+ * overflow, as the fixed-point filter's input formats bound theirs:
+ *   - accelerometer and magnetometer: each axis saturated at QIMU_CF_ACCEL_LIMIT_M_S2 and
+ *     QIMU_CF_MAG_LIMIT_UT (a shock or a glitch beyond them acts as a sample at the limit);
+ *   - gyro: an axis at 98 % of QIMU_CF_GYRO_LIMIT_RAD_S or beyond is over-range (as one at
+ *     98 % of gyro_range_rad_s), saturated at QIMU_CF_GYRO_LIMIT_RAD_S, and the start-up
+ *     gains re-converge the estimate afterwards;
+ *   - time step: below QIMU_CF_DT_MIN_S the sample is skipped (DT_INVALID);
+ *   - skipped samples in a row (bad gyro or bad dt) that span more than max_gap_s are a gap:
+ *     the rotation they would have measured is lost, so the start-up phase re-converges the
+ *     estimate (flag GAP) instead of the in-motion bias estimate absorbing the error.
  */
 #ifndef QIMU_CF_F32_H
 #define QIMU_CF_F32_H
@@ -39,12 +51,22 @@
 #define QIMU_CF_FLAG_MAG_REJECTED   0x0008u /**< mag correction skipped: field disturbed */
 #define QIMU_CF_FLAG_BIAS_VALID     0x0010u /**< bias estimated at rest, or set by the caller */
 #define QIMU_CF_FLAG_GYRO_OVERRANGE 0x0020u /**< a gyro axis reached gyro_range_rad_s */
-#define QIMU_CF_FLAG_DT_INVALID     0x0040u /**< dt <= 0 or NaN: the sample was skipped */
-#define QIMU_CF_FLAG_GAP            0x0080u /**< dt > max_gap_s: gyro not integrated, start-up re-entered */
+#define QIMU_CF_FLAG_DT_INVALID     0x0040u /**< dt < QIMU_CF_DT_MIN_S or NaN: the sample was skipped */
+#define QIMU_CF_FLAG_GAP            0x0080u /**< dt > max_gap_s, or skipped samples spanning more: start-up re-entered */
 #define QIMU_CF_FLAG_BAD_GYRO       0x0100u /**< gyro NaN/Inf: the sample was skipped */
 #define QIMU_CF_FLAG_BAD_ACCEL      0x0200u /**< accel zero/NaN/Inf: tilt correction skipped */
 #define QIMU_CF_FLAG_BAD_MAG        0x0400u /**< mag zero/NaN/Inf: heading correction skipped */
 #define QIMU_CF_FLAG_MAG_RELEARNED  0x0800u /**< mag reference re-learned after a long rejection */
+/**@}*/
+
+/** @name Input and configuration bounds (see "Input range" above) */
+/**@{*/
+#define QIMU_CF_ACCEL_LIMIT_M_S2 256.0f  /**< accelerometer axis saturation [m/s^2] (26 g) */
+#define QIMU_CF_MAG_LIMIT_UT     4096.0f /**< magnetometer axis saturation [uT] */
+#define QIMU_CF_GYRO_LIMIT_RAD_S 128.0f  /**< gyro axis saturation [rad/s] (7334 deg/s) */
+#define QIMU_CF_DT_MIN_S         1e-6f   /**< shortest time step of qimu_cf_update_dt_f32() [s] */
+#define QIMU_CF_MAX_GAP_LIMIT_S  10.0f   /**< largest max_gap_s accepted [s] */
+#define QIMU_CF_RATE_LIMIT_HZ    1e5f    /**< largest sample_rate_hz accepted [Hz] */
 /**@}*/
 
 /**
@@ -53,8 +75,8 @@
  */
 typedef struct {
     /** Sample rate of qimu_cf_update_f32() [Hz]; at least 10 / startup_s, 4 / rest_tau_s,
-     *  2 / tau_accel_s and 2 / tau_mag_s, so that no gain per sample needs a limit.
-     *  Default: 100. */
+     *  2 / tau_accel_s and 2 / tau_mag_s, so that no gain per sample needs a limit, and at
+     *  most QIMU_CF_RATE_LIMIT_HZ. Default: 100. */
     float sample_rate_hz;
     /** Earth frame of the outputs. Default: QIMU_EARTH_ENU. */
     qimu_earth_frame earth_frame;
@@ -70,13 +92,14 @@ typedef struct {
      *  Default: 1. */
     float startup_s;
     /** Time constant of the gyro bias estimation in motion [s] (integral of the tilt
-     *  correction; 0 disables it). Default: 100. */
+     *  correction; 0 disables it). Otherwise its gain per sample, 1 / (sample_rate_hz
+     *  tau_accel_s bias_tau_motion_s), must be at most 1/2. Default: 100. */
     float bias_tau_motion_s;
     /** Rest [s]: the rest detector's gyro low-pass has time constant rest_tau_s / 4; at rest
      *  the bias is the mean of that low-pass over the rest phase so far, over at most the last
      *  rest_tau_s (exponential beyond). Default: 2. */
     float rest_tau_s;
-    /** Bias estimate limit per axis [rad/s]; the default covers the zero-rate tolerance of
+    /** Bias estimate limit per axis [rad/s], at most QIMU_CF_GYRO_LIMIT_RAD_S; the default covers the zero-rate tolerance of
      *  common MEMS gyros (MPU-6050: +-20 deg/s). Default: 0.349 (20 deg/s). */
     float bias_limit_rad_s;
     /** Rest: largest deviation of the gyro from its low-pass [rad/s]. Default: 0.0349 (2 deg/s). */
@@ -103,11 +126,13 @@ typedef struct {
     /** Magnetic rejection lasts at most this long [s]; then the current field becomes the
      *  reference. Default: 60. */
     float mag_reject_max_s;
-    /** Gyro full scale [rad/s]; a sample with an axis at >= 98 % of it counts as over-range.
-     *  0 = unknown (no check). Default: 0. */
+    /** Gyro full scale [rad/s], at most QIMU_CF_GYRO_LIMIT_RAD_S; a sample with an axis at
+     *  >= 98 % of it counts as over-range. 0 = unknown: QIMU_CF_GYRO_LIMIT_RAD_S, beyond any
+     *  MEMS gyro's full scale, is used. Default: 0. */
     float gyro_range_rad_s;
-    /** Longest dt accepted by qimu_cf_update_dt_f32() [s]; a longer gap is not integrated and
-     *  restarts the fast start-up phase. Default: 0.5. */
+    /** Longest dt accepted by qimu_cf_update_dt_f32() [s], at most QIMU_CF_MAX_GAP_LIMIT_S;
+     *  a longer gap is not integrated and restarts the fast start-up phase, as does a run of
+     *  skipped samples spanning more than max_gap_s. Default: 0.5. */
     float max_gap_s;
     /** Rate of the magnetometer samples passed to the updates [Hz], when slower than the gyro
      *  (NULL between them): each one then applies the heading correction and advances the
@@ -169,6 +194,9 @@ void qimu_cf_config_default_f32(qimu_cf_config_f32 *cfg);
 /**
  * @brief Initialize the filter from a config; the filter starts uninitialized and takes its
  *        orientation from the first valid accelerometer (+ magnetometer) sample. Bias is zero.
+ *        Besides the ranges on each field, rest_gyro_rad_s may be at most
+ *        QIMU_CF_GYRO_LIMIT_RAD_S, rest_accel_m_s2 at most QIMU_CF_ACCEL_LIMIT_M_S2 and mag_tol
+ *        at most 1000 (their squares are kept).
  * @return QIMU_CF_OK, or QIMU_CF_BAD_CONFIG (cf untouched) if a parameter is out of range.
  */
 int qimu_cf_init_f32(qimu_cf_f32 *cf, const qimu_cf_config_f32 *cfg);
@@ -196,9 +224,9 @@ void qimu_cf_update_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
 
 /**
  * @brief One sample with its own time step.
- * @param[in] dt_s time since the previous sample [s]. dt <= 0 or NaN: the sample is skipped
- *                 (flag DT_INVALID); dt > max_gap_s: the gyro is not integrated, the
- *                 corrections run with the start-up gains again (flag GAP).
+ * @param[in] dt_s time since the previous sample [s]. dt < QIMU_CF_DT_MIN_S (or NaN): the
+ *                 sample is skipped (flag DT_INVALID); dt > max_gap_s: the gyro is not
+ *                 integrated, the corrections run with the start-up gains again (flag GAP).
  */
 void qimu_cf_update_dt_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
                            const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut,
@@ -215,7 +243,8 @@ qimu_quat_f32 qimu_cf_quat_f32(const qimu_cf_f32 *cf);
 
 /**
  * @brief Set the orientation of the body relative to the configured earth frame
- *        (normalized here; a zero or non-finite q is ignored). Marks the filter initialized.
+ *        (normalized here, whatever its finite norm; a zero or non-finite q is ignored).
+ *        Marks the filter initialized.
  */
 void qimu_cf_set_quat_f32(qimu_cf_f32 *cf, const qimu_quat_f32 *q_eb);
 
