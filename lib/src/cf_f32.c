@@ -40,10 +40,10 @@
 #define GAIN_MAX 0.5f
 /* Squared norms below this are treated as zero input [unit^2]. */
 #define TINY2 1e-12f
-/* Input bounds (cf_f32.h, "Input range"): every axis is saturated at these before any
- * arithmetic that could overflow, as cf_q30's input formats saturate. A squared norm up to the
- * square of a bound implies that every axis is within it, so the common case is decided by the
- * norm test the update makes anyway. The heading path tests the earth-frame field, whose norm
+/* Input bounds (cf_f32.h, "Input range"): an accelerometer or magnetometer sample beyond its
+ * bound is skipped before any arithmetic that could overflow. A squared norm up to the square
+ * of a bound implies that every axis is within it, so the common case is decided by the norm
+ * test the update makes anyway. The heading path tests the earth-frame field, whose norm
  * may exceed |m| by 1e-5 relative (|q| within 1e-5 of 1): MAG_FAST2 leaves that margin. */
 #define ACCEL_LIM2 (QIMU_CF_ACCEL_LIMIT_M_S2 * QIMU_CF_ACCEL_LIMIT_M_S2)
 #define MAG_FAST2  (0.999f * QIMU_CF_MAG_LIMIT_UT * QIMU_CF_MAG_LIMIT_UT)
@@ -85,17 +85,6 @@ static const float SQRT1_2 = 0.70710678f;
  * that pass structs and recompute products that the update shares (the nine products of R(q)
  * serve the tilt, the heading and the rest test). Everything else uses quat_f32. */
 
-/* Normalize; a zero or non-finite quaternion is left alone and 0 returned. */
-static int qnormalize(qimu_quat_f32 *q)
-{
-    float n2 = qimu_quat_norm_sq_f32(*q);
-    if (!(n2 > TINY2) || !isfinite(n2)) {
-        return 0;
-    }
-    *q = qimu_quat_normalize_f32(*q);
-    return 1;
-}
-
 /* q_fe: internal ENU -> configured earth frame. NED is a half turn about (1,1,0)/sqrt2, NWU a
  * quarter turn about z (east becomes -y). */
 static qimu_quat_f32 frame_quat(uint16_t bits)
@@ -121,6 +110,26 @@ static uint16_t sat_inc(uint16_t n)
 static float clampf(float x, float lim)
 {
     return x > lim ? lim : (x < -lim ? -lim : x);
+}
+
+/* a2 > TINY2 and a2 <= ACCEL_LIM2 for a squared norm a2 >= 0 (so also not NaN or Inf), in one
+ * unsigned comparison of the bit patterns: non-negative floats order as their bits do. */
+static int accel_usable(float x)
+{
+    uint32_t u, lo, hi;
+    const float tiny = TINY2, big = ACCEL_LIM2;
+    memcpy(&u, &x, sizeof u);
+    memcpy(&lo, &tiny, sizeof lo);
+    memcpy(&hi, &big, sizeof hi);
+    return u - lo - 1u < hi - lo;
+}
+
+/* Every axis of a magnetometer sample finite and within QIMU_CF_MAG_LIMIT_UT (beyond any
+ * magnetometer's full scale: a glitch, which is skipped rather than saturated). */
+static int mag_in_range(const qimu_vec3_f32 *m)
+{
+    const float lim = QIMU_CF_MAG_LIMIT_UT;
+    return fabsf(m->x) <= lim && fabsf(m->y) <= lim && fabsf(m->z) <= lim;
 }
 
 /* A non-negative finite float kept in 16 bits: its upper half, rounded to nearest (8
@@ -171,27 +180,35 @@ int qimu_cf_init_f32(qimu_cf_f32 *cf, const qimu_cf_config_f32 *c)
     const float pi = 3.14159265f;
     qimu_quat_f32 align = c->alignment;
     float n2 = align.w * align.w + align.x * align.x + align.y * align.y + align.z * align.z;
-    /* Positive and finite (the first ten), or non-negative and finite (the rest). */
+    /* Positive (the first ten) or non-negative (the rest), and at most the bound that keeps
+     * every product of the update finite for bounded inputs (cf_f32.h, "Input range"). */
     const float must[16] = {
         c->sample_rate_hz, c->tau_accel_s,      c->tau_mag_s,         c->startup_s,
         c->rest_tau_s,     c->rest_gyro_rad_s,  c->rest_accel_m_s2,   c->accel_reject_rad,
         c->mag_tol,        c->max_gap_s,        c->bias_tau_motion_s, c->bias_limit_rad_s,
         c->rest_time_s,    c->accel_recovery_s, c->mag_reject_max_s,  c->gyro_range_rad_s};
+    static const float most[16] = {QIMU_CF_RATE_LIMIT_HZ,
+                                   FLT_MAX,
+                                   FLT_MAX,
+                                   FLT_MAX,
+                                   FLT_MAX,
+                                   QIMU_CF_GYRO_LIMIT_RAD_S,
+                                   QIMU_CF_ACCEL_LIMIT_M_S2,
+                                   FLT_MAX,
+                                   1e3f,
+                                   QIMU_CF_MAX_GAP_LIMIT_S,
+                                   FLT_MAX,
+                                   QIMU_CF_GYRO_LIMIT_RAD_S,
+                                   FLT_MAX,
+                                   FLT_MAX,
+                                   FLT_MAX,
+                                   QIMU_CF_GYRO_LIMIT_RAD_S};
     for (unsigned i = 0; i < 16u; i++) {
-        if (!(i < 10u ? must[i] > 0.0f : must[i] >= 0.0f) || !(must[i] <= FLT_MAX)) {
+        if (!(i < 10u ? must[i] > 0.0f : must[i] >= 0.0f) || !(must[i] <= most[i])) {
             return QIMU_CF_BAD_CONFIG;
         }
     }
-    /* Bounds that keep every product of the update finite for bounded inputs (cf_f32.h,
-     * "Input range"): the largest rotation one step can integrate, the bias and the rates. */
-    if (!(c->sample_rate_hz <= QIMU_CF_RATE_LIMIT_HZ) || !(c->max_gap_s <= QIMU_CF_MAX_GAP_LIMIT_S) ||
-        !(c->gyro_range_rad_s <= QIMU_CF_GYRO_LIMIT_RAD_S) ||
-        !(c->bias_limit_rad_s <= QIMU_CF_GYRO_LIMIT_RAD_S) || !(c->mag_rate_hz <= FLT_MAX) ||
-        !(c->rest_gyro_rad_s <= QIMU_CF_GYRO_LIMIT_RAD_S) ||
-        !(c->rest_accel_m_s2 <= QIMU_CF_ACCEL_LIMIT_M_S2) || !(c->mag_tol <= 1e3f)) {
-        return QIMU_CF_BAD_CONFIG;
-    }
-    if (!(fabsf(n2 - 1.0f) < 1e-3f) || !(c->mag_rate_hz >= 0.0f) ||
+    if (!(fabsf(n2 - 1.0f) < 1e-3f) || !(c->mag_rate_hz >= 0.0f) || !(c->mag_rate_hz <= FLT_MAX) ||
         (c->earth_frame != QIMU_EARTH_ENU && c->earth_frame != QIMU_EARTH_NED &&
          c->earth_frame != QIMU_EARTH_NWU)) {
         return QIMU_CF_BAD_CONFIG;
@@ -447,12 +464,13 @@ COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_
     return b;
 }
 
-/* The exact magnetometer sample test (m^2 > 0, finite, horizontal part > 0), for a sample that
- * failed the hot path's test on the earth-frame field. */
+/* The exact magnetometer sample test, for a sample that failed the hot path's test on the
+ * earth-frame field: every axis finite and within QIMU_CF_MAG_LIMIT_UT (beyond any
+ * magnetometer's full scale: a glitch, skipped), the field nonzero with a horizontal part. */
 COLD static int mag_usable(const qimu_vec3_f32 *m, float h2)
 {
     float m2 = m->x * m->x + m->y * m->y + m->z * m->z;
-    return m2 > TINY2 && isfinite(m2) && h2 > TINY2;
+    return mag_in_range(m) && m2 > TINY2 && h2 > TINY2;
 }
 
 /* The per-axis clamp to the bias limit (sqrt of its exact square is the limit itself). */
@@ -462,53 +480,6 @@ COLD static void clamp_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *b)
     cf->bias.x = clampf(b->x, lim);
     cf->bias.y = clampf(b->y, lim);
     cf->bias.z = clampf(b->z, lim);
-}
-
-/* x > TINY2 and x <= FLT_MAX (not NaN, not Inf) for a squared norm x >= 0, in one unsigned
- * comparison of the bit patterns: non-negative floats order as their bits do. */
-static int norm2_usable(float x)
-{
-    uint32_t u, lo, hi;
-    const float tiny = TINY2, big = FLT_MAX;
-    memcpy(&u, &x, sizeof u);
-    memcpy(&lo, &tiny, sizeof lo);
-    memcpy(&hi, &big, sizeof hi);
-    return u - lo - 1u < hi - lo;
-}
-
-/* a2 > TINY2 and a2 <= ACCEL_LIM2 for a squared norm a2 >= 0 (so also not NaN), in one unsigned
- * comparison of the bit patterns, as norm2_usable(). */
-static int accel_in_range(float x)
-{
-    uint32_t u, lo, hi;
-    const float tiny = TINY2, big = ACCEL_LIM2;
-    memcpy(&u, &x, sizeof u);
-    memcpy(&lo, &tiny, sizeof lo);
-    memcpy(&hi, &big, sizeof hi);
-    return u - lo - 1u < hi - lo;
-}
-
-/* *out = v with each axis saturated at lim; 0 (out unspecified) when an axis is NaN or Inf
- * or the saturated vector's squared norm is at most TINY2 (zero input). */
-COLD static int saturate(const qimu_vec3_f32 *v, float lim, qimu_vec3_f32 *out)
-{
-    if (!isfinite(v->x) || !isfinite(v->y) || !isfinite(v->z)) {
-        return 0;
-    }
-    out->x = clampf(v->x, lim);
-    out->y = clampf(v->y, lim);
-    out->z = clampf(v->z, lim);
-    return NORM2(out->x, out->y, out->z) > TINY2;
-}
-
-static int saturate_accel(const qimu_vec3_f32 *a, qimu_vec3_f32 *out)
-{
-    return saturate(a, QIMU_CF_ACCEL_LIMIT_M_S2, out);
-}
-
-static int saturate_mag(const qimu_vec3_f32 *m, qimu_vec3_f32 *out)
-{
-    return saturate(m, QIMU_CF_MAG_LIMIT_UT, out);
 }
 
 /* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"). Out of
@@ -522,7 +493,7 @@ NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
     float t = cf->t_rest, rest_time = from_b16(cf->rest_time_b16);
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
     float e[3], d2 = 0.0f, l2 = 0.0f;
-    if (!norm2_usable(NORM2(a[0], a[1], a[2]))) {
+    if (!accel_usable(NORM2(a[0], a[1], a[2]))) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
         return bits | (cf->bits & QIMU_CF_FLAG_AT_REST);
@@ -653,22 +624,15 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
 
     /* Saturated copies of the accelerometer and magnetometer samples, made in the cold paths
      * that find them beyond the input bounds (cf_f32.h, "Input range"). */
-    qimu_vec3_f32 acc_sat, mag_sat;
-    const qimu_vec3_f32 *acc = accel_m_s2, *mag = mag_ut;
     if (!(bits & STATE_INIT)) {
-        if (!saturate_accel(accel_m_s2, &acc_sat)) {
+        if (!(a2 > TINY2 && a2 <= ACCEL_LIM2)) {
             cf->skipped.accel = sat_inc(cf->skipped.accel);
             cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
             return;
         }
-        ax = acc_sat.x;
-        ay = acc_sat.y;
-        az = acc_sat.z;
-        a2 = NORM2(ax, ay, az);
-        acc = &acc_sat;
         const qimu_vec3_f32 *m = NULL;
-        if (mag_ut != NULL && saturate_mag(mag_ut, &mag_sat)) {
-            m = &mag_sat;
+        if (mag_ut != NULL && mag_in_range(mag_ut)) {
+            m = mag_ut;
         }
         cf->bits = (uint16_t)bits;
         init_from(cf, ax, ay, az, 1.0f / sqrtf(a2), m);
@@ -714,8 +678,7 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
         still = NORM2(ux, uy, uz) < cf->rest_gyro2;
     }
 
-tilt:
-    if (accel_in_range(a2)) { /* nonzero, every axis within the bound */
+    if (accel_usable(a2)) { /* nonzero, |a| within QIMU_CF_ACCEL_LIMIT_M_S2 */
         /* Specific force in the earth frame of the estimate; its horizontal part, low-passed,
          * is the tilt innovation (docs/filter.md, item 2, eqs. (3)-(5)). Not normalized per
          * sample: averaging raw vectors cancels zero-mean accelerations, averaging unit
@@ -762,15 +725,6 @@ tilt:
         } else {
             bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
         }
-    } else if (acc == accel_m_s2 && saturate_accel(accel_m_s2, &acc_sat)) {
-        /* Finite but beyond the bound (cold): the tilt correction takes the saturated sample,
-         * as cf_q30 does. */
-        acc = &acc_sat;
-        ax = acc_sat.x;
-        ay = acc_sat.y;
-        az = acc_sat.z;
-        a2 = NORM2(ax, ay, az);
-        goto tilt;
     } else {
         /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
          * accelerometer sample. */
@@ -784,7 +738,7 @@ tilt:
         cf->bias.x = bx;
         cf->bias.y = by;
         cf->bias.z = bz;
-        bits = at_rest(cf, acc, k, bits);
+        bits = at_rest(cf, accel_m_s2, k, bits);
         bx = cf->bias.x;
         by = cf->bias.y;
         bz = cf->bias.z;
@@ -807,32 +761,20 @@ tilt:
         bits &= ~(unsigned)QIMU_CF_FLAG_MAG_REJECTED;
         float mx = mag_ut->x, my = mag_ut->y, mz = mag_ut->z;
         float vx = xz - wy, vy = yz + wx, vz = 1.0f - (xx + yy);
-        float mex, mey, mez, h2, me2;
-    heading:
-        mex = DOT3(r1x, r1y, r1z, mx, my, mz); /* field in the earth frame */
-        mey = DOT3(r2x, r2y, r2z, mx, my, mz);
-        mez = DOT3(vx, vy, vz, mx, my, mz);
-        h2 = MADD(mey, mey, mex * mex);
+        float mex = DOT3(r1x, r1y, r1z, mx, my, mz); /* field in the earth frame */
+        float mey = DOT3(r2x, r2y, r2z, mx, my, mz);
+        float mez = DOT3(vx, vy, vz, mx, my, mz);
+        float h2 = MADD(mey, mey, mex * mex);
         /* |m_E| = |m| (|q| = 1 within 1e-5): |m_E|^2 below MAG_FAST2 and a horizontal part
-         * well above zero imply the exact test holds and no axis needs saturating; else the
-         * cold path decides. */
-        me2 = MADD(mez, mez, h2);
-        if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && mag == mag_ut &&
-            saturate_mag(mag_ut, &mag_sat)) {
-            /* Finite and nonzero: within the bound or saturated to it, tested again. */
-            mag = &mag_sat;
-            mx = mag_sat.x;
-            my = mag_sat.y;
-            mz = mag_sat.z;
-            goto heading;
-        }
-        if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && !mag_usable(mag, h2)) {
+         * well above zero imply the exact test holds; else it is run. */
+        float me2 = MADD(mez, mez, h2);
+        if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && !mag_usable(mag_ut, h2)) {
             bits |= QIMU_CF_FLAG_BAD_MAG;
             cf->skipped.mag = sat_inc(cf->skipped.mag);
         } else if (!(bits & STATE_HEADING)) {
             cf->bits = (uint16_t)bits;
             snap_heading(cf, mex, mey, sqrtf(h2));
-            mag_learn(cf, mag);
+            mag_learn(cf, mag_ut);
             bits = cf->bits | STATE_HEADING;
         } else {
             float h = sqrtf(fabsf(h2)); /* h2 > 0 here; fabsf lets the compiler see it */
@@ -948,23 +890,13 @@ qimu_quat_f32 qimu_cf_quat_f32(const qimu_cf_f32 *cf)
 void qimu_cf_set_quat_f32(qimu_cf_f32 *cf, const qimu_quat_f32 *q_eb)
 {
     qimu_quat_f32 q = *q_eb;
-    /* Scaled by its largest component first, so that any finite nonzero q (1e30, 1e-40) has a
-     * squared norm in [1, 4]: one factor for all four components keeps the direction. */
-    if (!isfinite(q.w) || !isfinite(q.x) || !isfinite(q.y) || !isfinite(q.z)) {
+    /* Any finite nonzero q is accepted, whatever its norm (1e30, 1e-40): the core's
+     * normalization scales by the largest component when |q|^2 would overflow or underflow. */
+    if (!isfinite(q.w) || !isfinite(q.x) || !isfinite(q.y) || !isfinite(q.z) ||
+        !(fabsf(q.w) + fabsf(q.x) + fabsf(q.y) + fabsf(q.z) > 0.0f)) {
         return;
     }
-    float m = fmaxf(fmaxf(fabsf(q.w), fabsf(q.x)), fmaxf(fabsf(q.y), fabsf(q.z)));
-    if (!(m > 0.0f)) {
-        return;
-    }
-    if (m < 0x1p-64f) { /* 1 / m would overflow for a denormal m */
-        q = qimu_quat_scale_f32(q, 0x1p64f);
-        m *= 0x1p64f;
-    }
-    q = qimu_quat_scale_f32(q, 1.0f / m);
-    if (!qnormalize(&q)) {
-        return;
-    }
+    q = qimu_quat_normalize_f32(q);
     q = qimu_quat_mul_f32(qimu_quat_mul_f32(qimu_quat_conj_f32(frame_quat(cf->bits)), q),
                           qimu_quat_conj_f32(cf->align));
     cf->q = qimu_quat_normalize_f32(q);

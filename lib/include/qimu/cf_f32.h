@@ -51,12 +51,14 @@
 #define QIMU_CF_FLAG_MAG_REJECTED   0x0008u /**< mag correction skipped: field disturbed */
 #define QIMU_CF_FLAG_BIAS_VALID     0x0010u /**< bias estimated at rest, or set by the caller */
 #define QIMU_CF_FLAG_GYRO_OVERRANGE 0x0020u /**< a gyro axis reached gyro_range_rad_s */
-#define QIMU_CF_FLAG_DT_INVALID     0x0040u /**< dt < QIMU_CF_DT_MIN_S or NaN: the sample was skipped */
-#define QIMU_CF_FLAG_GAP            0x0080u /**< dt > max_gap_s, or skipped samples spanning more: start-up re-entered */
-#define QIMU_CF_FLAG_BAD_GYRO       0x0100u /**< gyro NaN/Inf: the sample was skipped */
-#define QIMU_CF_FLAG_BAD_ACCEL      0x0200u /**< accel zero/NaN/Inf: tilt correction skipped */
-#define QIMU_CF_FLAG_BAD_MAG        0x0400u /**< mag zero/NaN/Inf: heading correction skipped */
-#define QIMU_CF_FLAG_MAG_RELEARNED  0x0800u /**< mag reference re-learned after a long rejection */
+#define QIMU_CF_FLAG_DT_INVALID     0x0040u /**< dt < QIMU_CF_DT_MIN_S or NaN: the sample was skipped \
+                                             */
+#define QIMU_CF_FLAG_GAP                                                                           \
+    0x0080u /**< dt > max_gap_s, or skipped samples spanning more: start-up re-entered */
+#define QIMU_CF_FLAG_BAD_GYRO      0x0100u /**< gyro NaN/Inf: the sample was skipped */
+#define QIMU_CF_FLAG_BAD_ACCEL     0x0200u /**< accel zero/NaN/Inf: tilt correction skipped */
+#define QIMU_CF_FLAG_BAD_MAG       0x0400u /**< mag zero/NaN/Inf: heading correction skipped */
+#define QIMU_CF_FLAG_MAG_RELEARNED 0x0800u /**< mag reference re-learned after a long rejection */
 /**@}*/
 
 /** @name Input and configuration bounds (see "Input range" above) */
@@ -99,8 +101,9 @@ typedef struct {
      *  the bias is the mean of that low-pass over the rest phase so far, over at most the last
      *  rest_tau_s (exponential beyond). Default: 2. */
     float rest_tau_s;
-    /** Bias estimate limit per axis [rad/s], at most QIMU_CF_GYRO_LIMIT_RAD_S; the default covers the zero-rate tolerance of
-     *  common MEMS gyros (MPU-6050: +-20 deg/s). Default: 0.349 (20 deg/s). */
+    /** Bias estimate limit per axis [rad/s], at most QIMU_CF_GYRO_LIMIT_RAD_S; the default covers
+     * the zero-rate tolerance of common MEMS gyros (MPU-6050: +-20 deg/s). Default: 0.349 (20
+     * deg/s). */
     float bias_limit_rad_s;
     /** Rest: largest deviation of the gyro from its low-pass [rad/s]. Default: 0.0349 (2 deg/s). */
     float rest_gyro_rad_s;
