@@ -414,11 +414,26 @@ static void integrate(qimu_quat_f32 *q, float n2, float tx, float ty, float tz)
     q->z = MADD(-y, tx, MADD(x, ty, MADD(w, tz, z * c)));
 }
 
+/* q <- q exp(theta) for the half rotation vector theta = (gyro_lp - bias) hdt (cold: for
+ * skipped samples; see skip_sample()). */
+COLD static void hold_rotation(qimu_cf_f32 *cf, float hdt)
+{
+    float tx = (cf->gyro_lp.x - cf->bias.x) * hdt, ty = (cf->gyro_lp.y - cf->bias.y) * hdt;
+    float tz = (cf->gyro_lp.z - cf->bias.z) * hdt, c, s;
+    exp_large(NORM2(tx, ty, tz), &c, &s);
+    qimu_quat_f32 e = {c, tx * s, ty * s, tz * s};
+    cf->q = qimu_quat_mul_f32(cf->q, e); /* both unit: the update's Newton step keeps |q| */
+}
+
 /* Skip the whole sample, which spans dt_s: b holds DT_INVALID, BAD_GYRO or GAP (docs/filter.md,
- * "Start-up, gaps, over-range, bad input"). Skipped samples in a row are a gap once they span
- * more than max_gap_s: the rotation they would have measured is lost, and left to the slow
- * tilt correction it would be learned as gyro bias. While the filter runs (not INITIALIZING)
- * t_startup is free and times the run; every way into the start-up phase sets it to zero. */
+ * "Start-up, gaps, over-range, bad input"). The rotation over a skipped sample is not measured;
+ * left to the slow tilt correction, the tilt it loses would be learned as gyro bias (1/100 of
+ * the lost angle per second with the default bias_tau_motion_s). So the estimate is carried
+ * over the sample at the rest detector's gyro low-pass less the bias, the best estimate of the
+ * rate there is (time constant rest_tau_s / 4: it carries a smooth motion, at rest it is the
+ * bias), and skipped samples in a row are a gap once they span more than max_gap_s. While the
+ * filter runs (not INITIALIZING) t_startup is free and times the run; every way into the
+ * start-up phase sets it to zero. */
 COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
 {
     cf->skipped.samples = sat_inc(cf->skipped.samples);
@@ -428,6 +443,8 @@ COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
         cf->t_startup = t;
         if (t > cf->max_gap_s) {
             b |= QIMU_CF_FLAG_GAP;
+        } else if (cf->bits & STATE_INIT) {
+            hold_rotation(cf, 0.5f * dt_s);
         }
     }
     if (b & QIMU_CF_FLAG_GAP) {
@@ -446,16 +463,23 @@ COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
 COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_t b,
                                 qimu_vec3_f32 *out, float dt_s)
 {
-    float lim = sqrtf(cf->gyro_range2);
-    if (!isfinite(g->x) || !isfinite(g->y) || !isfinite(g->z)) {
+    const float v[3] = {g->x, g->y, g->z};
+    float lim = sqrtf(cf->gyro_range2), o[3];
+    int over = 0;
+    /* (a sum beyond the float range, |g| near 1e38, counts as non-finite too) */
+    if (!isfinite(v[0] + v[1] + v[2])) {
         b |= QIMU_CF_FLAG_BAD_GYRO;
         skip_sample(cf, b, dt_s);
         return b;
     }
-    out->x = clampf(g->x, QIMU_CF_GYRO_LIMIT_RAD_S);
-    out->y = clampf(g->y, QIMU_CF_GYRO_LIMIT_RAD_S);
-    out->z = clampf(g->z, QIMU_CF_GYRO_LIMIT_RAD_S);
-    if (fabsf(g->x) >= lim || fabsf(g->y) >= lim || fabsf(g->z) >= lim) {
+    for (unsigned i = 0; i < 3u; i++) {
+        over |= fabsf(v[i]) >= lim;
+        o[i] = clampf(v[i], QIMU_CF_GYRO_LIMIT_RAD_S);
+    }
+    out->x = o[0];
+    out->y = o[1];
+    out->z = o[2];
+    if (over) {
         /* The gyro clipped: the orientation is off by an unknown angle. Integrate what we
          * have and re-converge with the start-up gains once back in range. */
         b |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
@@ -583,7 +607,7 @@ COLD static void gains_for(const qimu_cf_f32 *cf, float dt, qimu_cf_gains_f32 *k
     k->fast = minf(cf->gain.fast * r, GAIN_MAX);
     /* relative to the tilt gain: (2 / tau_bias) exactly while that gain is not limited (no
      * quotient of two tiny gains: dt may be as short as QIMU_CF_DT_MIN_S) */
-    k->bias = ka > GAIN_MAX ? cf->gain.bias * (ka / GAIN_MAX) : cf->gain.bias;
+    k->bias = ka > GAIN_MAX ? cf->gain.bias * ((1.0f / GAIN_MAX) * ka) : cf->gain.bias;
     k->rest = minf(cf->gain.rest * r, 1.0f);
 }
 
@@ -631,7 +655,7 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
             return;
         }
         const qimu_vec3_f32 *m = NULL;
-        if (mag_ut != NULL && mag_in_range(mag_ut)) {
+        if (mag_ut != NULL && mag_usable(mag_ut, 1.0f)) { /* (its horizontal part comes later) */
             m = mag_ut;
         }
         cf->bits = (uint16_t)bits;
@@ -858,7 +882,7 @@ void qimu_cf_update_dt_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
         if (!(dt >= QIMU_CF_DT_MIN_S) || !isfinite(dt)) {
             b |= QIMU_CF_FLAG_DT_INVALID;
             span = cf->gain.half_dt_s + cf->gain.half_dt_s;
-        } else if (!isfinite(g->x) || !isfinite(g->y) || !isfinite(g->z)) {
+        } else if (!isfinite(g->x + g->y + g->z)) {
             b |= QIMU_CF_FLAG_BAD_GYRO;
         } else {
             b |= QIMU_CF_FLAG_GAP;
