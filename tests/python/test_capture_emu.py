@@ -240,7 +240,7 @@ def test_device_gone_at_the_end_of_the_trace_is_a_lost_sensor(tmp_path):
 def test_no_device_at_the_address_is_a_one_line_error(tmp_path):
     r, _, out = capture(tmp_path, ["--address", "0x69", "-q"], addr="0x68")
     assert r.returncode == 2
-    assert r.stderr.strip().splitlines() == ["qimu: error: no device answers on /dev/i2c-1 "
+    assert r.stderr.strip().splitlines() == ["qimu capture: error: no device answers on /dev/i2c-1 "
                                              "at 0x69"]
     assert not out.exists()
 

@@ -81,7 +81,7 @@ def test_demo_daemon_missing_is_one_line_error(tmp_path):
                        capture_output=True, text=True, cwd=REPO, timeout=60)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
-        f"qimu: error: {tmp_path / 'no-qimud'} not found: build it with `make qimud` "
+        f"qimu demo: error: {tmp_path / 'no-qimud'} not found: build it with `make qimud` "
         "(or pass --qimud)"]
 
 
@@ -102,7 +102,7 @@ def test_demo_streams_every_sample_and_tracks_the_truth(replay, tmp_path):
 def test_demo_bad_trace_is_one_line_error(replay, tmp_path):
     r = demo(str(tmp_path / "missing.csv"), "--out", str(tmp_path))
     assert r.returncode == 2
-    assert len(r.stderr.strip().splitlines()) == 1 and "qimu: error:" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "qimu demo: error:" in r.stderr
 
 
 def test_replay_rejects_bad_pace():

@@ -195,7 +195,7 @@ def test_monitor_over_a_socket_url_reconnects(tmp_path):
 def test_monitor_wrong_port_is_a_one_line_error():
     r = subprocess.run([*QIMU, "monitor", "/dev/no-such-tty"], capture_output=True, text=True)
     assert r.returncode == 2
-    assert r.stderr.count("\n") == 1 and r.stderr.startswith("qimu: error: cannot open")
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("qimu monitor: error: cannot open")
 
 
 @pytest.mark.parametrize("args,message", [

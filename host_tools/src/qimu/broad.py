@@ -117,7 +117,7 @@ def _outputs(files, out):
 
 def _run_import(args):
     from qimu import inputs
-    from qimu.cli import CliError
+    from qimu.cli import CliError, check_output_file, check_output_folder
 
     files = []
     for p in map(Path, args.trials):
@@ -133,13 +133,20 @@ def _run_import(args):
         else:
             raise CliError(f"{p}: no such file or folder")
     pairs = _outputs(files, args.output)
+    if args.output is not None and str(args.output).endswith(inputs.TRACE_SUFFIXES):
+        check_output_file(args.output, inputs.TRACE_SUFFIXES)
+    elif args.output is not None:
+        check_output_folder(args.output, "-o")
+        try:
+            Path(args.output).mkdir(exist_ok=True)
+        except OSError as e:
+            raise CliError(f"cannot make the folder {args.output}: {e.strerror or e}") from None
     for src, dst in pairs:
         try:
             rec = load(src)
         except BroadError as e:
             raise CliError(str(e)) from None
         try:
-            dst.parent.mkdir(parents=True, exist_ok=True)
             inputs.write_trace(rec, dst, trace_meta(rec, src))
         except OSError as e:
             raise CliError(f"{dst}: {e.strerror or e}") from None
@@ -158,6 +165,8 @@ def add_parser(sub):
                     "qimu trace files: truth in ENU, eval = movement phase with valid truth, "
                     "rest = the rest phases. " + ATTRIBUTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  qimu import-broad data/broad/ -o traces/\n"
+               "  qimu import-broad data/broad/trial.npz -o trial.csv.gz",
     )
     p.add_argument("trials", nargs="+", metavar="TRIAL", help="a trial .npz or a folder of them")
     g = p.add_argument_group("output")

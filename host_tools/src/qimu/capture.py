@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from qimu import sensors, trace
+from qimu import cli, sensors, trace
 from qimu.cli import CliError
 
 MAX_RATE_HZ = 1000.0       # polled from Python, one sample per data-ready keeps up to about this
@@ -569,16 +569,6 @@ def trace_meta(cfg, bus, data_ready, samples, counters, earth_frame="ENU"):
     return meta
 
 
-def _check_output(path):
-    if not (path.endswith(".csv") or path.endswith(".csv.gz")):
-        raise CliError(f"-o {path}: the name must end in .csv or .csv.gz")
-    folder = os.path.dirname(path) or "."
-    if not os.path.isdir(folder):
-        raise CliError(f"-o {path}: the folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise CliError(f"-o {path}: the folder {folder} is not writable")
-
-
 class Status:
     """The progress line on stderr (rich), refreshed a few times a second."""
 
@@ -622,7 +612,7 @@ def run(args):
     if args.rate > MAX_RATE_HZ * (1 + sensors.RATE_TOLERANCE):
         raise CliError(f"--rate {args.rate:g}: capture keeps up to {MAX_RATE_HZ:g} Hz "
                        "(one transfer per sample from Python)")
-    _check_output(args.output)
+    cli.check_output_file(args.output, trace.SUFFIXES)
     if args.gpio_line is not None:
         GpioWaiter.load()
     stop = StopFlag()

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from qimu import broad
+from qimu import broad, trace
 from qimu.metrics import quat_from_axis_angle, quat_mul
 from qimu.recording import Recording
 
-TRACE_SUFFIXES = (".csv", ".csv.gz")
+TRACE_SUFFIXES = trace.SUFFIXES
 
 
 class InputError(ValueError):
@@ -95,8 +95,6 @@ def from_trace(tr, path):
 
 def to_trace(rec, meta=None):
     """A qimu.trace.Trace from a Recording (truth in ENU)."""
-    from qimu import trace
-
     n = len(rec)
     nan3 = np.full((n, 3), np.nan)
     quat = rec.quat if rec.quat is not None else np.full((n, 4), np.nan)
@@ -113,8 +111,6 @@ def to_trace(rec, meta=None):
 
 
 def write_trace(rec, path, meta=None):
-    from qimu import trace
-
     trace.write(to_trace(rec, meta), path)
 
 
@@ -126,8 +122,6 @@ def load(path):
             return broad.load(path)
         except broad.BroadError as e:
             raise InputError(str(e)) from None
-    from qimu import trace
-
     try:
         tr = trace.read(path)
     except trace.TraceError as e:

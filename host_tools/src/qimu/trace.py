@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 VERSION = 1
+SUFFIXES = (".csv", ".csv.gz")  # the names of trace files: plain, gzip compressed
 MAGIC = "# qimu-trace"
 UNITS = "t s; gyr rad/s; acc m/s^2; mag uT; quat wxyz sensor->earth"
 COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz",

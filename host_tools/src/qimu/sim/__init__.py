@@ -126,7 +126,11 @@ def add_parser(sub):
     p = sub.add_parser(
         "sim", help="simulate an IMU trace with exact ground truth",
         description="Simulate an IMU trace (docs/trace-format.md) with exact ground truth and "
-                    "a datasheet-based MEMS sensor model. Deterministic from --seed.")
+                    "a datasheet-based MEMS sensor model. Deterministic from --seed.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  qimu sim --list\n  qimu sim vehicle -o vehicle.csv.gz\n"
+               "  qimu sim slow-rotations --preset lsm6dsox+lis3mdl --seed 3 --duration 60 "
+               "-o slow.csv")
     p.add_argument("scenario", nargs="?", help="scenario name (see --list)")
     g = p.add_argument_group("sensor")
     g.add_argument("--preset", metavar="P", help="sensor preset, e.g. lsm6dsox+lis3mdl "
@@ -154,30 +158,32 @@ def add_parser(sub):
 
 
 def _check_args(a):
-    from qimu.cli import CliError
+    from qimu import trace
+    from qimu.cli import CliError, check_output_file
     if a.scenario is None:
-        raise CliError("sim: give a SCENARIO (see qimu sim --list)")
+        raise CliError("give a SCENARIO (see qimu sim --list)")
     if a.scenario not in scenarios.SCENARIOS:
-        raise CliError(f"sim: unknown scenario '{a.scenario}' (known: "
+        raise CliError(f"unknown scenario '{a.scenario}' (known: "
                        f"{', '.join(scenarios.SCENARIOS)})")
     if a.preset is not None:
         try:
             sensors.get_preset(a.preset)
         except KeyError:
-            raise CliError(f"sim: unknown preset '{a.preset}' (known: "
+            raise CliError(f"unknown preset '{a.preset}' (known: "
                            f"{', '.join(sensors.preset_names())})") from None
     if a.output is None:
-        raise CliError("sim: give an output file with -o FILE")
+        raise CliError("give an output file with -o FILE")
+    check_output_file(a.output, trace.SUFFIXES)
     for name, v, lo, hi in (("--duration", a.duration, 0.0, 1e6), ("--rate", a.rate, 0.0, 1e5),
                             ("--mag-rate", a.mag_rate, 0.0, 1e5)):
         if v is not None and not lo < v <= hi:
-            raise CliError(f"sim: {name} must be in ({lo:g}, {hi:g}], got {v:g}")
+            raise CliError(f"{name} must be in ({lo:g}, {hi:g}], got {v:g}")
     if not 0.0 <= a.jitter <= 0.3:
-        raise CliError(f"sim: --jitter must be in [0, 0.3] sample periods, got {a.jitter:g}")
+        raise CliError(f"--jitter must be in [0, 0.3] sample periods, got {a.jitter:g}")
     if not 0.0 <= a.drop < 0.5:
-        raise CliError(f"sim: --drop must be in [0, 0.5), got {a.drop:g}")
+        raise CliError(f"--drop must be in [0, 0.5), got {a.drop:g}")
     if a.seed < 0:
-        raise CliError(f"sim: --seed must be >= 0, got {a.seed}")
+        raise CliError(f"--seed must be >= 0, got {a.seed}")
 
 
 def run(a):
@@ -197,7 +203,7 @@ def run(a):
     try:
         trace.write(tr, a.output)
     except OSError as e:
-        raise CliError(f"sim: cannot write {a.output}: {e.strerror}") from None
+        raise CliError(f"cannot write {a.output}: {e.strerror}") from None
     sat = info["saturated"]
     print(f"{a.output}: {info['rows']} rows ({info['dropped']} dropped), saturated "
           f"gyr {sat['gyr']} acc {sat['acc']} mag {sat['mag']}", file=sys.stderr)
