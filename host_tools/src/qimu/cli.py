@@ -56,11 +56,11 @@ def check_output_file(path, suffixes, option="-o"):
     suffixes, it is not a folder, its folder exists and is writable (and so is the file, when
     it exists). Nothing is created."""
     path = os.fspath(path)
+    if os.path.isdir(path):
+        raise CliError(f"cannot write {option} {path}: it is a folder, not a file name")
     if suffixes and not path.endswith(tuple(suffixes)):
         names = " or ".join(", ".join(suffixes).rsplit(", ", 1))
         raise CliError(f"cannot write {option} {path}: the name must end in {names}")
-    if os.path.isdir(path):
-        raise CliError(f"cannot write {option} {path}: it is a folder, not a file name")
     _check_folder(option, path, os.path.dirname(path) or ".")
     if os.path.exists(path) and not os.access(path, os.W_OK):
         raise CliError(f"cannot write {option} {path}: the file exists and is not writable")

@@ -22,7 +22,7 @@ from importlib import metadata
 import numpy as np
 
 from qimu import estimators, inputs, metrics, targets
-from qimu.cli import CliError
+from qimu.cli import CliError, check_output_file, check_output_folder
 
 PEER_PACKAGES = ("vqf", "imufusion", "ahrs")
 
@@ -65,7 +65,9 @@ def add_parser(sub):
         help="run orientation estimators over traces and measure their errors",
         description=__doc__.split("\n\n", 1)[1],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="estimators:\n" + "\n".join(
+        epilog="examples:\n  qimu eval tests/data/vehicle.csv.gz\n"
+               "  qimu eval -e qimu-f32,vqf --mode 6d --crop 10: --json r.json traces/\n\n"
+               "estimators:\n" + "\n".join(
             f"  {e.name:15s} {e.description}: {e.params} [{e.origin}]"
             for e in estimators.ESTIMATORS.values()),
     )
@@ -85,10 +87,12 @@ def add_parser(sub):
     g.add_argument("--converge-deg", type=_positive_float, default=metrics.CONVERGE_DEG,
                    metavar="DEG", help="threshold of the convergence time (default: %(default)s)")
     g = p.add_argument_group("output")
-    g.add_argument("--json", metavar="FILE", help="write every run and group figure as JSON")
+    g.add_argument("--json", metavar="FILE", help="write every run and group figure as JSON (FILE.json)")
     g.add_argument("--plot", metavar="DIR", help="write PNG plots (error over time per trace, "
-                                                 "bars per group) into DIR")
-    g.add_argument("--markdown", metavar="FILE", help="write a Markdown report (docs/accuracy.md)")
+                                                 "bars per group) into DIR (made if its parent "
+                                                 "exists)")
+    g.add_argument("--markdown", metavar="FILE", help="write a Markdown report (FILE.md, the form of "
+                                                     "docs/accuracy.md)")
     g.add_argument("--per-trace", action="store_true",
                    help="also print one table row per trace (default: groups and mean only)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -456,7 +460,8 @@ def plot(runs, series, groups, names, outdir):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    os.makedirs(outdir, exist_ok=True)
+    if not os.path.isdir(outdir):
+        os.mkdir(outdir)  # the folder only: its parent must exist
     written = []
     by_trace = OrderedDict()
     for r, s in zip(runs, series):
@@ -544,6 +549,12 @@ def run(args):
     if not args.traces:
         raise CliError("no TRACE given (a trace file, a BROAD .npz or a folder)")
     names = _estimator_names(args)
+    if args.json:
+        check_output_file(args.json, (".json",), "--json")
+    if args.markdown:
+        check_output_file(args.markdown, (".md",), "--markdown")
+    if args.plot:
+        check_output_folder(args.plot, "--plot")
     try:
         _recs, jobs = _plan(args, names)
     except (inputs.InputError, ValueError) as e:
@@ -570,7 +581,10 @@ def run(args):
     if args.markdown:
         _write(args.markdown, markdown(runs, groups, names, command))
     if args.plot:
-        plot(runs, series, groups, names, args.plot)
+        try:
+            plot(runs, series, groups, names, args.plot)
+        except OSError as e:
+            raise CliError(f"--plot {args.plot}: {e.strerror or e}") from None
     if not args.quiet:
         print(f"{len(runs)} runs in {wall:.1f} s", file=sys.stderr)
     return 0

@@ -10,7 +10,10 @@ import math
 import numpy as np
 
 from qimu import trace, wire
-from qimu.cli import CliError
+from qimu.cli import CliError, check_output_file
+
+FORMATS = (".png", ".svg", ".pdf")  # what the output name may end in: the figure's format
+DPI_RANGE = (20, 600)  # 600 dpi is a 6000 x 4800 pixel figure, about 115 MB to draw
 
 
 def add_parser(subparsers):
@@ -22,10 +25,24 @@ def add_parser(subparsers):
         epilog="examples:\n  qimu plot walk.csv.gz -o walk.png\n  qimu plot walk.qwire -o walk.png")
     p.add_argument("file", metavar="FILE", help="trace (.csv, .csv.gz) or stream capture")
     group = p.add_argument_group("output")
-    group.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
+    group.add_argument("-o", "--output", required=True, metavar="PNG",
+                       help="image to write: .png, or .svg or .pdf for a vector figure")
     group.add_argument("--title", default=None, help="figure title (default: the file name)")
-    group.add_argument("--dpi", type=int, default=110, help="resolution (default: %(default)s)")
+    group.add_argument("--dpi", type=_dpi, default=110,
+                       help=f"resolution, {DPI_RANGE[0]} to {DPI_RANGE[1]} dots per inch of the "
+                            "10 x 8 inch figure (default: %(default)s)")
     p.set_defaults(func=run)
+
+
+def _dpi(text):
+    try:
+        v = int(text)
+    except ValueError:
+        v = None
+    if v is None or not DPI_RANGE[0] <= v <= DPI_RANGE[1]:
+        raise argparse.ArgumentTypeError(f"expected a whole number from {DPI_RANGE[0]} to "
+                                         f"{DPI_RANGE[1]}, got {text!r}")
+    return v
 
 
 def load_capture(path):
@@ -72,6 +89,7 @@ def load(path):
 
 
 def run(args):
+    check_output_file(args.output, FORMATS)
     t, q, flags = load(args.file)
     import matplotlib
     matplotlib.use("Agg")

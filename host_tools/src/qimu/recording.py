@@ -108,7 +108,8 @@ class Recording:
         if stop_s is not None:
             keep &= rel < stop_s
         if keep.sum() < 2:
-            raise ValueError(f"{self.name}: fewer than 2 samples between {start_s} s and {stop_s} s")
+            raise ValueError(f"{self.name}: fewer than 2 samples {crop_range(start_s, stop_s)} "
+                             f"(the recording lasts {rel[-1]:g} s)")
         kw = {}
         for key in ("t", "gyr", "acc", "mag", "quat", "evaluate", "at_rest", "gyro_bias"):
             a = getattr(self, key)
@@ -116,3 +117,10 @@ class Recording:
         return Recording(name=self.name, groups=list(self.groups), rate_hz=self.rate_hz,
                          source="", dataset=self.dataset, gyro_range_dps=self.gyro_range_dps,
                          meta=dict(self.meta), **kw)
+
+
+def crop_range(start_s, stop_s):
+    """Words for the range of crop(start_s, stop_s): 'from 10 s to the end' and the like."""
+    start = "from the start" if start_s is None else f"from {start_s:g} s"
+    stop = "to the end" if stop_s is None else f"to {stop_s:g} s"
+    return f"{start} {stop}"
