@@ -10,6 +10,7 @@ each trial's groups. In the trace format the BROAD rest phases (movement false) 
 `rest`: the IMU lies still there.
 """
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -46,15 +47,19 @@ def load(path):
     """A BROAD trial as a Recording (truth normalized; eval = movement and valid truth)."""
     path = Path(path)
     try:
+        if not zipfile.is_zipfile(path):
+            raise BroadError(f"{path}: not a valid .npz file (a BROAD trial is a numpy .npz: a "
+                             "zip archive of arrays)")
         with np.load(path, allow_pickle=False) as d:
             missing = [k for k in KEYS if k not in d.files]
             if missing:
                 raise BroadError(f"{path}: not a BROAD trial: missing {', '.join(missing)}")
             arrays = {k: np.asarray(d[k]) for k in KEYS}
-    except (OSError, ValueError, EOFError) as e:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
         if isinstance(e, BroadError):
             raise
-        raise BroadError(f"{path}: cannot be read as .npz: {e}") from None
+        why = e.strerror if isinstance(e, OSError) and e.strerror else e
+        raise BroadError(f"{path}: cannot be read as .npz: {why}") from None
     rate = float(arrays["rate_hz"])
     n = len(arrays["gyr"])
     if not rate > 0 or n < 2:

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from qimu import record, stream, trace, wire
-from qimu.cli import CliError
+from qimu.cli import CliError, check_output_folder
 
 DEFAULT_TRACE = "tests/data/rotations-rests.csv.gz"
 DEFAULT_REPLAY = "build/host/bin/qimu-replay"
@@ -60,7 +60,8 @@ def add_parser(subparsers):
                        help="daemon: qimud on the emulated MPU-6050; replay: qimu-replay on the "
                             "trace (default: %(default)s)")
     group.add_argument("--out", default="build/demo", metavar="DIR",
-                       help="where the recording and the plot go (default: %(default)s)")
+                       help="where the recording and the plot go; made if its parent exists "
+                            "(default: %(default)s)")
     group = p.add_argument_group("daemon source")
     group.add_argument("--qimud", default=DEFAULT_QIMUD, metavar="PATH",
                        help="the qimud program (default: %(default)s)")
@@ -100,6 +101,15 @@ def tilt_error_deg(q_est, q_ref):
     return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
+def _missing(path, default, make, option):
+    """The message for a program or library that is not there: how to build it and, for the
+    default path (relative to the repository), where to run."""
+    if str(path) == default:
+        return (f"{path} not found in {os.getcwd()}: run qimu demo in the top folder of the "
+                f"qimu repository after {make}, or pass {option} PATH")
+    return f"{path} not found: build it with {make} (or pass {option})"
+
+
 def _full_scale(peak, choices):
     for fs in choices:
         if fs >= RANGE_MARGIN * peak:
@@ -110,29 +120,38 @@ def _full_scale(peak, choices):
 def run(args):
     try:
         truth = trace.read(args.trace)
-    except (OSError, trace.TraceError) as e:
+    except trace.TraceError as e:
         raise CliError(str(e)) from None
+    except OSError as e:
+        if args.trace == DEFAULT_TRACE and not os.path.exists(args.trace):
+            raise CliError(f"the default trace {DEFAULT_TRACE} is not in {os.getcwd()}: run "
+                           "qimu demo in the top folder of the qimu repository, or give a "
+                           "TRACE") from None
+        raise CliError(f"cannot read {args.trace}: {e.strerror or e}") from None
     if args.source == "replay":
         prog = Path(args.replay)
         if not os.access(prog, os.X_OK):
-            raise CliError(f"{prog} not found: build it with `make` (or pass --replay)")
+            raise CliError(_missing(prog, DEFAULT_REPLAY, "`make`", "--replay"))
         if not 0 <= args.pace <= 1000:
             raise CliError(f"--pace must be between 0 and 1000, not {args.pace:g}")
     else:
         prog = Path(args.qimud)
         if not os.access(prog, os.X_OK):
-            raise CliError(f"{prog} not found: build it with `make qimud` (or pass --qimud)")
+            raise CliError(_missing(prog, DEFAULT_QIMUD, "`make qimud`", "--qimud"))
         if not os.path.isfile(args.emulator):
-            raise CliError(f"{args.emulator} not found: build it with `make i2cemu` "
-                           "(or pass --emulator)")
+            raise CliError(_missing(args.emulator, DEFAULT_EMU, "`make i2cemu`", "--emulator"))
         if not 0 <= args.samples:
             raise CliError(f"--samples must be 0 or more, not {args.samples}")
         rate = float(truth.meta.get("rate_hz", "nan"))
         if rate != 100:
             raise CliError(f"the daemon source runs the MPU-6050 at 100 Hz: {args.trace} is "
                            f"at {truth.meta.get('rate_hz')} Hz (use --source replay)")
+    check_output_folder(args.out, "--out")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as e:
+        raise CliError(f"cannot make --out {out}: {e.strerror or e}") from None
 
     with tempfile.TemporaryDirectory() as tmp:
         link = os.path.join(tmp, "ttyQIMU")
