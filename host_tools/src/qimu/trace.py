@@ -5,12 +5,13 @@
     tr.t, tr.gyr, tr.acc, tr.mag, tr.quat, tr.truth_valid, tr.evaluate, tr.at_rest, tr.meta
 
 Every problem in a file raises TraceError naming the file, the line and the problem; a file is
-read whole or not at all.
+read whole or not at all. The reader streams: it keeps the rows read so far and one line, each
+line read with a bounded length, so a huge or endless input fails early and small.
 """
 import gzip
-import io
 import math
 import re
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -100,66 +101,130 @@ def _check_header_value(path, line, key, value):
             raise TraceError(path, line, f"{key} '{value}' is not a positive number")
 
 
-class _Lines(list):
-    """The lines of a file without their newlines. A last line without a newline (a cut-off
-    file) is an error when it is reached, so that the earliest problem is the one reported."""
+READ_LIMIT = 4 * MAX_LINE + 2  # bytes read for one line at most: UTF-8 takes up to 4 a character
 
-    def __init__(self, path, text):
-        super().__init__(text.split("\n"))
+
+class _LineReader:
+    """The lines of a binary file, one at a time and without their newlines. Each is read with
+    a bounded readline, so its length is checked while it is read: a file without newlines (or
+    a gzip bomb, or /dev/zero) costs no more memory than one line.
+
+    A line longer than MAX_LINE characters is an error at once. A last line without a newline
+    (a cut-off file) is returned with `partial` set: the caller reports it after the problems
+    of earlier rows, so that the earliest problem is the one reported."""
+
+    def __init__(self, path, f):
         self.path = path
-        self.partial = text != "" and not text.endswith("\n")
-        if not self.partial:
-            self.pop()
+        self.f = f
+        self.lineno = 0  # the number of the line last returned
+        self.partial = False
 
-    def __getitem__(self, i):
-        if self.partial and isinstance(i, int) and i == len(self) - 1:
-            if len(super().__getitem__(i)) <= MAX_LINE:
-                raise TraceError(self.path, i + 1, "the last line does not end with a newline "
-                                 "(truncated file?)")
-        line = super().__getitem__(i)
-        if isinstance(i, int) and len(line) > MAX_LINE:
-            raise TraceError(self.path, i + 1, f"line longer than {MAX_LINE} characters")
+    def next(self):
+        """The next line, or None at the end of the file."""
+        if self.partial:
+            return None
+        try:
+            data = self.f.readline(READ_LIMIT)
+        except (OSError, EOFError, zlib.error) as e:
+            raise TraceError(self.path, None, f"cannot be decoded: {e}") from None
+        if not data:
+            return None
+        self.lineno += 1
+        if data.endswith(b"\n"):
+            data = data[:-1]
+        elif len(data) == READ_LIMIT:
+            if self.lineno == 1 and not data.startswith(MAGIC.encode()):
+                raise TraceError(self.path, 1, _NOT_A_TRACE)
+            raise TraceError(self.path, self.lineno, f"line longer than {MAX_LINE} characters")
+        else:
+            self.partial = True
+        try:
+            line = data.decode("utf-8")
+        except UnicodeDecodeError as e:
+            if self.lineno == 1:
+                raise TraceError(self.path, 1, _NOT_A_TRACE) from None
+            raise TraceError(self.path, self.lineno, f"cannot be decoded: byte 0x{data[e.start]:02x} "
+                             f"at column {e.start + 1} is not UTF-8 text") from None
+        if len(line) > MAX_LINE and not self.partial:
+            raise TraceError(self.path, self.lineno, f"line longer than {MAX_LINE} characters")
         return line
 
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
+    def header_line(self):
+        """The next line of the header (None at the end); a cut-off line is an error here."""
+        line = self.next()
+        if line is not None and self.partial:
+            self.last_line_error(line)
+        return line
+
+    def last_line_error(self, line):
+        """Raises the error of the partial last line."""
+        if len(line) > MAX_LINE:
+            raise TraceError(self.path, self.lineno, f"line longer than {MAX_LINE} characters")
+        _check_text(self.path, self.lineno, line)
+        raise TraceError(self.path, self.lineno, "the last line does not end with a newline "
+                         "(truncated file?)")
+
+
+_NOT_A_TRACE = f"not a qimu trace (line 1 must be '{MAGIC} {VERSION}')"
+
+
+def _check_text(path, lineno, line):
+    """Characters no line of a trace has: a NUL byte, a carriage return (a CR LF line end)."""
+    if "\x00" in line:
+        raise TraceError(path, lineno, f"NUL byte at column {line.index(chr(0)) + 1}: "
+                         "the file is not text from here (damaged or cut off?)")
+    if "\r" in line:
+        where = "ends with CR LF" if line.endswith("\r") else \
+            f"has a carriage return (CR) at column {line.index(chr(13)) + 1}"
+        raise TraceError(path, lineno, f"the line {where}: trace lines end with LF only "
+                         "(convert the file, e.g. with dos2unix)")
 
 
 def _parse_header(path, lines):
-    """Returns (meta, index of the first data line)."""
-    if not lines:
+    """Reads the header from a _LineReader; returns (meta, line number of the first row)."""
+    first = lines.header_line()
+    if first is None:
         raise TraceError(path, 1, "empty file: not a qimu trace")
-    first = lines[0]
     if not first.startswith(MAGIC):
-        raise TraceError(path, 1, f"not a qimu trace (line 1 must be '{MAGIC} {VERSION}')")
+        raise TraceError(path, 1, _NOT_A_TRACE)
+    _check_text(path, 1, first)
     version = first[len(MAGIC):].strip()
     if version != str(VERSION):
         raise TraceError(path, 1, f"unknown format version '{version}' (this reader knows {VERSION})")
-    if len(lines) < 2 or lines[1] != f"# units: {UNITS}":
+    line = lines.header_line()
+    if line is not None:
+        _check_text(path, 2, line)
+    if line != f"# units: {UNITS}":
         raise TraceError(path, 2, f"line 2 must be '# units: {UNITS}'")
     meta = {}
-    i = 2
-    while i < len(lines) and lines[i].startswith("#"):
-        text = lines[i][1:].strip()
+    line = lines.header_line()
+    while line is not None and line.startswith("#"):
+        n = lines.lineno
+        _check_text(path, n, line)
+        text = line[1:].strip()
         key, sep, value = text.partition(":")
         key, value = key.strip(), value.strip()
         if not sep or not _KEY_RE.fullmatch(key):
-            raise TraceError(path, i + 1, "header line is not '# key: value' with key [a-z0-9_]+")
+            raise TraceError(path, n, "header line is not '# key: value' with key [a-z0-9_]+")
         if key in meta:
-            raise TraceError(path, i + 1, f"header key '{key}' given twice")
-        _check_header_value(path, i + 1, key, value)
+            raise TraceError(path, n, f"header key '{key}' given twice")
+        _check_header_value(path, n, key, value)
         meta[key] = value
-        i += 1
+        line = lines.header_line()
+    at = lines.lineno + 1 if line is None else lines.lineno
     for key in REQUIRED_KEYS:
         if key not in meta:
-            raise TraceError(path, i + 1, f"header lacks the required key '{key}'")
-    if i >= len(lines) or lines[i] != ",".join(COLUMNS):
-        raise TraceError(path, i + 1, f"expected the column line '{','.join(COLUMNS)}'")
-    return meta, i + 1
+            raise TraceError(path, at, f"header lacks the required key '{key}'")
+    if line is not None:
+        _check_text(path, at, line)
+    if line != ",".join(COLUMNS):
+        raise TraceError(path, at, f"expected the column line '{','.join(COLUMNS)}'")
+    return meta, at + 1
 
 
 def _diagnose_row(path, lineno, line):
     """The precise problem of a row that failed the row pattern."""
+    _check_text(path, lineno, line)
     fields = line.split(",")
     if len(fields) != len(COLUMNS):
         raise TraceError(path, lineno, f"{len(fields)} fields, expected {len(COLUMNS)}")
@@ -224,36 +289,50 @@ def _validate(path, tr, first_line):
         raise TraceError(path, first_line + i, message(i))
 
 
+CHUNK_ROWS = 4096  # rows parsed into one block of the arrays
+
+
 def read(path):
     """Reads a trace file (plain or gzip CSV). Raises TraceError on any problem, OSError when
-    the file cannot be opened."""
+    the file cannot be opened. Reads as it goes: memory is the arrays of the rows read so far
+    and one line."""
     path = Path(path)
     with _opener(path) as f:
-        try:
-            text = io.TextIOWrapper(f, encoding="utf-8", newline="").read()
-        except (OSError, EOFError, UnicodeDecodeError) as e:
-            raise TraceError(path, None, f"cannot be decoded: {e}") from None
-    lines = _Lines(path, text)
-    meta, first = _parse_header(path, lines)
-    n = len(lines) - first
-    num = np.empty((n, 14))
-    flags = np.empty((n, 3), dtype=bool)
-    match = _ROW_RE.fullmatch
-    nan = math.nan
-    for i in range(n):
-        if lines.partial and first + i == len(lines) - 1 and i > 0:
-            _validate(path, _rows(num[:i], flags[:i], meta), first + 1)  # earlier rows first
-        line = lines[first + i]
-        m = match(line)
-        if m is None:
-            if i > 0:  # a problem on an earlier row comes first
-                _validate(path, _rows(num[:i], flags[:i], meta), first + 1)
-            _diagnose_row(path, first + i + 1, line)
-        g = m.groups()
-        num[i] = [float(x) if x is not None else nan for x in g[:14]]
-        flags[i] = [x == "1" for x in g[14:]]
-    tr = _rows(num, flags, meta)
-    _validate(path, tr, first + 1)
+        lines = _LineReader(path, f)
+        meta, first = _parse_header(path, lines)
+        blocks = []  # (num, flags) of full blocks
+        num = np.empty((CHUNK_ROWS, 14))
+        flags = np.empty((CHUNK_ROWS, 3), dtype=bool)
+        k = 0  # rows in the current block
+
+        def so_far():
+            return _rows(np.concatenate([b[0] for b in blocks] + [num[:k]]),
+                         np.concatenate([b[1] for b in blocks] + [flags[:k]]), meta)
+
+        match = _ROW_RE.fullmatch
+        nan = math.nan
+        while True:
+            line = lines.next()
+            if line is None:
+                break
+            m = None if lines.partial else match(line)
+            if m is None:
+                if blocks or k:  # a problem on an earlier row comes first
+                    _validate(path, so_far(), first)
+                if lines.partial:
+                    lines.last_line_error(line)
+                _diagnose_row(path, lines.lineno, line)
+            g = m.groups()
+            num[k] = [float(x) if x is not None else nan for x in g[:14]]
+            flags[k] = [x == "1" for x in g[14:]]
+            k += 1
+            if k == CHUNK_ROWS:
+                blocks.append((num, flags))
+                num = np.empty((CHUNK_ROWS, 14))
+                flags = np.empty((CHUNK_ROWS, 3), dtype=bool)
+                k = 0
+    tr = so_far()
+    _validate(path, tr, first)
     return tr
 
 
