@@ -213,11 +213,12 @@ def _receive(args, proc, link, truth, out, how, served):
         while True:
             rec.add(reader.poll())
             now = time.monotonic()
-            if now >= next_line and rec.quat:
+            run = rec.run
+            if now >= next_line and run.quat and run.t_us:
                 c = reader.decoder.counters
-                q = rec.quat[max(rec.quat)]
+                q = run.quat[max(run.quat)]
                 yaw, pitch, roll = wire.euler_zyx_deg(q)
-                print(f"  t {(max(rec.quat) - rec.t_us[0]) * 1e-6:7.2f} s  yaw {yaw:7.1f}  "
+                print(f"  t {(max(run.quat) - run.t_us[0]) * 1e-6:7.2f} s  yaw {yaw:7.1f}  "
                       f"pitch {pitch:6.1f}  roll {roll:7.1f} deg   frames {c.frames}  lost "
                       f"{c.lost}  crc errors {c.crc_errors}", flush=True)
                 next_line = now + 0.5
@@ -231,9 +232,12 @@ def _receive(args, proc, link, truth, out, how, served):
         raise CliError(f"{name} failed: {_last_line(err_text)}")
 
     c = reader.decoder.counters
-    tr = rec.to_trace(link, None)
-    if tr is None:
+    traces = rec.to_traces(link, None)
+    if not traces:
         raise CliError("no frames arrived")
+    if rec.restarts:
+        raise CliError(f"{name} streamed more than one run: {rec.restarts[0]}")
+    tr = traces[0]
     recording = out / "recording.csv.gz"
     trace.write(tr, recording)
     png = out / "orientation.png"
