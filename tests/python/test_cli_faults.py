@@ -158,3 +158,15 @@ def test_demo_outside_the_repository_says_what_is_missing(tmp_path):
     assert "top folder of the qimu repository" in line and "TRACE" in line
     line = one_line_error(qimu("demo", TRACE, "--source", "replay", cwd=tmp_path), "demo")
     assert "build/host/bin/qimu-replay not found" in line and "--replay PATH" in line
+
+
+def test_plot_of_an_endless_input_stops(tmp_path):
+    """/dev/zero is neither a trace nor a capture: said within the first MB, not read forever."""
+    r = subprocess.run([sys.executable, "-m", "qimu", "plot", "/dev/zero", "-o", tmp_path / "z.png"],
+                       capture_output=True, text=True, timeout=30)
+    assert "neither a trace nor a stream capture" in one_line_error(r, "plot")
+
+
+def test_eval_of_a_device_file_says_what_it_is():
+    assert "/dev/zero: not a regular file or a folder" in one_line_error(qimu("eval", "/dev/zero"),
+                                                                         "eval")

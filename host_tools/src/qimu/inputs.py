@@ -34,6 +34,8 @@ def expand(paths):
             if not (is_trace(p) or p.suffix == ".npz"):
                 raise InputError(f"{p}: not a trace (.csv, .csv.gz) or BROAD trial (.npz)")
             out.append(p)
+        elif p.exists():
+            raise InputError(f"{p}: not a regular file or a folder")
         else:
             raise InputError(f"{p}: no such file or folder")
     return out

@@ -13,6 +13,7 @@ from qimu import trace, wire
 from qimu.cli import CliError, check_output_file
 
 FORMATS = (".png", ".svg", ".pdf")  # what the output name may end in: the figure's format
+FIRST_FRAME_WITHIN = 1 << 20  # bytes of a stream capture in which a good frame must come
 DPI_RANGE = (20, 600)  # 600 dpi is a 6000 x 4800 pixel figure, about 115 MB to draw
 
 
@@ -46,14 +47,18 @@ def _dpi(text):
 
 
 def load_capture(path):
-    """Orientation frames of a stream capture: (t [s], quaternions (n, 4), {flag: (n,) bool})."""
+    """Orientation frames of a stream capture: (t [s], quaternions (n, 4), {flag: (n,) bool}),
+    or None when it has none. A file with no good frame in its first FIRST_FRAME_WITHIN bytes
+    is no capture (a stream has frames from its start): reading stops there."""
     dec = wire.Decoder()
     t_us, quats, flags = [], [], []
+    done = 0
     with open(path, "rb") as f:
         while True:
             data = f.read(1 << 16)
-            if not data:
+            if not data or (done >= FIRST_FRAME_WITHIN and not dec.counters.frames):
                 break
+            done += len(data)
             for fr in dec.feed(data):
                 if fr.type == wire.TYPE_ORIENTATION:
                     m = wire.Orientation.unpack(fr.body)
