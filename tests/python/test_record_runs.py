@@ -134,3 +134,10 @@ def test_output_is_checked_before_recording(tmp_path, args, message):
     assert r.returncode == 2
     assert r.stderr.startswith("qimu record: error: cannot write") and message in r.stderr
     assert r.stderr.count("\n") == 1 and "frames" not in r.stdout
+
+
+def test_line_mode_is_refused_before_recording(tmp_path):
+    r = subprocess.run([*QIMU, "record", "loop://", "--line", "-o", str(tmp_path / "r.csv"),
+                        "--duration", "0.5"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.startswith("qimu record: error: --line: line mode has no raw samples")

@@ -222,6 +222,10 @@ def run_path(path, k):
 def run(args):
     limit = stream.RunLimit(args)
     settings = stream.port_settings(args)
+    if args.line:
+        raise CliError("--line: line mode has no raw samples and no timestamps, so nothing to "
+                       "record as a trace (record the binary frames; qimu monitor --line shows "
+                       "line mode)")
     check_output_file(args.output, trace.SUFFIXES)
     if args.wire:
         check_output_file(args.wire, (), "--wire")
