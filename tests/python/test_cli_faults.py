@@ -93,7 +93,7 @@ def test_the_mag_flag_of_the_stream_is_plotted_and_shown(tmp_path):
         (1, 0, 0, 0), wire.OFLAG_MAG_USED if k >= 50 else wire.OFLAG_INITIALISING), 1000 * k)
         for k in range(100))
     (tmp_path / "s.qwire").write_bytes(data)
-    t, q, flags = plot.load_capture(tmp_path / "s.qwire")
+    t, q, flags, restarts = plot.load_capture(tmp_path / "s.qwire")
     assert list(flags["mag"]) == [False] * 50 + [True] * 50
     assert list(flags["init"]) == [True] * 50 + [False] * 50
     assert wire.flag_names(wire.OFLAG_MAG_USED | wire.OFLAG_REST) == "mag rest"

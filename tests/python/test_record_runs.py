@@ -141,3 +141,17 @@ def test_line_mode_is_refused_before_recording(tmp_path):
                         "--duration", "0.5"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.startswith("qimu record: error: --line: line mode has no raw samples")
+
+
+def test_plot_draws_the_runs_of_a_capture_one_after_another(tmp_path):
+    from qimu import plot
+
+    capture = tmp_path / "two.qwire"
+    capture.write_bytes(run_bytes(1, t0_us=(1 << 32) - 20_000) + run_bytes(2))  # run 1 wraps
+    t, q, flags, restarts = plot.load_capture(capture)
+    assert len(t) == 2 * N and np.all(np.diff(t) > 0)
+    assert np.allclose(np.diff(t), 1e-3)  # run 2 starts a sample period after run 1 ends
+    assert restarts == [pytest.approx(N * 1e-3)]
+    r = subprocess.run([*QIMU, "plot", str(capture), "-o", str(tmp_path / "two.png")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "holds 2 runs of the device" in r.stderr

@@ -6,10 +6,11 @@ a stream capture written by `qimu record --wire` (the orientation frames and the
 """
 import argparse
 import math
+import sys
 
 import numpy as np
 
-from qimu import trace, wire
+from qimu import record, trace, wire
 from qimu.cli import CliError, check_output_file
 
 FORMATS = (".png", ".svg", ".pdf")  # what the output name may end in: the figure's format
@@ -47,8 +48,8 @@ def _dpi(text):
 
 
 def load_capture(path):
-    """Orientation frames of a stream capture: (t [s], quaternions (n, 4), {flag: (n,) bool}),
-    or None when it has none. A file with no good frame in its first FIRST_FRAME_WITHIN bytes
+    """Orientation frames of a stream capture: (t [s], quaternions (n, 4), {flag: (n,) bool},
+    times [s] where the device restarted), or None when it has none. A file with no good frame in its first FIRST_FRAME_WITHIN bytes
     is no capture (a stream has frames from its start): reading stops there."""
     dec = wire.Decoder()
     t_us, quats, flags = [], [], []
@@ -68,10 +69,18 @@ def load_capture(path):
     if not t_us:
         return None
     t = np.array(t_us, dtype=np.int64)
-    t += np.concatenate([[0], np.cumsum(np.diff(t) < -(1 << 31))]) << 32  # unwrap 2^32 us
+    # Unwrap 2^32 us; a step back that is not the wrap is a restart of the device (as qimu
+    # record tells them apart): its next run is drawn after the last, one sample period later.
+    d = np.diff(t)
+    wrap = (d < -(1 << 31)) & (d + (1 << 32) <= record.WRAP_GAP_MAX_US)
+    restart = (d < 0) & ~wrap
+    period = int(np.median(d[d > 0])) if np.any(d > 0) else 1
+    shift = np.where(wrap, 1 << 32, 0) + np.where(restart, period - d, 0)
+    t = t + np.concatenate([[0], np.cumsum(shift)])
     bits = np.array(flags)
     named = {name: (bits & bit) != 0 for bit, name in wire.OFLAG_NAMES.items()}
-    return (t - t[0]) * 1e-6, np.array(quats), named
+    t_s = (t - t[0]) * 1e-6
+    return t_s, np.array(quats), named, list(t_s[1:][restart])
 
 
 def load(path):
@@ -86,7 +95,7 @@ def load(path):
             tr = trace.read(path)
         except trace.TraceError as e:
             raise CliError(str(e)) from None
-        return tr.t, tr.quat, {"truth": tr.truth_valid, "eval": tr.evaluate, "rest": tr.at_rest}
+        return tr.t, tr.quat, {"truth": tr.truth_valid, "eval": tr.evaluate, "rest": tr.at_rest}, []
     got = load_capture(path)
     if got is None:
         raise CliError(f"{path}: neither a trace nor a stream capture with orientation frames")
@@ -95,7 +104,7 @@ def load(path):
 
 def run(args):
     check_output_file(args.output, FORMATS)
-    t, q, flags = load(args.file)
+    t, q, flags, restarts = load(args.file)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -125,6 +134,8 @@ def run(args):
     axes[2].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
+        for x in restarts:
+            ax.axvline(x, color="k", ls="--", lw=0.8)
     fig.suptitle(args.title or str(args.file))
     fig.tight_layout()
     try:
@@ -133,5 +144,9 @@ def run(args):
         raise CliError(f"cannot write {args.output}: {e.strerror}") from None
     finally:
         plt.close(fig)
+    if restarts:
+        print(f"qimu plot: {args.file} holds {len(restarts) + 1} runs of the device (it "
+              "restarted): drawn one after another, a dashed line at each restart",
+              file=sys.stderr)
     print(f"wrote {args.output} ({len(t)} samples)")
     return 0
