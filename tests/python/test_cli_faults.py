@@ -162,8 +162,8 @@ def test_demo_outside_the_repository_says_what_is_missing(tmp_path):
 
 def test_plot_of_an_endless_input_stops(tmp_path):
     """/dev/zero is neither a trace nor a capture: said within the first MB, not read forever."""
-    r = subprocess.run([sys.executable, "-m", "qimu", "plot", "/dev/zero", "-o", tmp_path / "z.png"],
-                       capture_output=True, text=True, timeout=30)
+    r = subprocess.run([sys.executable, "-m", "qimu", "plot", "/dev/zero", "-o",
+                        tmp_path / "z.png"], capture_output=True, text=True, timeout=30)
     assert "neither a trace nor a stream capture" in one_line_error(r, "plot")
 
 

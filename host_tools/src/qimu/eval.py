@@ -87,12 +87,13 @@ def add_parser(sub):
     g.add_argument("--converge-deg", type=_positive_float, default=metrics.CONVERGE_DEG,
                    metavar="DEG", help="threshold of the convergence time (default: %(default)s)")
     g = p.add_argument_group("output")
-    g.add_argument("--json", metavar="FILE", help="write every run and group figure as JSON (FILE.json)")
+    g.add_argument("--json", metavar="FILE",
+                   help="write every run and group figure as JSON (FILE.json)")
     g.add_argument("--plot", metavar="DIR", help="write PNG plots (error over time per trace, "
                                                  "bars per group) into DIR (made if its parent "
                                                  "exists)")
-    g.add_argument("--markdown", metavar="FILE", help="write a Markdown report (FILE.md, the form of "
-                                                     "docs/accuracy.md)")
+    g.add_argument("--markdown", metavar="FILE",
+                   help="write a Markdown report (FILE.md, the form of docs/accuracy.md)")
     g.add_argument("--per-trace", action="store_true",
                    help="also print one table row per trace (default: groups and mean only)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

@@ -49,8 +49,9 @@ def _dpi(text):
 
 def load_capture(path):
     """Orientation frames of a stream capture: (t [s], quaternions (n, 4), {flag: (n,) bool},
-    times [s] where the device restarted), or None when it has none. A file with no good frame in its first FIRST_FRAME_WITHIN bytes
-    is no capture (a stream has frames from its start): reading stops there."""
+    times [s] where the device restarted), or None when it has none. A file with no good frame
+    in its first FIRST_FRAME_WITHIN bytes is no capture (a stream has frames from its start):
+    reading stops there."""
     dec = wire.Decoder()
     t_us, quats, flags = [], [], []
     done = 0

@@ -143,8 +143,9 @@ class _LineReader:
         except UnicodeDecodeError as e:
             if self.lineno == 1:
                 raise TraceError(self.path, 1, _NOT_A_TRACE) from None
-            raise TraceError(self.path, self.lineno, f"cannot be decoded: byte 0x{data[e.start]:02x} "
-                             f"at column {e.start + 1} is not UTF-8 text") from None
+            raise TraceError(self.path, self.lineno, f"cannot be decoded: byte "
+                             f"0x{data[e.start]:02x} at column {e.start + 1} is not UTF-8 "
+                             "text") from None
         if len(line) > MAX_LINE and not self.partial:
             raise TraceError(self.path, self.lineno, f"line longer than {MAX_LINE} characters")
         return line
