@@ -310,6 +310,12 @@ def read(path):
             return _rows(np.concatenate([b[0] for b in blocks] + [num[:k]]),
                          np.concatenate([b[1] for b in blocks] + [flags[:k]]), meta)
 
+        def all_rows():
+            all_num = np.concatenate([b[0] for b in blocks] + [num[:k]])
+            all_flags = np.concatenate([b[1] for b in blocks] + [flags[:k]])
+            blocks.clear()  # the blocks go before the columns are copied out of all_num
+            return _rows(all_num, all_flags, meta)
+
         match = _ROW_RE.fullmatch
         nan = math.nan
         while True:
@@ -332,7 +338,7 @@ def read(path):
                 num = np.empty((CHUNK_ROWS, 14))
                 flags = np.empty((CHUNK_ROWS, 3), dtype=bool)
                 k = 0
-    tr = so_far()
+        tr = all_rows()
     _validate(path, tr, first)
     return tr
 
