@@ -205,7 +205,10 @@ test-python: $(HOST_BIN)/qimud  # the demo test runs qimud on that emulator (lin
 # ---------------------------------------------------------------------------------------------
 # Simulated traces: tests/data/<scenario>.csv.gz, one per scenario of `qimu sim --list`, seed 1,
 # each scenario's own preset, rates and duration. `make traces` rewrites them; test-traces
-# regenerates them into build/traces and requires the same bytes as the committed files.
+# regenerates them into build/traces and compares them with the committed files by value
+# (tests/tools/compare_traces.py, which tests itself first): identical header and flags, every
+# column within one unit of its last written decimal, the truth quaternion up to its sign. Not
+# byte for byte: numpy's SIMD paths differ between CPUs in the last bit of some values.
 # ---------------------------------------------------------------------------------------------
 SIM_SCENARIOS := static-long slow-rotations fast-rotations rotations-rests translations vehicle \
                  vibration tapping magnetic-disturbance pitch-90 bias-drift-30min high-rate
@@ -219,12 +222,10 @@ traces: $(VENV)/.installed
 	    $(VENV)/bin/qimu sim $$s --seed $(SIM_SEED) -o $(TRACE_DIR)/$$s.csv.gz || exit 1; done
 
 test-traces: $(VENV)/.installed
+	$(VENV)/bin/python tests/tools/compare_traces.py --self-test tests/data/rotations-rests.csv.gz
 	rm -rf $(BUILD)/traces
 	$(MAKE) --no-print-directory traces TRACE_DIR=$(BUILD)/traces
-	@for s in $(SIM_SCENARIOS); do \
-	    cmp $(BUILD)/traces/$$s.csv.gz tests/data/$$s.csv.gz || \
-	    { echo "tests/data/$$s.csv.gz differs from its regeneration: run make traces"; exit 1; }; \
-	 done; echo "test-traces: $(words $(SIM_SCENARIOS)) traces regenerate bit for bit"
+	$(VENV)/bin/python tests/tools/compare_traces.py $(BUILD)/traces tests/data $(SIM_SCENARIOS)
 
 # ---------------------------------------------------------------------------------------------
 # Fixed vs float filter: on every committed trace (6D and 9D) the cf_q30 orientation stays

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 """The committed simulated traces: one per scenario, each valid and true to its header.
-(That they regenerate bit for bit is `make test-traces`.)"""
+(That they regenerate with the same values is `make test-traces`.)"""
 import re
 
 import numpy as np
