@@ -14,6 +14,7 @@
 #   make accuracy-draws docs/accuracy-draws.md: the same on five more draws of each scenario
 #
 # Build variants (VARIANT=host|o0|asan) go to build/<variant>/; `make test` runs them all.
+# `make test` runs every test group even when one fails and ends with a summary of all of them.
 
 .DEFAULT_GOAL := lib
 SHELL := /bin/bash
@@ -98,15 +99,23 @@ $(TEST_BIN): $(TEST_SRC) $(HOST_PORT_SRC) $(wildcard tests/c/*.h ports/host/*.h)
 # COMMAND may be pkg:MODULE for a library found by pkg-config, or file:PATH for a file.
 require = tests/tools/require.sh $(1) $(2) || { [ $$? = 77 ] && exit 0; exit 1; }
 
-.PHONY: test test-c test-c-variant test-symbols test-clang test-cross test-install test-python
-test: test-c test-symbols test-clang test-cross test-install test-python test-budgets test-traces fuzz \
-      test-cf-q30-traces test-target-replay test-examples test-accuracy test-sensors test-linux
-	@echo "make test: all passed"
+# `make test` runs every group below, one after the other, each as `make GROUP` (usable alone),
+# whatever the earlier groups did; then it prints which passed, failed or skipped, with their
+# times and the end of each failed group's log (all logs in build/test-logs/), and fails if any
+# group failed. test-kernel joins the list where tests/kernel/kernel.mk is included.
+TEST_GROUPS := test-c-host test-c-o0 test-c-asan test-symbols test-clang test-cross test-install \
+               test-python test-budgets test-traces fuzz test-cf-q30-traces test-target-replay \
+               test-examples test-accuracy test-sensors test-linux
 
-test-c:
-	$(MAKE) --no-print-directory VARIANT=host test-c-variant
-	$(MAKE) --no-print-directory VARIANT=o0 test-c-variant
-	$(MAKE) --no-print-directory VARIANT=asan test-c-variant
+.PHONY: test test-c test-c-host test-c-o0 test-c-asan test-c-variant test-symbols test-clang \
+        test-cross test-install test-python
+test:
+	@MAKE='$(MAKE)' tests/tools/run_groups.sh $(BUILD)/test-logs $(TEST_GROUPS)
+
+# The C tests in every variant (make test-c-host, test-c-o0, test-c-asan: one of them).
+test-c: test-c-host test-c-o0 test-c-asan
+test-c-host test-c-o0 test-c-asan: test-c-%:
+	$(MAKE) --no-print-directory VARIANT=$* test-c-variant
 
 test-c-variant:
 	@$(call require,pkg:criterion,libcriterion-dev); \
@@ -303,7 +312,7 @@ include ports/sensors/sensors.mk
 include ports/linux/linux.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
-test: test-kernel
+TEST_GROUPS += test-kernel
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting

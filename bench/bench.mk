@@ -185,9 +185,11 @@ test-budgets:
 	     --lib-src '$(notdir $(basename $(LIB_SRC)))' --budgets bench/budgets.json
 
 # On-target correctness (in `make test`): the replay check of bench/check/ on both targets, and
-# the example firmware. Built in a directory of their own (CHECK_OUT), so that `make -j test`
-# never builds the same file from two recipes at once; the examples wait for the check.
-CHECK_OUT := $(BUILD)/bench-check
+# the example firmware. Each built in a directory of its own (CHECK_OUT, EXAMPLES_OUT), so that
+# no two of make bench, test-budgets, test-target-replay and test-examples, run at once (make -j),
+# build the same file.
+CHECK_OUT    := $(BUILD)/bench-check
+EXAMPLES_OUT := $(BUILD)/bench-examples
 .PHONY: test-target-replay
 test-target-replay:
 	@$(call require,$(QEMU_ARM),qemu-system-arm); $(call require,$(ARM_CC),gcc-arm-none-eabi); \
@@ -217,8 +219,8 @@ $(foreach t,$(TARGETS),$(eval $(call example_target,$(t))))
 .PHONY: examples test-examples
 examples: $(foreach t,$(TARGETS),$(EXAMPLE_OUT)/$(t)/uart_quat.elf)
 
-test-examples: | test-target-replay
+test-examples:
 	@$(call require,$(QEMU_ARM),qemu-system-arm); $(call require,$(ARM_CC),gcc-arm-none-eabi); \
-	 $(MAKE) --no-print-directory BENCH_OUT=$(CHECK_OUT) BENCH_PEERS=no examples && \
+	 $(MAKE) --no-print-directory BENCH_OUT=$(EXAMPLES_OUT) BENCH_PEERS=no examples && \
 	 $(PYTHON) bench/check/uart_example.py \
-	     $(foreach t,$(TARGETS),$(t)=$(CHECK_OUT)/examples/$(t)/uart_quat.elf)
+	     $(foreach t,$(TARGETS),$(t)=$(EXAMPLES_OUT)/examples/$(t)/uart_quat.elf)
