@@ -37,7 +37,14 @@ TEST_WARN := -std=gnu11 -Wall -Wextra -Werror -Wno-unused-parameter
 
 OPT_host := -O2 -g
 OPT_o0   := -O0 -g
-OPT_asan := -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+# asan: AddressSanitizer and every UB check, the first report fatal. -fsanitize=undefined leaves
+# out float-cast-overflow (a float outside an integer type's range cast to it), float-divide-by-
+# zero and, in gcc, bounds-strict (trailing arrays too); all three are on. lib/ never divides by
+# a float zero on purpose (it checks divisors and writes HUGE_VALF where it wants infinity), so a
+# division by zero is a bug. clang has no bounds-strict.
+ASAN_CHECKS = address,undefined,float-cast-overflow,float-divide-by-zero$(if $(CC_IS_CLANG),,,bounds-strict)
+CC_IS_CLANG = $(shell $(CC) --version 2>/dev/null | grep -q clang && echo yes)
+OPT_asan = -O1 -g -fsanitize=$(ASAN_CHECKS) -fno-sanitize-recover=all -fno-omit-frame-pointer
 OPT      := $(OPT_$(VARIANT))
 ifeq ($(OPT),)
 $(error unknown VARIANT '$(VARIANT)': use host, o0 or asan)
