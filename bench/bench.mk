@@ -152,16 +152,24 @@ bench-build: $(BENCH_ARTIFACTS)
 
 # bench/preflight.sh names every missing tool and package first (and stops only for the ones
 # nothing can be measured without); optional parts it reports as not measured. Peers that cannot
-# be fetched are reported as such and our own figures are still measured.
+# be fetched are reported as such and our own figures are still measured. The measurement is a
+# second make (bench-measure), so that it sees the peers just fetched and what preflight ruled
+# out: without a C++ compiler for the target or the host (BENCH_NO_VQF=yes) VQF and BasicVQF are
+# neither built nor measured, and the report says why.
 BENCH_NOTES := $(BENCH_OUT)/preflight.txt
 HOST_RATES  := $(BENCH_OUT)/host_rates.json
 BENCH_REPORT ?= docs/performance.md
+.PHONY: bench-measure
 bench:
 	@bench/preflight.sh $(BENCH_NOTES) || exit 1; \
 	 skip() { grep -q "^skip $$1 " $(BENCH_NOTES); }; \
 	 bench/fetch_peers.sh $(PEER_DIR) && cat $(PEER_DIR)/status && \
 	 novqf=$$(skip vqf-target || skip vqf-host && echo yes); \
-	 $(MAKE) --no-print-directory bench-build BENCH_NO_VQF=$$novqf && \
+	 $(MAKE) --no-print-directory bench-measure BENCH_NO_VQF=$$novqf
+
+bench-measure:
+	@skip() { grep -q "^skip $$1 " $(BENCH_NOTES); }; \
+	 $(MAKE) --no-print-directory bench-build && \
 	 $(PYTHON) bench/check/trace_check.py --host $(BENCH_OUT)/check/host/trace_check \
 	     --host-fma $(BENCH_OUT)/check/host-fma/trace_check \
 	     $(foreach t,$(TARGETS),--target $(t)=$(BENCH_OUT)/$(t)/check.elf) \

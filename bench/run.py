@@ -37,6 +37,8 @@ LIST_IMPLS = {"qimu_f32": "qimu-f32", "qimu_q30": "qimu-q30", "qimu_cf_q30": "qi
 IMPL_MODULES = {"madgwick": ["madgwick"], "mahony": ["mahony"],
                 "fusion": ["FusionAhrs", "FusionBias"], "vqf": ["vqf"], "basicvqf": ["basicvqf"]}
 PEERS = ["fusion", "vqf", "basicvqf", "madgwick", "mahony"]
+# The case lists of each fetched peer (bench/fetch_peers.sh names them by their PyPI package).
+PEER_STATUS_LISTS = {"imufusion": ["fusion"], "vqf": ["vqf", "basicvqf"]}
 # Cases whose "update" encodes one wire frame: their counts are per frame.
 WIRE_IMPL = "qimu-wire"
 # Bytes on the wire per frame type (wire.h: body + header + CRC + COBS byte + delimiter).
@@ -853,11 +855,17 @@ def main():
     with open(os.path.join(args.out, "results.json"), "w") as fh:
         json.dump(records, fh, indent=1)
     peers_status = []
+    lists = args.lists.split()
     if args.peers:
         with open(args.peers) as fh:
             for line in fh:
                 name, state, rest = (line.rstrip("\n").split(" ", 2) + ["", ""])[:3]
-                if state == "ok":
+                unmeasured = [l for l in PEER_STATUS_LISTS.get(name, []) if l not in lists]
+                if state == "ok" and unmeasured:
+                    peers_status.append(f"{name} {rest}: fetched from PyPI (sdist); "
+                                        f"{', '.join(unmeasured)} NOT built or measured in this "
+                                        "run (see below)")
+                elif state == "ok":
                     peers_status.append(f"{name} {rest}: fetched from PyPI (sdist) and measured")
                 else:
                     peers_status.append(f"{name}: NOT MEASURED: {rest}")
