@@ -5,16 +5,17 @@
 #   make demo           the main job: a recorded trace fed to an emulated IMU that qimud reads,
 #                       streamed over a pty, recorded, plotted and checked against the truth
 #                       (build/demo/)
-#   make test           every test of the project (C and Python); the README's test command
+#   make test           every test of the project (C and Python), every group even after a
+#                       failure, then a summary of all of them; the README's test command
 #   make cross          the library for Cortex-M4F and Cortex-M0+, with a size table
 #   make install        headers, static library and qimu.pc under PREFIX
 #   make check          cppcheck, the strict-warning build with gcc and clang, format check
 #   make format         clang-format the C sources
 #   make accuracy       docs/accuracy.md: every estimator on BROAD and the simulated traces
 #   make accuracy-draws docs/accuracy-draws.md: the same on five more draws of each scenario
+#   make readme-figures the demo transcripts README.md quotes, rerun and rewritten
 #
 # Build variants (VARIANT=host|o0|asan) go to build/<variant>/; `make test` runs them all.
-# `make test` runs every test group even when one fails and ends with a summary of all of them.
 
 .DEFAULT_GOAL := lib
 SHELL := /bin/bash
@@ -112,7 +113,7 @@ require = tests/tools/require.sh $(1) $(2) || { [ $$? = 77 ] && exit 0; exit 1; 
 # group failed. test-kernel joins the list where tests/kernel/kernel.mk is included.
 TEST_GROUPS := test-c-host test-c-o0 test-c-asan test-symbols test-clang test-cross test-install \
                test-python test-budgets test-traces fuzz test-cf-q30-traces test-target-replay \
-               test-examples test-accuracy test-sensors test-linux
+               test-examples test-accuracy test-sensors test-linux test-readme-figures
 
 .PHONY: test test-c test-c-host test-c-o0 test-c-asan test-c-variant test-symbols test-clang \
         test-cross test-install test-python
@@ -212,6 +213,23 @@ venv: $(VENV)/.installed
 demo: $(VENV)/.installed $(REPLAY) $(HOST_BIN)/qimud $(OUT)/lib/libqimu_i2cemu.so
 	$(VENV)/bin/qimu demo --qimud $(HOST_BIN)/qimud --emulator $(OUT)/lib/libqimu_i2cemu.so \
 	    --replay $(REPLAY) $(DEMO_ARGS)
+
+# The figures README.md quotes are transcripts of `make demo` and `make demo DEMO_ARGS="--source
+# replay"` (tests/tools/readme_figures.py names the commands): `make readme-figures` reruns them
+# and rewrites README.md's blocks; test-readme-figures reruns them and requires the README's
+# figures, each within one unit of its last printed decimal (about 2 minutes: the daemon demo
+# runs in real time).
+README_FIGURES := $(BUILD)/readme-figures
+
+.PHONY: readme-figures test-readme-figures
+readme-figures: $(VENV)/.installed
+	MAKE='$(MAKE)' $(VENV)/bin/python tests/tools/readme_figures.py run $(README_FIGURES)
+	$(VENV)/bin/python tests/tools/readme_figures.py update README.md $(README_FIGURES)
+
+test-readme-figures: $(VENV)/.installed
+	$(VENV)/bin/python tests/tools/readme_figures.py --self-test README.md
+	MAKE='$(MAKE)' $(VENV)/bin/python tests/tools/readme_figures.py run $(README_FIGURES)
+	$(VENV)/bin/python tests/tools/readme_figures.py check README.md $(README_FIGURES)
 
 test-python: $(VENV)/.installed $(LIBQIMU) $(REPLAY)
 	$(VENV)/bin/python -m pytest -q tests/python

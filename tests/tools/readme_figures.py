@@ -16,7 +16,7 @@ README.md is the text between
 
 and holds the output of COMMAND (a fenced block: `$ COMMAND`, then its output from its first
 line in START on, the progress lines cut down to the first two and the last). check compares it
-with a fresh run line by line: the words of every line must be the same, and every number too,
+with a fresh run line by line: the words of every line must be the same (spacing aside), and every number too,
 within one unit of the last decimal it is printed with (FIGURE_TOL_UNITS): 0.43 may come out as
 0.42 or 0.44 on another machine (a float on a rounding boundary), an integer is exact. Lines
 that say how the run was scheduled (TIMING: progress lines, qimud's status line) are compared
@@ -146,7 +146,8 @@ def _numbers(line):
 
 
 def _words(line):
-    return NUM_RE.sub("#", line)
+    """The line without its numbers, runs of spaces as one (numbers are padded to widths)."""
+    return " ".join(NUM_RE.sub("#", line).split())
 
 
 def _value(text):
