@@ -43,7 +43,8 @@ OPT_o0   := -O0 -g
 # zero and, in gcc, bounds-strict (trailing arrays too); all three are on. lib/ never divides by
 # a float zero on purpose (it checks divisors and writes HUGE_VALF where it wants infinity), so a
 # division by zero is a bug. clang has no bounds-strict.
-ASAN_CHECKS = address,undefined,float-cast-overflow,float-divide-by-zero$(if $(CC_IS_CLANG),,,bounds-strict)
+ASAN_CHECKS = address,undefined,float-cast-overflow,float-divide-by-zero$(if $(CC_IS_CLANG),,$(ASAN_GCC))
+ASAN_GCC    = ,bounds-strict
 CC_IS_CLANG = $(shell $(CC) --version 2>/dev/null | grep -q clang && echo yes)
 OPT_asan = -O1 -g -fsanitize=$(ASAN_CHECKS) -fno-sanitize-recover=all -fno-omit-frame-pointer
 OPT      := $(OPT_$(VARIANT))
@@ -217,7 +218,7 @@ demo: $(VENV)/.installed $(REPLAY) $(HOST_BIN)/qimud $(OUT)/lib/libqimu_i2cemu.s
 # The figures README.md quotes are transcripts of `make demo` and `make demo DEMO_ARGS="--source
 # replay"` (tests/tools/readme_figures.py names the commands): `make readme-figures` reruns them
 # and rewrites README.md's blocks; test-readme-figures reruns them and requires the README's
-# figures, each within one unit of its last printed decimal (about 2 minutes: the daemon demo
+# figures, each within one unit of its last printed decimal (about 1.5 minutes: the daemon demo
 # runs in real time).
 README_FIGURES := $(BUILD)/readme-figures
 
