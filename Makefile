@@ -5,13 +5,15 @@
 #   make demo           the main job: a recorded trace fed to an emulated IMU that qimud reads,
 #                       streamed over a pty, recorded, plotted and checked against the truth
 #                       (build/demo/)
-#   make test           every test of the project (C and Python); the README's test command
+#   make test           every test of the project (C and Python), every group even after a
+#                       failure, then a summary of all of them; the README's test command
 #   make cross          the library for Cortex-M4F and Cortex-M0+, with a size table
 #   make install        headers, static library and qimu.pc under PREFIX
 #   make check          cppcheck, the strict-warning build with gcc and clang, format check
 #   make format         clang-format the C sources
 #   make accuracy       docs/accuracy.md: every estimator on BROAD and the simulated traces
 #   make accuracy-draws docs/accuracy-draws.md: the same on five more draws of each scenario
+#   make readme-figures the demo transcripts README.md quotes, rerun and rewritten
 #
 # Build variants (VARIANT=host|o0|asan) go to build/<variant>/; `make test` runs them all.
 
@@ -36,7 +38,15 @@ TEST_WARN := -std=gnu11 -Wall -Wextra -Werror -Wno-unused-parameter
 
 OPT_host := -O2 -g
 OPT_o0   := -O0 -g
-OPT_asan := -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+# asan: AddressSanitizer and every UB check, the first report fatal. -fsanitize=undefined leaves
+# out float-cast-overflow (a float outside an integer type's range cast to it), float-divide-by-
+# zero and, in gcc, bounds-strict (trailing arrays too); all three are on. lib/ never divides by
+# a float zero on purpose (it checks divisors and writes HUGE_VALF where it wants infinity), so a
+# division by zero is a bug. clang has no bounds-strict.
+ASAN_CHECKS = address,undefined,float-cast-overflow,float-divide-by-zero$(if $(CC_IS_CLANG),,$(ASAN_GCC))
+ASAN_GCC    = ,bounds-strict
+CC_IS_CLANG = $(shell $(CC) --version 2>/dev/null | grep -q clang && echo yes)
+OPT_asan = -O1 -g -fsanitize=$(ASAN_CHECKS) -fno-sanitize-recover=all -fno-omit-frame-pointer
 OPT      := $(OPT_$(VARIANT))
 ifeq ($(OPT),)
 $(error unknown VARIANT '$(VARIANT)': use host, o0 or asan)
@@ -98,15 +108,23 @@ $(TEST_BIN): $(TEST_SRC) $(HOST_PORT_SRC) $(wildcard tests/c/*.h ports/host/*.h)
 # COMMAND may be pkg:MODULE for a library found by pkg-config, or file:PATH for a file.
 require = tests/tools/require.sh $(1) $(2) || { [ $$? = 77 ] && exit 0; exit 1; }
 
-.PHONY: test test-c test-c-variant test-symbols test-clang test-cross test-install test-python
-test: test-c test-symbols test-clang test-cross test-install test-python test-budgets test-traces fuzz \
-      test-cf-q30-traces test-target-replay test-examples test-accuracy test-sensors test-linux
-	@echo "make test: all passed"
+# `make test` runs every group below, one after the other, each as `make GROUP` (usable alone),
+# whatever the earlier groups did; then it prints which passed, failed or skipped, with their
+# times and the end of each failed group's log (all logs in build/test-logs/), and fails if any
+# group failed. test-kernel joins the list where tests/kernel/kernel.mk is included.
+TEST_GROUPS := test-c-host test-c-o0 test-c-asan test-symbols test-clang test-cross test-install \
+               test-python test-budgets test-traces fuzz test-cf-q30-traces test-target-replay \
+               test-examples test-accuracy test-sensors test-linux test-readme-figures
 
-test-c:
-	$(MAKE) --no-print-directory VARIANT=host test-c-variant
-	$(MAKE) --no-print-directory VARIANT=o0 test-c-variant
-	$(MAKE) --no-print-directory VARIANT=asan test-c-variant
+.PHONY: test test-c test-c-host test-c-o0 test-c-asan test-c-variant test-symbols test-clang \
+        test-cross test-install test-python
+test:
+	@MAKE='$(MAKE)' tests/tools/run_groups.sh $(BUILD)/test-logs $(TEST_GROUPS)
+
+# The C tests in every variant (make test-c-host, test-c-o0, test-c-asan: one of them).
+test-c: test-c-host test-c-o0 test-c-asan
+test-c-host test-c-o0 test-c-asan: test-c-%:
+	$(MAKE) --no-print-directory VARIANT=$* test-c-variant
 
 test-c-variant:
 	@$(call require,pkg:criterion,libcriterion-dev); \
@@ -197,6 +215,23 @@ demo: $(VENV)/.installed $(REPLAY) $(HOST_BIN)/qimud $(OUT)/lib/libqimu_i2cemu.s
 	$(VENV)/bin/qimu demo --qimud $(HOST_BIN)/qimud --emulator $(OUT)/lib/libqimu_i2cemu.so \
 	    --replay $(REPLAY) $(DEMO_ARGS)
 
+# The figures README.md quotes are transcripts of `make demo` and `make demo DEMO_ARGS="--source
+# replay"` (tests/tools/readme_figures.py names the commands): `make readme-figures` reruns them
+# and rewrites README.md's blocks; test-readme-figures reruns them and requires the README's
+# figures, each within one unit of its last printed decimal (about 1.5 minutes: the daemon demo
+# runs in real time).
+README_FIGURES := $(BUILD)/readme-figures
+
+.PHONY: readme-figures test-readme-figures
+readme-figures: $(VENV)/.installed
+	MAKE='$(MAKE)' $(VENV)/bin/python tests/tools/readme_figures.py run $(README_FIGURES)
+	$(VENV)/bin/python tests/tools/readme_figures.py update README.md $(README_FIGURES)
+
+test-readme-figures: $(VENV)/.installed
+	$(VENV)/bin/python tests/tools/readme_figures.py --self-test README.md
+	MAKE='$(MAKE)' $(VENV)/bin/python tests/tools/readme_figures.py run $(README_FIGURES)
+	$(VENV)/bin/python tests/tools/readme_figures.py check README.md $(README_FIGURES)
+
 test-python: $(VENV)/.installed $(LIBQIMU) $(REPLAY)
 	$(VENV)/bin/python -m pytest -q tests/python
 test-python: i2cemu  # qimu capture's tests preload the /dev/i2c-N emulator (sensors.mk)
@@ -205,7 +240,10 @@ test-python: $(HOST_BIN)/qimud  # the demo test runs qimud on that emulator (lin
 # ---------------------------------------------------------------------------------------------
 # Simulated traces: tests/data/<scenario>.csv.gz, one per scenario of `qimu sim --list`, seed 1,
 # each scenario's own preset, rates and duration. `make traces` rewrites them; test-traces
-# regenerates them into build/traces and requires the same bytes as the committed files.
+# regenerates them into build/traces and compares them with the committed files by value
+# (tests/tools/compare_traces.py, which tests itself first): identical header and flags, every
+# column within one unit of its last written decimal, the truth quaternion up to its sign. Not
+# byte for byte: numpy's SIMD paths differ between CPUs in the last bit of some values.
 # ---------------------------------------------------------------------------------------------
 SIM_SCENARIOS := static-long slow-rotations fast-rotations rotations-rests translations vehicle \
                  vibration tapping magnetic-disturbance pitch-90 bias-drift-30min high-rate
@@ -219,12 +257,10 @@ traces: $(VENV)/.installed
 	    $(VENV)/bin/qimu sim $$s --seed $(SIM_SEED) -o $(TRACE_DIR)/$$s.csv.gz || exit 1; done
 
 test-traces: $(VENV)/.installed
+	$(VENV)/bin/python tests/tools/compare_traces.py --self-test tests/data/rotations-rests.csv.gz
 	rm -rf $(BUILD)/traces
 	$(MAKE) --no-print-directory traces TRACE_DIR=$(BUILD)/traces
-	@for s in $(SIM_SCENARIOS); do \
-	    cmp $(BUILD)/traces/$$s.csv.gz tests/data/$$s.csv.gz || \
-	    { echo "tests/data/$$s.csv.gz differs from its regeneration: run make traces"; exit 1; }; \
-	 done; echo "test-traces: $(words $(SIM_SCENARIOS)) traces regenerate bit for bit"
+	$(VENV)/bin/python tests/tools/compare_traces.py $(BUILD)/traces tests/data $(SIM_SCENARIOS)
 
 # ---------------------------------------------------------------------------------------------
 # Fixed vs float filter: on every committed trace (6D and 9D) the cf_q30 orientation stays
@@ -302,7 +338,7 @@ include ports/sensors/sensors.mk
 include ports/linux/linux.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
-test: test-kernel
+TEST_GROUPS += test-kernel
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting

@@ -152,16 +152,24 @@ bench-build: $(BENCH_ARTIFACTS)
 
 # bench/preflight.sh names every missing tool and package first (and stops only for the ones
 # nothing can be measured without); optional parts it reports as not measured. Peers that cannot
-# be fetched are reported as such and our own figures are still measured.
+# be fetched are reported as such and our own figures are still measured. The measurement is a
+# second make (bench-measure), so that it sees the peers just fetched and what preflight ruled
+# out: without a C++ compiler for the target or the host (BENCH_NO_VQF=yes) VQF and BasicVQF are
+# neither built nor measured, and the report says why.
 BENCH_NOTES := $(BENCH_OUT)/preflight.txt
 HOST_RATES  := $(BENCH_OUT)/host_rates.json
 BENCH_REPORT ?= docs/performance.md
+.PHONY: bench-measure
 bench:
 	@bench/preflight.sh $(BENCH_NOTES) || exit 1; \
 	 skip() { grep -q "^skip $$1 " $(BENCH_NOTES); }; \
 	 bench/fetch_peers.sh $(PEER_DIR) && cat $(PEER_DIR)/status && \
 	 novqf=$$(skip vqf-target || skip vqf-host && echo yes); \
-	 $(MAKE) --no-print-directory bench-build BENCH_NO_VQF=$$novqf && \
+	 $(MAKE) --no-print-directory bench-measure BENCH_NO_VQF=$$novqf
+
+bench-measure:
+	@skip() { grep -q "^skip $$1 " $(BENCH_NOTES); }; \
+	 $(MAKE) --no-print-directory bench-build && \
 	 $(PYTHON) bench/check/trace_check.py --host $(BENCH_OUT)/check/host/trace_check \
 	     --host-fma $(BENCH_OUT)/check/host-fma/trace_check \
 	     $(foreach t,$(TARGETS),--target $(t)=$(BENCH_OUT)/$(t)/check.elf) \
@@ -185,9 +193,11 @@ test-budgets:
 	     --lib-src '$(notdir $(basename $(LIB_SRC)))' --budgets bench/budgets.json
 
 # On-target correctness (in `make test`): the replay check of bench/check/ on both targets, and
-# the example firmware. Built in a directory of their own (CHECK_OUT), so that `make -j test`
-# never builds the same file from two recipes at once; the examples wait for the check.
-CHECK_OUT := $(BUILD)/bench-check
+# the example firmware. Each built in a directory of its own (CHECK_OUT, EXAMPLES_OUT), so that
+# no two of make bench, test-budgets, test-target-replay and test-examples, run at once (make -j),
+# build the same file.
+CHECK_OUT    := $(BUILD)/bench-check
+EXAMPLES_OUT := $(BUILD)/bench-examples
 .PHONY: test-target-replay
 test-target-replay:
 	@$(call require,$(QEMU_ARM),qemu-system-arm); $(call require,$(ARM_CC),gcc-arm-none-eabi); \
@@ -217,8 +227,8 @@ $(foreach t,$(TARGETS),$(eval $(call example_target,$(t))))
 .PHONY: examples test-examples
 examples: $(foreach t,$(TARGETS),$(EXAMPLE_OUT)/$(t)/uart_quat.elf)
 
-test-examples: | test-target-replay
+test-examples:
 	@$(call require,$(QEMU_ARM),qemu-system-arm); $(call require,$(ARM_CC),gcc-arm-none-eabi); \
-	 $(MAKE) --no-print-directory BENCH_OUT=$(CHECK_OUT) BENCH_PEERS=no examples && \
+	 $(MAKE) --no-print-directory BENCH_OUT=$(EXAMPLES_OUT) BENCH_PEERS=no examples && \
 	 $(PYTHON) bench/check/uart_example.py \
-	     $(foreach t,$(TARGETS),$(t)=$(CHECK_OUT)/examples/$(t)/uart_quat.elf)
+	     $(foreach t,$(TARGETS),$(t)=$(EXAMPLES_OUT)/examples/$(t)/uart_quat.elf)
