@@ -4,6 +4,7 @@
 #include "trace_csv.h"
 
 #include <ctype.h>
+#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
@@ -33,22 +34,33 @@ static int fail(qimu_trace_reader *r, long line, const char *fmt, ...)
     return -1;
 }
 
-/* Reads one line into r->buf without its newline. 1: a line, 0: end of file, -1: error. */
+/* Reads one line into r->buf without its newline. 1: a line, 0: end of file, -1: error. A line
+ * with a NUL byte or a CR LF end is named as such (the format is text with \n line ends). */
 static int read_line(qimu_trace_reader *r)
 {
-    if (fgets(r->buf, sizeof r->buf, r->f) == NULL) {
-        if (ferror(r->f))
-            return fail(r, r->line + 1, "read error");
+    size_t len = 0;
+    int c, nul = 0;
+    flockfile(r->f);
+    while ((c = getc_unlocked(r->f)) != EOF && c != '\n' && len <= QIMU_TRACE_MAX_LINE) {
+        r->buf[len++] = (char)c;
+        nul |= c == '\0';
+    }
+    funlockfile(r->f);
+    r->buf[len] = '\0';
+    if (c == EOF && ferror(r->f))
+        return fail(r, r->line + 1, "read error: %s", strerror(errno));
+    if (c == EOF && len == 0)
         return 0;
-    }
     r->line++;
-    size_t len = strlen(r->buf);
-    if (len == 0 || r->buf[len - 1] != '\n') {
-        if (len > QIMU_TRACE_MAX_LINE)
-            return fail(r, r->line, "line longer than %d characters", QIMU_TRACE_MAX_LINE);
+    if (len > QIMU_TRACE_MAX_LINE)
+        return fail(r, r->line, "line longer than %d characters", QIMU_TRACE_MAX_LINE);
+    if (nul)
+        return fail(r, r->line, "the line contains a NUL byte (a binary file?)");
+    if (c == EOF)
         return fail(r, r->line, "the last line does not end with a newline (truncated file?)");
-    }
-    r->buf[len - 1] = '\0';
+    if (len > 0 && r->buf[len - 1] == '\r')
+        return fail(r, r->line,
+                    "the line ends with CR LF; traces have \\n line ends (convert with dos2unix)");
     return 1;
 }
 

@@ -162,3 +162,68 @@ Test(trace_csv, reads_every_committed_trace_through_gzip)
     }
     globfree(&g);
 }
+
+/* Opens n bytes of text (NUL bytes included) as a stream. */
+static FILE *trace_csv_bytes(const char *text, size_t n)
+{
+    FILE *f = fmemopen((void *)text, n, "r");
+    cr_assert_not_null(f);
+    return f;
+}
+
+Test(trace_csv, a_crlf_line_end_is_named)
+{
+    static const char header_crlf[] = "# qimu-trace 1\r\n";
+    FILE *f = trace_csv_mem(header_crlf);
+    qimu_trace_reader r;
+    cr_assert_eq(qimu_trace_open(&r, f, "dos.csv"), -1);
+    cr_assert_str_eq(qimu_trace_error(&r), "dos.csv:1: the line ends with CR LF; traces have \\n "
+                                           "line ends (convert with dos2unix)");
+    fclose(f);
+
+    static const char row_crlf[] = TRACE_HEADER "0.0,0,0,0,0,0,1,,,,,,,,0,0,0\n"
+                                                "0.1,0,0,0,0,0,1,,,,,,,,0,0,0\r\n";
+    f = trace_csv_mem(row_crlf);
+    qimu_trace_row row;
+    cr_assert_eq(qimu_trace_open(&r, f, "dos.csv"), 0, "%s", qimu_trace_error(&r));
+    cr_assert_eq(qimu_trace_next(&r, &row), 1, "%s", qimu_trace_error(&r));
+    cr_assert_eq(qimu_trace_next(&r, &row), -1);
+    cr_assert_str_eq(qimu_trace_error(&r), "dos.csv:9: the line ends with CR LF; traces have \\n "
+                                           "line ends (convert with dos2unix)");
+    fclose(f);
+}
+
+Test(trace_csv, a_nul_byte_is_named_with_its_line)
+{
+    static const char text[] = TRACE_HEADER "0.0,0,0,0,0,0,1,,,,,,,,0,0,0\n"
+                                            "0.1,0,0\0,0,0,0,1,,,,,,,,0,0,0\n"
+                                            "0.2,0,0,0,0,0,1,,,,,,,,0,0,0\n";
+    FILE *f = trace_csv_bytes(text, sizeof text - 1);
+    qimu_trace_reader r;
+    qimu_trace_row row;
+    cr_assert_eq(qimu_trace_open(&r, f, "bin.csv"), 0, "%s", qimu_trace_error(&r));
+    cr_assert_eq(qimu_trace_next(&r, &row), 1, "%s", qimu_trace_error(&r));
+    cr_assert_eq(qimu_trace_next(&r, &row), -1);
+    cr_assert_str_eq(qimu_trace_error(&r), "bin.csv:9: the line contains a NUL byte (a binary "
+                                           "file?)");
+    fclose(f);
+
+    /* A NUL in the last line, which has no newline either: the NUL is the first problem. */
+    static const char last[] = TRACE_HEADER "0.0,0,0,0,0,0,1,,,,,,,,0,0\0";
+    f = trace_csv_bytes(last, sizeof last - 1);
+    cr_assert_eq(qimu_trace_open(&r, f, "bin.csv"), 0, "%s", qimu_trace_error(&r));
+    cr_assert_eq(qimu_trace_next(&r, &row), -1);
+    cr_assert_str_eq(qimu_trace_error(&r), "bin.csv:8: the line contains a NUL byte (a binary "
+                                           "file?)");
+    fclose(f);
+}
+
+Test(trace_csv, a_read_error_says_why)
+{
+    FILE *f = fopen("tests/data", "r"); /* a directory: fopen works, reading fails */
+    cr_assert_not_null(f, "run from the repository root");
+    qimu_trace_reader r;
+    cr_assert_eq(qimu_trace_open(&r, f, "tests/data"), -1);
+    cr_assert_str_eq(qimu_trace_error(&r), "tests/data:1: read error: Is a directory");
+    fclose(f);
+}
