@@ -16,10 +16,20 @@ void qimu_cli_set_prog(const char *prog)
 
 void qimu_cli_die(const char *fmt, const char *arg)
 {
-    fprintf(stderr, "%s: ", cli_prog);
+    fprintf(stderr, "%s: error: ", cli_prog);
     fprintf(stderr, fmt, arg);
     fputc('\n', stderr);
     exit(2);
+}
+
+void qimu_cli_check_stdout(void)
+{
+    errno = 0;
+    int flushed = fflush(stdout) == 0;
+    if (!flushed || ferror(stdout)) {
+        /* errno is that of the failed flush; an earlier failed write left only the flag. */
+        qimu_cli_die("cannot write to stdout: %s", errno != 0 ? strerror(errno) : "write error");
+    }
 }
 
 float qimu_cli_float(const char *s, const char *what)

@@ -14,8 +14,14 @@
 /** @brief Name used in error messages ("qimu-replay: ..."); set once at the start of main. */
 void qimu_cli_set_prog(const char *prog);
 
-/** @brief Print "PROG: " fmt (with one string argument) and a newline on stderr, exit 2. */
+/** @brief Print "PROG: error: " fmt (with one string argument) and a newline on stderr, exit 2. */
 void qimu_cli_die(const char *fmt, const char *arg) __attribute__((noreturn));
+
+/**
+ * @brief Flush stdout and die with the reason when anything written to it was lost (a full disk,
+ *        a closed pipe): call before a successful exit of a program that wrote to stdout.
+ */
+void qimu_cli_check_stdout(void);
 
 /** @brief A finite float, or die naming what. */
 float qimu_cli_float(const char *s, const char *what);

@@ -11,9 +11,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <sys/stat.h>
+
 #include "cli_common.h"
 #include "filter_run.h"
 #include "qimu/cf_f32.h"
+#include "qimu/version.h"
 #include "qimu/wire.h"
 #include "serial_out.h"
 #include "stream_frames.h"
@@ -28,27 +31,49 @@ static void usage(FILE *f)
                "\n"
                "filter:\n");
     qimu_cli_filter_help(f, "trace", "the trace's", "the trace header's gyr_range_rad_s");
-    fprintf(f,
-            "                       (mag_rate_hz default: the trace header's mag_rate_hz)\n"
-            "time:\n"
-            "  --rate HZ            fixed sample rate (default: per-sample dt from column t;\n"
-            "                       the header's rate_hz for the first sample)\n"
-            "output:\n"
-            "  -o, --output FILE    write the CSV here (default: stdout, or none with --stream)\n"
-            "  --stream PORT        send the estimate as wire frames (docs/wire-protocol.md) to a\n"
-            "                       serial device, or to pty:LINK (a new pseudo-terminal, LINK a\n"
-            "                       symlink to it): device info, then per sample a raw and an\n"
-            "                       orientation frame, and a status frame every second\n"
-            "  --baud BAUD          baud rate of a serial device (default: 921600)\n"
-            "  --pace FACTOR        stream at FACTOR times real time; 0: as fast as possible\n"
-            "                       (default: 1)\n"
-            "  --wait-stdin         with --stream: start sending after a line on stdin (so that\n"
-            "                       a reader can open the port first)\n"
-            "  -h, --help           show this help and exit\n");
+    fprintf(f, "                       (mag_rate_hz default: the trace header's mag_rate_hz)\n"
+               "time:\n"
+               "  --rate HZ            fixed sample rate (default: per-sample dt from column t;\n"
+               "                       the header's rate_hz for the first sample)\n"
+               "output:\n"
+               "  -o, --output FILE    write the CSV here, - for stdout (default: stdout, or\n"
+               "                       none with --stream)\n"
+               "  --stream PORT        send the estimate as wire frames (docs/wire-protocol.md)\n"
+               "                       to an existing serial device, to pty:LINK (a new\n"
+               "                       pseudo-terminal, LINK a symlink to it) or to - (stdout):\n"
+               "                       device info, then per sample a raw and an orientation\n"
+               "                       frame, and a status frame every second\n"
+               "  --baud BAUD          baud rate of a serial device (default: 921600)\n"
+               "  --pace FACTOR        stream at FACTOR times real time; 0: as fast as possible\n"
+               "                       (default: 1)\n"
+               "  --wait-stdin         with --stream: start sending after a line on stdin (so\n"
+               "                       that a reader can open the port first)\n"
+               "  --version            print the version and exit\n"
+               "  -h, --help           show this help and exit\n"
+               "\n"
+               "examples:\n"
+               "  qimu-replay tests/data/vehicle.csv.gz -o vehicle-est.csv\n"
+               "  qimu-replay --mode 6d --filter q30 trace.csv > est.csv\n"
+               "  qimu-replay trace.csv --stream pty:ttyQIMU --wait-stdin\n"
+               "                       (then `qimu monitor ttyQIMU` elsewhere, and Enter here)\n");
 }
 
 #define die         qimu_cli_die
 #define parse_float qimu_cli_float
+
+/* Dies unless path names something readable that is not a directory. */
+static void check_trace_path(const char *path)
+{
+    struct stat sb;
+    if (stat(path, &sb) != 0) {
+        char msg[160];
+        snprintf(msg, sizeof msg, "cannot open trace '%%s': %s", strerror(errno));
+        die(msg, path);
+    }
+    if (S_ISDIR(sb.st_mode)) {
+        die("'%s' is a directory, not a trace", path);
+    }
+}
 
 /* Open a trace: "-" is stdin, a name ending in .gz is read through gzip -dc. */
 static FILE *open_trace(const char *path, int *piped)
@@ -58,6 +83,7 @@ static FILE *open_trace(const char *path, int *piped)
     if (strcmp(path, "-") == 0) {
         return stdin;
     }
+    check_trace_path(path);
     if (n > 3 && strcmp(path + n - 3, ".gz") == 0) {
         FILE *probe = fopen(path, "rb");
         if (probe == NULL) {
@@ -92,6 +118,13 @@ typedef struct {
     double t_status;
 } replay_stream;
 
+static void write_failed(const char *name)
+{
+    char msg[160];
+    snprintf(msg, sizeof msg, "cannot write to %%s: %s", strerror(errno != 0 ? errno : EIO));
+    die(msg, name);
+}
+
 static void stream_check(int rc)
 {
     if (rc != 0) {
@@ -119,7 +152,7 @@ static void stream_sample(replay_stream *st, const qimu_filter_out *fo, const qi
     raw.mag_scale_ut = (float)st->mag_scale;
     raw.flags = use_mag && row->has_mag ? QIMU_WIRE_RFLAG_MAG_VALID : 0u;
     stream_check(qimu_stream_raw(&st->s, t_us, &raw));
-    stream_check(qimu_stream_orientation(&st->s, t_us, fo->q, fo->flags));
+    stream_check(qimu_stream_orientation(&st->s, t_us, fo->q, fo->flags, use_mag && row->has_mag));
 
     st->accel_rejected += (fo->flags & QIMU_CF_FLAG_ACCEL_REJECTED) != 0;
     st->mag_rejected += (fo->flags & QIMU_CF_FLAG_MAG_REJECTED) != 0;
@@ -134,9 +167,14 @@ static void stream_sample(replay_stream *st, const qimu_filter_out *fo, const qi
     }
 }
 
+/* The options that take a value, for the message about one given without it. */
+static const char *const VALUED[] = {"--filter", "--mode",   "--frame", "--set",
+                                     "--rate",   "--stream", "--baud",  "--pace",
+                                     "-o",       "--output", NULL};
+
 int main(int argc, char **argv)
 {
-    const char *trace = NULL, *out_path = NULL;
+    const char *trace = NULL, *out_path = NULL, *out_name = "stdout";
     const char *stream_port = NULL;
     double pace = 1.0;
     unsigned baud = 921600;
@@ -153,6 +191,11 @@ int main(int argc, char **argv)
         int has_val = i + 1 < argc;
         if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
             usage(stdout);
+            qimu_cli_check_stdout();
+            return 0;
+        } else if (strcmp(a, "--version") == 0) {
+            printf("qimu-replay %s\n", QIMU_VERSION_STRING);
+            qimu_cli_check_stdout();
             return 0;
         } else if (qimu_cli_filter_option(&fopt, &cfg, argc, argv, &i)) {
             continue;
@@ -180,7 +223,7 @@ int main(int argc, char **argv)
         } else if ((strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) && has_val) {
             out_path = argv[++i];
         } else if (a[0] == '-' && a[1] != '\0') {
-            qimu_cli_bad_option(a, has_val, NULL);
+            qimu_cli_bad_option(a, has_val, VALUED);
         } else if (trace == NULL) {
             trace = a;
         } else {
@@ -190,13 +233,12 @@ int main(int argc, char **argv)
     if (trace == NULL) {
         die("%s", "no trace given (see --help)");
     }
-    if (fopt.use_q30 && stream_port != NULL) {
-        die("%s", "--stream sends the float filter only; drop --filter q30");
-    }
     int piped;
     FILE *in = open_trace(trace, &piped);
     if (in == NULL) {
-        die("cannot open trace '%s'", trace);
+        char msg[160];
+        snprintf(msg, sizeof msg, "cannot open trace '%%s': %s", strerror(errno));
+        die(msg, trace);
     }
     static qimu_trace_reader rd;
     if (qimu_trace_open(&rd, in, trace) != 0) {
@@ -231,9 +273,23 @@ int main(int argc, char **argv)
                                : "the configuration is out of range (see qimu/cf_f32.h)");
     }
 
-    FILE *out = stream_port != NULL && out_path == NULL ? NULL : stdout;
-    if (out_path != NULL && (out = fopen(out_path, "w")) == NULL) {
-        die("cannot write '%s'", out_path);
+    if (out_path != NULL && strcmp(out_path, "-") == 0) {
+        out_path = NULL; /* -o -: stdout */
+    } else if (out_path == NULL && stream_port != NULL) {
+        out_name = NULL; /* --stream alone: no CSV */
+    }
+    if (out_name != NULL && out_path == NULL && stream_port != NULL &&
+        strcmp(stream_port, "-") == 0) {
+        die("%s", "--stream - and the CSV both want stdout: give -o FILE for the CSV");
+    }
+    FILE *out = out_name != NULL ? stdout : NULL;
+    if (out_path != NULL) {
+        out_name = out_path;
+        if ((out = fopen(out_path, "w")) == NULL) {
+            char msg[160];
+            snprintf(msg, sizeof msg, "cannot write '%%s': %s", strerror(errno));
+            die(msg, out_path);
+        }
     }
     if (out != NULL) {
         fprintf(out, "t,qw,qx,qy,qz,flags,bias_x,bias_y,bias_z\n");
@@ -241,7 +297,7 @@ int main(int argc, char **argv)
     static replay_stream st;
     if (stream_port != NULL) {
         char err[256];
-        if (qimu_stream_open(&st.s, stream_port, baud, err, sizeof err) != 0) {
+        if (qimu_stream_open(&st.s, stream_port, baud, 0, err, sizeof err) != 0) {
             die("%s", err);
         }
         const char *g = qimu_trace_meta(&rd, "gyr_range_rad_s");
@@ -262,7 +318,7 @@ int main(int argc, char **argv)
         }
         const char *preset = qimu_trace_meta(&rd, "preset");
         stream_check(qimu_stream_device_info(&st.s, 0, (double)cfg.sample_rate_hz, cfg.earth_frame,
-                                             QIMU_WIRE_CORE_F32,
+                                             fopt.use_q30 ? QIMU_WIRE_CORE_Q30 : QIMU_WIRE_CORE_F32,
                                              preset != NULL ? preset : "replay"));
         if (pace > 0.0) {
             qimu_pacer_init(&st.pacer, (double)cfg.sample_rate_hz * pace);
@@ -287,6 +343,9 @@ int main(int argc, char **argv)
             fprintf(out, "%.6f,%.7f,%.7f,%.7f,%.7f,%u,%.7g,%.7g,%.7g\n", row.t_s, (double)fo.q.w,
                     (double)fo.q.x, (double)fo.q.y, (double)fo.q.z, fo.flags,
                     (double)fo.bias_rad_s.x, (double)fo.bias_rad_s.y, (double)fo.bias_rad_s.z);
+            if (ferror(out)) {
+                write_failed(out_name);
+            }
         }
         if (stream_port != NULL) {
             stream_sample(&st, &fo, &row, use_mag);
@@ -298,8 +357,10 @@ int main(int argc, char **argv)
     if (piped ? pclose(in) != 0 : in != stdin && fclose(in) != 0) {
         die("cannot read trace '%s' (a corrupt .gz?)", trace);
     }
-    if (out != NULL && out != stdout && fclose(out) != 0) {
-        die("error writing '%s'", out_path);
+    if (out == stdout) {
+        qimu_cli_check_stdout();
+    } else if (out != NULL && (ferror(out) || fclose(out) != 0)) {
+        write_failed(out_name);
     }
     if (stream_port != NULL) {
         qimu_stream_close(&st.s, 5000); /* a pty reader gets every byte before the "unplug" */

@@ -4,11 +4,13 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ioctl.h>
+#include <sys/stat.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -50,17 +52,77 @@ static int set_raw(int fd, speed_t speed)
     return tcsetattr(fd, TCSANOW, &t);
 }
 
-int qimu_out_open(qimu_out *out, const char *path, unsigned baud, char *err, size_t err_size)
+static void out_init(qimu_out *out)
 {
     memset(out, 0, sizeof *out);
+    out->fd = -1;
     out->pty_slave = -1;
+    out->wake_fd = -1;
+    out->old_flags = -1;
+}
+
+/* A name that can only mean a device: one in /dev (after resolving its directory), or a
+ * serial port's name ("ttyUSB0", "cu.usbserial") given without its directory. */
+static int names_a_device(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    const char *base = slash != NULL ? slash + 1 : path;
+    if (slash == NULL && (strncmp(base, "tty", 3) == 0 || strncmp(base, "cu.", 3) == 0)) {
+        return 1;
+    }
+    char dir[PATH_MAX], real[PATH_MAX];
+    if (slash == NULL) {
+        snprintf(dir, sizeof dir, ".");
+    } else {
+        size_t n = slash == path ? 1 : (size_t)(slash - path);
+        snprintf(dir, sizeof dir, "%.*s", (int)(n < sizeof dir ? n : sizeof dir - 1), path);
+    }
+    if (realpath(dir, real) == NULL) {
+        return 0;
+    }
+    return strcmp(real, "/dev") == 0 || strncmp(real, "/dev/", 5) == 0;
+}
+
+int qimu_out_open(qimu_out *out, const char *path, unsigned baud, int allow_file, char *err,
+                  size_t err_size)
+{
+    out_init(out);
     if (strcmp(path, "-") == 0) {
         out->fd = STDOUT_FILENO;
         return 0;
     }
-    out->fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_NOCTTY | O_CLOEXEC, 0644);
+    /* Never O_CREAT first: a mistyped device name must not become a regular file. */
+    out->fd = open(path, O_WRONLY | O_NOCTTY | O_CLOEXEC);
+    if (out->fd < 0 && errno == ENOENT) {
+        if (!allow_file || names_a_device(path)) {
+            snprintf(err, err_size, "no such device %s (a serial device, pty:LINK or -%s)", path,
+                     allow_file ? "; files are not created in /dev" : "");
+            return -1;
+        }
+        out->fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_NOCTTY | O_CLOEXEC, 0644);
+    }
     if (out->fd < 0) {
         return fail(err, err_size, "cannot open", path);
+    }
+    struct stat sb;
+    if (fstat(out->fd, &sb) != 0) {
+        int e = errno;
+        close(out->fd);
+        errno = e;
+        return fail(err, err_size, "cannot open", path);
+    }
+    int is_file = S_ISREG(sb.st_mode);
+    if ((is_file && !allow_file) || !(is_file || S_ISCHR(sb.st_mode) || S_ISFIFO(sb.st_mode))) {
+        close(out->fd);
+        snprintf(err, err_size, "%s is %s, not a serial device (a serial device, pty:LINK or -)",
+                 path, is_file ? "a regular file" : "neither a device nor a FIFO");
+        return -1;
+    }
+    if (is_file && ftruncate(out->fd, 0) != 0) {
+        int e = errno;
+        close(out->fd);
+        errno = e;
+        return fail(err, err_size, "cannot truncate", path);
     }
     if (isatty(out->fd)) {
         speed_t speed = baud_constant(baud);
@@ -81,8 +143,7 @@ int qimu_out_open(qimu_out *out, const char *path, unsigned baud, char *err, siz
 
 int qimu_out_open_pty(qimu_out *out, const char *link, char *err, size_t err_size)
 {
-    memset(out, 0, sizeof *out);
-    out->pty_slave = -1;
+    out_init(out);
     out->fd = posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
     if (out->fd < 0 || grantpt(out->fd) != 0 || unlockpt(out->fd) != 0) {
         return fail(err, err_size, "cannot create a pty for", link);
@@ -105,18 +166,53 @@ int qimu_out_open_pty(qimu_out *out, const char *link, char *err, size_t err_siz
     return 0;
 }
 
+int qimu_out_nonblocking(qimu_out *out, int wake_fd)
+{
+    int flags = fcntl(out->fd, F_GETFL);
+    if (flags < 0) {
+        return -1;
+    }
+    if (out->old_flags < 0) {
+        out->old_flags = flags;
+    }
+    if (fcntl(out->fd, F_SETFL, flags | O_NONBLOCK) != 0) {
+        return -1;
+    }
+    out->wake_fd = wake_fd;
+    return 0;
+}
+
+static int woken(const qimu_out *out)
+{
+    struct pollfd p = {out->wake_fd, POLLIN, 0};
+    return out->wake_fd >= 0 && poll(&p, 1, 0) > 0 && (p.revents & POLLIN) != 0;
+}
+
 int qimu_out_write(const qimu_out *out, const uint8_t *data, size_t n)
 {
     while (n > 0) {
         ssize_t w = write(out->fd, data, n);
-        if (w < 0) {
-            if (errno == EINTR) {
-                continue;
-            }
-            return -1;
+        if (w >= 0) {
+            data += w;
+            n -= (size_t)w;
+            continue;
         }
-        data += w;
-        n -= (size_t)w;
+        if (errno == EINTR && !woken(out)) {
+            continue;
+        }
+        if ((errno == EAGAIN || errno == EWOULDBLOCK) && out->wake_fd >= 0) {
+            /* Full: wait for room, or for the wake-up; a wake-up ends the write. */
+            struct pollfd p[2] = {{out->fd, POLLOUT, 0}, {out->wake_fd, POLLIN, 0}};
+            if (poll(p, 2, -1) < 0 && errno != EINTR) {
+                return -1;
+            }
+            if (woken(out)) {
+                errno = EINTR;
+                return -1;
+            }
+            continue;
+        }
+        return -1; /* EINTR here: woken */
     }
     return 0;
 }
@@ -151,11 +247,15 @@ void qimu_out_close(qimu_out *out)
     if (out->pty_slave >= 0) {
         close(out->pty_slave);
     }
+    if (out->old_flags >= 0 && out->fd >= 0) {
+        (void)fcntl(out->fd, F_SETFL, out->old_flags); /* stdout is shared with the caller */
+    }
     if (out->fd > STDERR_FILENO) {
         close(out->fd);
     }
     out->fd = -1;
     out->pty_slave = -1;
+    out->old_flags = -1;
     out->link[0] = '\0';
 }
 

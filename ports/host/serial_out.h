@@ -16,15 +16,20 @@ typedef struct {
     int fd;         /**< where frames are written */
     int pty_slave;  /**< our own descriptor of the pty's slave (pty mode), or -1 */
     char link[512]; /**< the symlink made in pty mode (removed on close), or "" */
+    int wake_fd;    /**< see qimu_out_nonblocking(), or -1 */
+    int old_flags;  /**< the file status flags before qimu_out_nonblocking(), or -1 */
 } qimu_out;
 
 /**
- * @brief Open PATH for writing: a tty in raw 8N1 at baud (B<baud> must exist), "-" for stdout,
- *        anything else as a file (created or truncated).
+ * @brief Open PATH for writing: "-" for stdout; an existing character device (a tty is set to
+ *        raw 8N1 at baud, B<baud> must exist) or FIFO; with allow_file also a regular file
+ *        (truncated, or created). A missing name in /dev, or a missing name like "ttyUSB0", is
+ *        an error, never a new file: a device was meant.
  * @param[out] err one-line reason on failure
  * @return 0, or -1 with err filled
  */
-int qimu_out_open(qimu_out *out, const char *path, unsigned baud, char *err, size_t err_size);
+int qimu_out_open(qimu_out *out, const char *path, unsigned baud, int allow_file, char *err,
+                  size_t err_size);
 
 /**
  * @brief Create a pseudo-terminal pair, set it raw, and make LINK a symlink to its slave, so that a
@@ -33,7 +38,20 @@ int qimu_out_open(qimu_out *out, const char *path, unsigned baud, char *err, siz
  */
 int qimu_out_open_pty(qimu_out *out, const char *link, char *err, size_t err_size);
 
-/** @brief Write all n bytes (retrying short writes and EINTR). @return 0, or -1 with errno */
+/**
+ * @brief Switch the output to non-blocking writes (the old flags come back on close).
+ *        wake_fd < 0: a write to a full output fails at once with EAGAIN (the caller drops the
+ *        frame). wake_fd >= 0: a write to a full output waits in poll() until the output takes
+ *        bytes or wake_fd is readable (a pipe that a signal handler writes to); then it fails
+ *        with EINTR, so that a reader that never reads cannot hold the program.
+ * @return 0, or -1 with errno
+ */
+int qimu_out_nonblocking(qimu_out *out, int wake_fd);
+
+/**
+ * @brief Write all n bytes, retrying short writes; EINTR is retried unless wake_fd is readable
+ *        (qimu_out_nonblocking()). @return 0, or -1 with errno
+ */
 int qimu_out_write(const qimu_out *out, const uint8_t *data, size_t n);
 
 /**

@@ -8,12 +8,14 @@
 #include "qimu/cf_f32.h"
 #include "qimu/version.h"
 
-int qimu_stream_open(qimu_stream *st, const char *port, unsigned baud, char *err, size_t err_size)
+int qimu_stream_open(qimu_stream *st, const char *port, unsigned baud, int allow_file, char *err,
+                     size_t err_size)
 {
     memset(st, 0, sizeof *st);
     qimu_wire_encoder_init(&st->enc);
-    return strncmp(port, "pty:", 4) == 0 ? qimu_out_open_pty(&st->out, port + 4, err, err_size)
-                                         : qimu_out_open(&st->out, port, baud, err, err_size);
+    return strncmp(port, "pty:", 4) == 0
+               ? qimu_out_open_pty(&st->out, port + 4, err, err_size)
+               : qimu_out_open(&st->out, port, baud, allow_file, err, err_size);
 }
 
 int qimu_stream_send(qimu_stream *st, const uint8_t *frame, size_t n)
@@ -44,6 +46,15 @@ uint16_t qimu_stream_wire_flags(unsigned f)
     return w;
 }
 
+uint16_t qimu_stream_orientation_flags(qimu_stream *st, unsigned cf_flags, int mag_given)
+{
+    if (mag_given) {
+        st->mag_used = (cf_flags & (QIMU_CF_FLAG_MAG_REJECTED | QIMU_CF_FLAG_BAD_MAG)) == 0;
+    }
+    uint16_t w = qimu_stream_wire_flags(cf_flags);
+    return (uint16_t)(w | (st->mag_used ? QIMU_WIRE_OFLAG_MAG_USED : 0u));
+}
+
 int16_t qimu_stream_to_lsb(double v, double scale)
 {
     double r = floor(v / scale + 0.5);
@@ -67,7 +78,8 @@ int qimu_stream_device_info(qimu_stream *st, uint32_t t_us, double rate_hz, qimu
                             qimu_wire_encode_device_info(&st->enc, t_us, &info, buf, sizeof buf));
 }
 
-int qimu_stream_orientation(qimu_stream *st, uint32_t t_us, qimu_quat_f32 q, unsigned cf_flags)
+int qimu_stream_orientation(qimu_stream *st, uint32_t t_us, qimu_quat_f32 q, unsigned cf_flags,
+                            int mag_given)
 {
     uint8_t buf[QIMU_WIRE_MAX_FRAME];
     qimu_wire_orientation o;
@@ -75,7 +87,7 @@ int qimu_stream_orientation(qimu_stream *st, uint32_t t_us, qimu_quat_f32 q, uns
     o.q.x = (int32_t)lrint((double)q.x * 1073741824.0);
     o.q.y = (int32_t)lrint((double)q.y * 1073741824.0);
     o.q.z = (int32_t)lrint((double)q.z * 1073741824.0);
-    o.flags = qimu_stream_wire_flags(cf_flags);
+    o.flags = qimu_stream_orientation_flags(st, cf_flags, mag_given);
     return qimu_stream_send(st, buf,
                             qimu_wire_encode_orientation(&st->enc, t_us, &o, buf, sizeof buf));
 }

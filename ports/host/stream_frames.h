@@ -20,20 +20,37 @@ typedef struct {
     qimu_out out;
     qimu_wire_encoder enc;
     uint32_t write_errors; /**< frames that could not be written */
+    int mag_used;          /**< the last magnetometer sample given was applied */
 } qimu_stream;
 
 /**
  * @brief Open PORT: "pty:LINK" makes a pseudo-terminal with the symlink LINK, "-" is stdout,
- *        anything else a serial device (raw 8N1 at baud) or a file.
+ *        anything else an existing serial device (raw 8N1 at baud) or FIFO, or with allow_file
+ *        a regular file (qimu_out_open(): never one created in /dev).
  * @return 0, or -1 with a one-line reason in err
  */
-int qimu_stream_open(qimu_stream *st, const char *port, unsigned baud, char *err, size_t err_size);
+int qimu_stream_open(qimu_stream *st, const char *port, unsigned baud, int allow_file, char *err,
+                     size_t err_size);
 
 /** @brief Write one encoded frame (n == 0: an encoder error). @return 0, or -1 with errno */
 int qimu_stream_send(qimu_stream *st, const uint8_t *frame, size_t n);
 
-/** @brief QIMU_CF_FLAG_* to QIMU_WIRE_OFLAG_*. */
+/** @brief QIMU_CF_FLAG_* to QIMU_WIRE_OFLAG_* (all but MAG_USED, which needs the history). */
 uint16_t qimu_stream_wire_flags(unsigned cf_flags);
+
+/**
+ * @brief The orientation flags of one filter update, MAG_USED included, and the MAG_USED state
+ *        carried to the next update.
+ *
+ * MAG_USED means the heading is referenced to the magnetometer: the last magnetometer sample
+ * given to the filter was applied, neither rejected as disturbed (MAG_REJECTED) nor skipped as
+ * invalid (BAD_MAG). An update with a sample decides it; an update without one (a magnetometer
+ * slower than the gyro) keeps the last verdict, as the filter keeps MAG_REJECTED. Without any
+ * magnetometer sample (6D, or none yet) it is clear. The same for the float and the
+ * fixed-point filter: both report these cf flags.
+ * @param mag_given 1 when this update was given a magnetometer sample
+ */
+uint16_t qimu_stream_orientation_flags(qimu_stream *st, unsigned cf_flags, int mag_given);
 
 /** @brief A value in SI to a 16-bit raw count at scale SI per LSB, rounded, saturated. */
 int16_t qimu_stream_to_lsb(double v, double scale);
@@ -42,8 +59,12 @@ int16_t qimu_stream_to_lsb(double v, double scale);
 int qimu_stream_device_info(qimu_stream *st, uint32_t t_us, double rate_hz, qimu_earth_frame frame,
                             uint8_t core, const char *sensor);
 
-/** @brief Orientation frame of q (sensor -> earth) with the filter's flags. */
-int qimu_stream_orientation(qimu_stream *st, uint32_t t_us, qimu_quat_f32 q, unsigned cf_flags);
+/**
+ * @brief Orientation frame of q (sensor -> earth) with the filter's flags
+ *        (qimu_stream_orientation_flags(); mag_given: this update had a magnetometer sample).
+ */
+int qimu_stream_orientation(qimu_stream *st, uint32_t t_us, qimu_quat_f32 q, unsigned cf_flags,
+                            int mag_given);
 
 /** @brief Raw frame. */
 int qimu_stream_raw(qimu_stream *st, uint32_t t_us, const qimu_wire_raw *raw);

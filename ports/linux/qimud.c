@@ -82,7 +82,8 @@ static void usage(FILE *f)
                "                       (default: from the sample times)\n");
     fprintf(f, "output:\n"
                "  -o, --output PORT    serial device, pty:LINK (a new pseudo-terminal, LINK\n"
-               "                       a symlink to it) or - for stdout (default: -)\n"
+               "                       a symlink to it), - for stdout (default: -) or a file\n"
+               "                       (never one created in /dev: a device must exist)\n"
                "  --baud BAUD          baud rate of a serial device (default: 921600)\n"
                "  --no-raw             send no raw frames, orientation only\n"
                "  --raw-trace FILE     also write every sample read as a trace\n"
@@ -94,7 +95,12 @@ static void usage(FILE *f)
                "                       can open the port first)\n"
                "  -q, --quiet          no start and status lines (events are still logged)\n"
                "  --version            print the version and exit\n"
-               "  -h, --help           show this help and exit\n");
+               "  -h, --help           show this help and exit\n"
+               "\n"
+               "examples:\n"
+               "  " QIMUD_PROG " -b 1 -r 200 -o /dev/ttyUSB0    (stream to a serial port)\n"
+               "  " QIMUD_PROG " -b /dev/i2c-1 -o pty:ttyQIMU --raw-trace rec.csv   (then:\n"
+               "                       qimu monitor ttyQIMU)\n");
 }
 
 /* ---- options ------------------------------------------------------------------------------ */
@@ -161,9 +167,11 @@ static void parse_options(options *o, int argc, char **argv)
 #define LOPT(l)   (strcmp(a, l) == 0 && has_val)
         if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
             usage(stdout);
+            qimu_cli_check_stdout();
             exit(0);
         } else if (strcmp(a, "--version") == 0) {
             printf(QIMUD_PROG " %s (%s)\n", QIMU_VERSION_STRING, qimu_drdy_library());
+            qimu_cli_check_stdout();
             exit(0);
         } else if (qimu_cli_filter_option(&o->fopt, &o->cfg, argc, argv, &i)) {
             continue;
@@ -239,10 +247,17 @@ static void parse_options(options *o, int argc, char **argv)
 /* ---- time and signals ---------------------------------------------------------------------- */
 
 static volatile sig_atomic_t stop_signal;
+/* Written by the handler: a write blocked on a full output wakes up on it (serial_out.h). */
+static int wake_pipe[2] = {-1, -1};
 
 static void on_signal(int sig)
 {
+    int e = errno;
     stop_signal = sig;
+    if (wake_pipe[1] >= 0) {
+        (void)!write(wake_pipe[1], "", 1);
+    }
+    errno = e;
 }
 
 static uint64_t now_ns(void)
@@ -290,7 +305,35 @@ typedef struct {
     unsigned long samples_at_status;
     uint64_t t_at_status_ns;
     double rate_measured_hz;
+    char fatal[300]; /* why the daemon stops with an error (an output it cannot write), or "" */
 } daemon_state;
+
+/* Record the first fatal error; the main loop then stops. */
+static void fatal_errno(daemon_state *d, const char *what, const char *name, int e)
+{
+    if (d->fatal[0] == '\0') {
+        snprintf(d->fatal, sizeof d->fatal, "cannot write %s%s: %s", what, name, strerror(e));
+    }
+}
+
+/* After a frame was sent (rc of qimu_stream_*): a full serial output drops the frame (counted
+ * in write_errors, the status frame's dropped_frames), SIGINT/SIGTERM end a wait for room;
+ * any other failure (a full disk, a closed pipe, a device gone) is fatal. */
+static void frame_sent(daemon_state *d, int rc)
+{
+    int e = errno;
+    if (rc != 0 && e != EAGAIN && e != EWOULDBLOCK && !(e == EINTR && stop_signal)) {
+        fatal_errno(d, "to ", strcmp(d->o.output, "-") == 0 ? "stdout" : d->o.output, e);
+    }
+}
+
+/* After writing to the --raw-trace file. */
+static void trace_written(daemon_state *d)
+{
+    if (ferror(d->trace)) {
+        fatal_errno(d, "the raw trace ", d->o.raw_trace, errno != 0 ? errno : EIO);
+    }
+}
 
 /* A log line on stderr: events always, the start and status lines (routine) not with -q. */
 static void logf_(const daemon_state *d, int routine, const char *fmt, ...)
@@ -422,7 +465,7 @@ static void status_report(daemon_state *d, uint64_t t_ns)
     s.bus_errors = qimu_i2c_errors(c);
     s.dropped_frames = d->st.write_errors;
     uint32_t t_us = d->samples > 0 && t_ns > d->t0_ns ? (uint32_t)((t_ns - d->t0_ns) / 1000u) : 0u;
-    (void)qimu_stream_status(&d->st, t_us, d->fo.bias_rad_s, &s);
+    frame_sent(d, qimu_stream_status(&d->st, t_us, d->fo.bias_rad_s, &s));
     const char *drdy = d->status_stuck ? "no-data"
                        : !d->have_line ? "polled"
                        : d->line_stuck ? "stuck(polling)"
@@ -488,11 +531,12 @@ static void handle_sample(daemon_state *d, uint64_t ts_ns, const qimu_sensor_sam
             raw.mag_scale_ut = (float)ms;
             raw.flags = QIMU_WIRE_RFLAG_MAG_VALID;
         }
-        (void)qimu_stream_raw(&d->st, t_us, &raw);
+        frame_sent(d, qimu_stream_raw(&d->st, t_us, &raw));
     }
-    (void)qimu_stream_orientation(&d->st, t_us, d->fo.q, d->fo.flags);
+    frame_sent(d, qimu_stream_orientation(&d->st, t_us, d->fo.q, d->fo.flags, mp != NULL));
     if (d->trace != NULL) {
         write_trace_row(d, t_s, s);
+        trace_written(d);
     }
 }
 
@@ -654,6 +698,9 @@ int main(int argc, char **argv)
     parse_options(&d.o, argc, argv);
     options *o = &d.o;
 
+    if (pipe2(wake_pipe, O_CLOEXEC | O_NONBLOCK) != 0) {
+        die("cannot create a pipe: %s", strerror(errno));
+    }
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal; /* no SA_RESTART: blocking waits return at once */
@@ -714,19 +761,24 @@ int main(int argc, char **argv)
     if (qimu_filter_run_init(&d.filt, &o->cfg, o->fopt.use_q30) != 0) {
         die("%s", "the filter configuration is out of range (see qimu/cf_f32.h)");
     }
-    if (qimu_stream_open(&d.st, o->output, o->baud, err, sizeof err) != 0) {
+    if (qimu_stream_open(&d.st, o->output, o->baud, 1, err, sizeof err) != 0) {
         die("%s", err);
     }
-    if (isatty(d.st.out.fd) || d.st.out.pty_slave >= 0) {
-        /* A reader that stalls costs frames (counted), never samples. */
-        (void)fcntl(d.st.out.fd, F_SETFL, fcntl(d.st.out.fd, F_GETFL) | O_NONBLOCK);
+    /* A serial reader that stalls costs frames (counted), never samples. A pipe or a file gets
+     * every frame, waiting for room, but never past SIGINT/SIGTERM. */
+    int drop_when_full = isatty(d.st.out.fd) || d.st.out.pty_slave >= 0;
+    if (qimu_out_nonblocking(&d.st.out, drop_when_full ? -1 : wake_pipe[0]) != 0) {
+        die("cannot set up the output: %s", strerror(errno));
     }
     if (o->raw_trace != NULL) {
         d.trace = fopen(o->raw_trace, "w");
         if (d.trace == NULL) {
-            die("cannot write '%s'", o->raw_trace);
+            char msg[160];
+            snprintf(msg, sizeof msg, "cannot write '%%s': %s", strerror(errno));
+            die(msg, o->raw_trace);
         }
         write_trace_header(&d);
+        trace_written(&d);
     }
     if (o->wait_stdin) {
         char line[16];
@@ -734,11 +786,9 @@ int main(int argc, char **argv)
             die("%s", "--wait-stdin: stdin closed before the start line");
         }
     }
-    if (qimu_stream_device_info(&d.st, 0, (double)d.dev.config.odr_hz, o->cfg.earth_frame,
-                                o->fopt.use_q30 ? QIMU_WIRE_CORE_Q30 : QIMU_WIRE_CORE_F32,
-                                d.dev.drv->name) != 0) {
-        die("cannot write to the output: %s", strerror(errno));
-    }
+    frame_sent(&d, qimu_stream_device_info(
+                       &d.st, 0, (double)d.dev.config.odr_hz, o->cfg.earth_frame,
+                       o->fopt.use_q30 ? QIMU_WIRE_CORE_Q30 : QIMU_WIRE_CORE_F32, d.dev.drv->name));
     char mag_rate[48] = "";
     if (o->cfg.mag_rate_hz > 0.0f) {
         snprintf(mag_rate, sizeof mag_rate, ", mag_rate_hz %.6g", (double)o->cfg.mag_rate_hz);
@@ -754,7 +804,7 @@ int main(int argc, char **argv)
     uint64_t status_ns = (uint64_t)llround((double)o->status_s * 1e9);
     uint64_t next_status_ns = now_ns() + status_ns;
     d.t_at_status_ns = now_ns();
-    while (!stop_signal && (o->samples == 0 || d.samples < o->samples)) {
+    while (!stop_signal && d.fatal[0] == '\0' && (o->samples == 0 || d.samples < o->samples)) {
         if (!d.sensor_ok) {
             recover_sensor(&d);
         } else if (d.have_line && !d.line_stuck) {
@@ -771,15 +821,19 @@ int main(int argc, char **argv)
             }
         }
     }
-    status_report(&d, now_ns());
+    if (d.fatal[0] == '\0') {
+        status_report(&d, now_ns());
+    }
     if (stop_signal) {
         logf_(&d, 0, "stopped by %s after %lu samples",
               stop_signal == SIGINT ? "SIGINT" : "SIGTERM", d.samples);
     }
-    int bad = 0;
     if (d.trace != NULL && fclose(d.trace) != 0) {
-        fprintf(stderr, QIMUD_PROG ": error writing '%s'\n", o->raw_trace);
-        bad = 1;
+        fatal_errno(&d, "the raw trace ", o->raw_trace, errno);
+    }
+    int bad = d.fatal[0] != '\0';
+    if (bad) {
+        fprintf(stderr, QIMUD_PROG ": error: %s\n", d.fatal);
     }
     qimu_stream_close(&d.st, 1000);
     if (d.have_line) {

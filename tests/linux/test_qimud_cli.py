@@ -35,7 +35,7 @@ def test_bad_argument_is_one_line_error(daemon, args, message):
     assert r.stdout == ""
     lines = r.stderr.splitlines()
     assert len(lines) == 1, r.stderr
-    assert lines[0].startswith("qimud: ") and message in lines[0], lines[0]
+    assert lines[0].startswith("qimud: error: ") and message in lines[0], lines[0]
 
 
 def test_help_lists_every_option_group(daemon):

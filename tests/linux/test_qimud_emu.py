@@ -164,7 +164,7 @@ def test_no_sensor_is_a_one_line_error(daemon, tmp_path, args, at):
                        timeout=30)
     assert r.returncode == 2
     assert r.stderr.splitlines() == [
-        f"qimud: no supported sensor at {at} on /dev/i2c-7: bus: no ACK from the device"]
+        f"qimud: error: no supported sensor at {at} on /dev/i2c-7: bus: no ACK from the device"]
 
 
 @pytest.mark.parametrize("args,message", [
@@ -176,7 +176,7 @@ def test_no_sensor_is_a_one_line_error(daemon, tmp_path, args, at):
 def test_unusable_sensor_is_a_one_line_error(daemon, tmp_path, args, message):
     r = subprocess.run([daemon, "--bus", BUS, *args], env=emu_env(tmp_path),
                        capture_output=True, text=True, timeout=30)
-    assert r.returncode == 2 and r.stderr.splitlines() == [f"qimud: {message}"]
+    assert r.returncode == 2 and r.stderr.splitlines() == [f"qimud: error: {message}"]
 
 
 @pytest.mark.parametrize("part,name,addr", [("mpu6050", "InvenSense MPU-6050", 0x68),
@@ -307,7 +307,7 @@ def test_missing_gpio_chip_is_a_one_line_error(daemon, tmp_path):
                        text=True, timeout=30)
     assert r.returncode == 2
     assert r.stderr.splitlines() == [
-        "qimud: cannot open /dev/no-such-gpiochip line 17: No such file or directory"]
+        "qimud: error: cannot open /dev/no-such-gpiochip line 17: No such file or directory"]
 
 
 def test_lost_samples_are_counted(daemon, tmp_path):

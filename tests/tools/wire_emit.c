@@ -250,7 +250,7 @@ int main(int argc, char **argv)
     qimu_out out;
     char err[256];
     int rc = pty_link ? qimu_out_open_pty(&out, pty_link, err, sizeof err)
-                      : qimu_out_open(&out, argv[optind], baud, err, sizeof err);
+                      : qimu_out_open(&out, argv[optind], baud, 1, err, sizeof err);
     if (rc != 0) {
         fprintf(stderr, "qimu-wire-emit: error: %s\n", err);
         return 1;
