@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include <sys/stat.h>
+#include <sys/wait.h>
 
 #include "cli_common.h"
 #include "filter_run.h"
@@ -75,38 +76,58 @@ static void check_trace_path(const char *path)
     }
 }
 
-/* Open a trace: "-" is stdin, a name ending in .gz is read through gzip -dc. */
+/* Open a trace: "-" is stdin; a file that starts with the gzip magic bytes is read through
+ * gzip -dc whatever its name, as the Python reader decides (docs/trace-format.md). gzip's own
+ * messages are dropped: a failed gzip is reported once, by trace_failed(). */
 static FILE *open_trace(const char *path, int *piped)
 {
-    size_t n = strlen(path);
     *piped = 0;
     if (strcmp(path, "-") == 0) {
         return stdin;
     }
     check_trace_path(path);
-    if (n > 3 && strcmp(path + n - 3, ".gz") == 0) {
-        FILE *probe = fopen(path, "rb");
-        if (probe == NULL) {
-            return NULL;
-        }
-        fclose(probe);
-        /* Single-quote the name for the shell; a ' inside becomes '\''. */
-        char cmd[1200] = "gzip -dc -- '";
-        size_t k = strlen(cmd);
-        for (const char *c = path; *c != '\0' && k + 6 < sizeof cmd; c++) {
-            if (*c == '\'') {
-                memcpy(cmd + k, "'\\''", 4);
-                k += 4;
-            } else {
-                cmd[k++] = *c;
-            }
-        }
-        cmd[k++] = '\'';
-        cmd[k] = '\0';
-        *piped = 1;
-        return popen(cmd, "r");
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        return NULL;
     }
-    return fopen(path, "r");
+    unsigned char magic[2];
+    if (fread(magic, 1, sizeof magic, f) != sizeof magic || magic[0] != 0x1f || magic[1] != 0x8b) {
+        rewind(f);
+        return f;
+    }
+    fclose(f);
+    /* Single-quote the name for the shell; a ' inside becomes '\''. */
+    char cmd[1200] = "gzip -dc -- '";
+    size_t k = strlen(cmd);
+    for (const char *c = path; *c != '\0'; c++) {
+        if (k + 24 >= sizeof cmd) {
+            die("trace name too long: '%s'", path);
+        }
+        if (*c == '\'') {
+            memcpy(cmd + k, "'\\''", 4);
+            k += 4;
+        } else {
+            cmd[k++] = *c;
+        }
+    }
+    snprintf(cmd + k, sizeof cmd - k, "' 2>/dev/null");
+    *piped = 1;
+    return popen(cmd, "r");
+}
+
+/* The trace cannot be read: a failed gzip (a corrupt or cut-off .gz) is the cause when there
+ * is one, else the reader's message. */
+static void trace_failed(FILE *in, int piped, const char *trace, const char *msg)
+    __attribute__((noreturn));
+static void trace_failed(FILE *in, int piped, const char *trace, const char *msg)
+{
+    if (piped) {
+        int status = pclose(in);
+        if (status == -1 || (WIFEXITED(status) && WEXITSTATUS(status) != 0)) {
+            die("cannot read trace '%s': gzip -dc failed (a corrupt or cut-off .gz?)", trace);
+        }
+    }
+    die("%s", msg);
 }
 
 /* The wire stream of a replay: frames go to a serial device or a pty. */
@@ -242,7 +263,7 @@ int main(int argc, char **argv)
     }
     static qimu_trace_reader rd;
     if (qimu_trace_open(&rd, in, trace) != 0) {
-        die("%s", qimu_trace_error(&rd));
+        trace_failed(in, piped, trace, qimu_trace_error(&rd));
     }
     const char *frame = qimu_trace_meta(&rd, "earth_frame");
     if (!fopt.frame_given && frame != NULL) {
@@ -352,10 +373,10 @@ int main(int argc, char **argv)
         }
     }
     if (rc < 0) {
-        die("%s", qimu_trace_error(&rd));
+        trace_failed(in, piped, trace, qimu_trace_error(&rd));
     }
     if (piped ? pclose(in) != 0 : in != stdin && fclose(in) != 0) {
-        die("cannot read trace '%s' (a corrupt .gz?)", trace);
+        die("cannot read trace '%s': gzip -dc failed (a corrupt or cut-off .gz?)", trace);
     }
     if (out == stdout) {
         qimu_cli_check_stdout();

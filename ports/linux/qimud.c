@@ -717,6 +717,12 @@ int main(int argc, char **argv)
     }
     char err[256];
     if (qimu_i2c_open(&d.i2c, o->bus, o->smbus, err, sizeof err) != 0) {
+        if (access(d.i2c.path, F_OK) != 0 && errno == ENOENT) {
+            /* The default bus, or a wrong one: say how to choose. */
+            size_t n = strlen(err);
+            snprintf(err + n, sizeof err - n,
+                     " (choose the adapter with --bus; the i2c-dev module makes /dev/i2c-N)");
+        }
         die("%s", err);
     }
     d.i2c.max_retries = o->retries;

@@ -122,3 +122,12 @@ def test_version_and_help_on_a_full_disk_are_errors(daemon, arg):
                            timeout=10)
     assert r.returncode != 0
     assert one_error_line(r) == "qimud: error: cannot write to stdout: No space left on device"
+
+
+def test_a_missing_adapter_says_how_to_choose_one(daemon):
+    r = subprocess.run([daemon, "--bus", "/dev/qimu-test-no-such-i2c"], capture_output=True,
+                       text=True, timeout=10)
+    assert r.returncode == 2
+    assert one_error_line(r) == (
+        "qimud: error: cannot open /dev/qimu-test-no-such-i2c: No such file or directory "
+        "(choose the adapter with --bus; the i2c-dev module makes /dev/i2c-N)")

@@ -2,6 +2,7 @@
 """qimu-replay as a user meets it: --version and --help, one-line errors for bad input (a
 directory, a missing file, a CR LF or binary trace), write errors that fail the run, a stream
 target that must be a device, and the MAG_USED flag of the streamed orientation."""
+import gzip
 import os
 import re
 import subprocess
@@ -214,3 +215,25 @@ def test_a_trace_without_magnetometer_never_flags_mag_used(tmp_path):
     assert not any(o.flags & wire.OFLAG_MAG_USED for o in orient)
     _, _, orient = stream_frames(small_trace(tmp_path / "m.csv", mag=True))
     assert all(o.flags & wire.OFLAG_MAG_USED for o in orient)
+
+
+# --- compressed traces: gzip by its magic bytes, as the Python reader ------------------------
+
+def test_gzip_is_recognised_by_content_not_name(tmp_path):
+    text = small_trace(tmp_path / "t.csv").read_bytes()
+    want = replay(tmp_path / "t.csv", text=True).stdout
+    plain_named_gz = tmp_path / "plain.csv.gz"
+    plain_named_gz.write_bytes(text)
+    gz_named_csv = tmp_path / "packed.csv"
+    gz_named_csv.write_bytes(gzip.compress(text))
+    for path in (plain_named_gz, gz_named_csv):
+        r = replay(path, text=True)
+        assert r.returncode == 0 and r.stderr == "", r.stderr
+        assert r.stdout == want
+
+
+def test_a_cut_off_gzip_is_one_error_line(tmp_path):
+    cut = tmp_path / "cut.csv.gz"
+    cut.write_bytes(DISTURBED.read_bytes()[:5000])
+    r = replay(cut, "-o", tmp_path / "est.csv", text=True)
+    assert one_error(r) == f"cannot read trace '{cut}': gzip -dc failed (a corrupt or cut-off .gz?)"
