@@ -65,7 +65,7 @@ VERSION   := $(shell sed -n 's/^\#define QIMU_VERSION_STRING "\(.*\)"/\1/p' lib/
 .PHONY: all lib
 all lib: $(LIBQIMU)
 
-$(OUT)/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h) | $(OUT)/lib
+$(OUT)/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h lib/src/*.h) | $(OUT)/lib
 	$(CC) $(LIB_WARN) $(OPT) -Ilib/include -c $< -o $@
 
 $(LIBQIMU): $(LIB_OBJ)
@@ -153,7 +153,7 @@ cross: $(foreach t,$(TARGETS),$(BUILD)/$(t)/libqimu.a)
 	@for t in $(TARGETS); do echo "== $$t"; arm-none-eabi-size $(BUILD)/$$t/lib/*.o; done
 
 define cross_target
-$(BUILD)/$(1)/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h)
+$(BUILD)/$(1)/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h lib/src/*.h)
 	@mkdir -p $$(@D)
 	$(ARM_CC) $(ARM_FLAGS_$(1)) $(LIB_WARN) $(ARM_OPT) -Ilib/include -c $$< -o $$@
 $(BUILD)/$(1)/libqimu.a: $(patsubst lib/src/%.c,$(BUILD)/$(1)/lib/%.o,$(LIB_SRC))
@@ -343,7 +343,7 @@ TEST_GROUPS += test-kernel
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting
 # ---------------------------------------------------------------------------------------------
-C_FORMAT_SRC := $(wildcard lib/src/*.c lib/include/qimu/*.h tests/c/*.c tests/c/*.h ports/host/*.c ports/host/*.h)
+C_FORMAT_SRC := $(wildcard lib/src/*.c lib/src/*.h lib/include/qimu/*.h tests/c/*.c tests/c/*.h ports/host/*.c ports/host/*.h)
 
 .PHONY: check format
 check:

@@ -80,7 +80,7 @@ $(BENCH_OUT)/insn_count.so: bench/plugin/insn_count.c
 # Per target: the library built exactly as `make cross` builds it (plus -fstack-usage, which does
 # not change the code), every other source with the same target and optimisation flags.
 define bench_target
-$(BENCH_OUT)/$(1)/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h)
+$(BENCH_OUT)/$(1)/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h lib/src/*.h)
 	@mkdir -p $$(@D)
 	$(ARM_CC) $(ARM_FLAGS_$(1)) $(LIB_WARN) $(ARM_OPT) -fstack-usage -Ilib/include -c $$< -o $$@
 $(BENCH_OUT)/$(1)/obj/%.o: %.c $(wildcard bench/*.h bench/*/*.h ports/cortex-m/*.h lib/include/qimu/*.h) $(BENCH_STAMP)
@@ -128,7 +128,7 @@ $(CHECK_DATA): bench/check/trace_to_c.py $(CHECK_TRACES)
 	@mkdir -p $(@D)
 	$(PYTHON) bench/check/trace_to_c.py $@ $(CHECK_SAMPLES) $(CHECK_TRACES)
 CHECK_HOST_SRC := bench/check/trace_check.c bench/check/host_main.c $(CHECK_DATA)
-$(BENCH_OUT)/check/host-fma/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h)
+$(BENCH_OUT)/check/host-fma/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h lib/src/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(LIB_WARN) $(OPT_host) -DFP_FAST_FMAF=1 -Ilib/include -c $< -o $@
 $(BENCH_OUT)/check/host/trace_check: $(CHECK_HOST_SRC) bench/check/trace_check.h $(BUILD)/host/libqimu.a

@@ -11,19 +11,13 @@
 #include "qimu/cf_f32.h"
 #include "qimu/quat_f32.h"
 
+#include "cf_private.h"
+
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
 
-#define FLAGS_PUBLIC  0x0FFFu
-#define FRAME_SHIFT   12u
-#define FRAME_MASK    0x3000u
-#define STATE_INIT    0x4000u
-#define STATE_HEADING 0x8000u
-
-/* Start-up gains have time constant startup_s / STARTUP_TAUS: converged within startup_s. */
-#define STARTUP_TAUS 5.0f
 /* Bias is declared valid once the rest-phase mean spans this many rest_tau_s. */
 #define BIAS_VALID_TAUS 0.5f
 /* At rest the gyro low-pass may deviate from the rest-phase mean by sqrt(this) rest_gyro. */
@@ -33,22 +27,15 @@
 #define ACC_REF_SCALE  2048.0f
 #define ACC_REF_MAX    15.5f
 #define REST_MEAN_DEV2 (1.0f / 256.0f)
-/* The rest detector's gyro low-pass is this many times faster than the bias mean at rest
- * (time constant rest_tau_s / 4: VQF's 0.5 s for the default 2 s). */
-#define REST_LP_RATIO 4.0f
-/* Largest gain per sample of the tilt, heading and start-up corrections. */
-#define GAIN_MAX 0.5f
 /* Squared norms below this are treated as zero input [unit^2]. */
 #define TINY2 1e-12f
-/* Input bounds (cf_f32.h, "Input range"): an accelerometer or magnetometer sample beyond its
+/* Input bounds (cf_config.h, "Input range"): an accelerometer or magnetometer sample beyond its
  * bound is skipped before any arithmetic that could overflow. A squared norm up to the square
  * of a bound implies that every axis is within it, so the common case is decided by the norm
  * test the update makes anyway. The heading path tests the earth-frame field, whose norm
  * may exceed |m| by 1e-5 relative (|q| within 1e-5 of 1): MAG_FAST2 leaves that margin. */
 #define ACCEL_LIM2 (QIMU_CF_ACCEL_LIMIT_M_S2 * QIMU_CF_ACCEL_LIMIT_M_S2)
 #define MAG_FAST2  (0.999f * QIMU_CF_MAG_LIMIT_UT * QIMU_CF_MAG_LIMIT_UT)
-/* Over-range when an axis reaches this fraction of the full scale. */
-#define OVERRANGE_FRACTION 0.98f
 /* Below this squared half-angle [rad^2] the fourth-order terms of the exponential map's series
  * (t^4/24, t^4/120) are below 2^-26, a quarter unit in the last place of values just below 1,
  * so the second-order series gives the same floats but for a rare last-bit rounding. */
@@ -70,15 +57,6 @@ static const float SQRT1_2 = 0.70710678f;
 #define NORM2(x, y, z) MADD((z), (z), MADD((y), (y), (x) * (x)))
 /* a . b for the components (ax, ay, az) and (bx, by, bz), in the order of NORM2. */
 #define DOT3(ax, ay, az, bx, by, bz) MADD((az), (bz), MADD((ay), (by), (ax) * (bx)))
-
-/* Rare-case helpers stay out of line, so the update's common path keeps its registers. */
-#if defined(__GNUC__)
-#define COLD     __attribute__((noinline, cold))
-#define NOINLINE __attribute__((noinline))
-#else
-#define COLD
-#define NOINLINE
-#endif
 
 /* The hot path (update) keeps its arithmetic inline instead of calling the quaternion core:
  * the cost target (about 220 instructions per update on Cortex-M4F) leaves no room for calls
@@ -150,101 +128,15 @@ static float from_b16(uint16_t b)
     return x;
 }
 
-void qimu_cf_config_default_f32(qimu_cf_config_f32 *cfg)
-{
-    const float deg = 0.017453293f;
-    cfg->sample_rate_hz = 100.0f;
-    cfg->earth_frame = QIMU_EARTH_ENU;
-    cfg->alignment.w = 1.0f;
-    cfg->alignment.x = cfg->alignment.y = cfg->alignment.z = 0.0f;
-    cfg->tau_accel_s = 3.0f;
-    cfg->tau_mag_s = 9.0f;
-    cfg->startup_s = 1.0f;
-    cfg->bias_tau_motion_s = 100.0f;
-    cfg->rest_tau_s = 2.0f;
-    cfg->bias_limit_rad_s = 20.0f * deg;
-    cfg->rest_gyro_rad_s = 2.0f * deg;
-    cfg->rest_accel_m_s2 = 0.5f;
-    cfg->rest_time_s = 1.5f;
-    cfg->accel_reject_rad = 10.0f * deg;
-    cfg->accel_recovery_s = 5.0f;
-    cfg->mag_tol = 0.1f;
-    cfg->mag_reject_max_s = 60.0f;
-    cfg->gyro_range_rad_s = 0.0f;
-    cfg->max_gap_s = 0.5f;
-    cfg->mag_rate_hz = 0.0f;
-}
-
 int qimu_cf_init_f32(qimu_cf_f32 *cf, const qimu_cf_config_f32 *c)
 {
     const float pi = 3.14159265f;
-    qimu_quat_f32 align = c->alignment;
-    float n2 = align.w * align.w + align.x * align.x + align.y * align.y + align.z * align.z;
-    /* Positive (the first ten) or non-negative (the rest), and at most the bound that keeps
-     * every product of the update finite for bounded inputs (cf_f32.h, "Input range"). */
-    const float must[16] = {
-        c->sample_rate_hz, c->tau_accel_s,      c->tau_mag_s,         c->startup_s,
-        c->rest_tau_s,     c->rest_gyro_rad_s,  c->rest_accel_m_s2,   c->accel_reject_rad,
-        c->mag_tol,        c->max_gap_s,        c->bias_tau_motion_s, c->bias_limit_rad_s,
-        c->rest_time_s,    c->accel_recovery_s, c->mag_reject_max_s,  c->gyro_range_rad_s};
-    static const float most[16] = {QIMU_CF_RATE_LIMIT_HZ,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   QIMU_CF_GYRO_LIMIT_RAD_S,
-                                   QIMU_CF_ACCEL_LIMIT_M_S2,
-                                   FLT_MAX,
-                                   1e3f,
-                                   QIMU_CF_MAX_GAP_LIMIT_S,
-                                   FLT_MAX,
-                                   QIMU_CF_GYRO_LIMIT_RAD_S,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   QIMU_CF_GYRO_LIMIT_RAD_S};
-    for (unsigned i = 0; i < 16u; i++) {
-        if (!(i < 10u ? must[i] > 0.0f : must[i] >= 0.0f) || !(must[i] <= most[i])) {
-            return QIMU_CF_BAD_CONFIG;
-        }
-    }
-    if (!(fabsf(n2 - 1.0f) < 1e-3f) || !(c->mag_rate_hz >= 0.0f) || !(c->mag_rate_hz <= FLT_MAX) ||
-        (c->earth_frame != QIMU_EARTH_ENU && c->earth_frame != QIMU_EARTH_NED &&
-         c->earth_frame != QIMU_EARTH_NWU)) {
-        return QIMU_CF_BAD_CONFIG;
-    }
-    /* Gains per sample at the configured rate; each must stay at most its limit (GAIN_MAX;
-     * the rest low-pass at REST_LP_RATIO times the rest gain at most 1) so that the fixed-rate
-     * update needs no limits (docs/filter.md, "Cost"). */
     qimu_cf_gains_f32 k;
-    float dt_s = 1.0f / c->sample_rate_hz;
-    k.half_dt_s = 0.5f * dt_s;
-    k.accel = (1.0f / c->tau_accel_s) * dt_s;
-    /* The magnetometer interval: 1 / mag_rate_hz when slower than the gyro, else 0 (one
-     * reading per gyro sample). Stored to 8 significant bits
-     * for the start-up gain and the rejection timer (0.4 %). */
-    float mag_dt_s = 0.0f;
-    /* half: the heading correction takes half angles; per magnetometer interval */
-    k.mag = (0.5f / c->tau_mag_s) * dt_s;
-    if (c->mag_rate_hz > 0.0f && c->mag_rate_hz < c->sample_rate_hz) {
-        mag_dt_s = 1.0f / c->mag_rate_hz;
-        k.mag = (0.5f / c->tau_mag_s) * mag_dt_s;
-    }
-    k.fast = (STARTUP_TAUS / c->startup_s) * dt_s;
-    /* The bias follows the low-passed negative tilt-correction rate (docs/filter.md, "Gyro
-     * bias"): b' = -(k_accel e) / tau_bias, e in units of g; per sample, relative to the half
-     * correction rotation c = (k_accel dt / 2) e: b -= (2 / tau_bias) c. */
-    k.bias = c->bias_tau_motion_s > 0.0f ? 2.0f / c->bias_tau_motion_s : 0.0f;
-    k.rest = (REST_LP_RATIO / c->rest_tau_s) * dt_s; /* the rest detector's low-pass */
-    /* (the start-up heading gain spans a magnetometer interval too) */
-    /* The motion bias gain per sample, k.bias k.accel / 2 = dt / (tau_accel tau_bias), at most
-     * GAIN_MAX as the others (cf_q30 keeps it as a gain too); this also keeps k.bias finite. */
-    if (!(k.accel <= GAIN_MAX && k.mag <= 0.5f * GAIN_MAX && k.fast <= GAIN_MAX && k.rest <= 1.0f &&
-          (STARTUP_TAUS / c->startup_s) * mag_dt_s <= GAIN_MAX &&
-          0.5f * k.bias * k.accel <= GAIN_MAX)) {
+    float mag_dt_s;
+    if (qimu_cf_gains_at_rate_f32(c, &k, &mag_dt_s) != QIMU_CF_OK) {
         return QIMU_CF_BAD_CONFIG;
     }
-    cf->align = qimu_quat_normalize_f32(align);
+    cf->align = qimu_quat_normalize_f32(c->alignment);
     cf->gain = k;
     cf->rest_gyro2 = c->rest_gyro_rad_s * c->rest_gyro_rad_s;
     cf->rest_accel2_b16 = to_b16(c->rest_accel_m_s2 * c->rest_accel_m_s2);
@@ -283,27 +175,6 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
     cf->skipped.samples = cf->skipped.accel = cf->skipped.mag = 0;
     cf->bits =
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
-}
-
-int qimu_cf_alignment_from_axes_f32(qimu_axis body_x, qimu_axis body_y, qimu_quat_f32 *q_sb)
-{
-    float bx[3] = {0.0f, 0.0f, 0.0f}, by[3] = {0.0f, 0.0f, 0.0f}, m[3][3];
-    unsigned ix = (unsigned)body_x, iy = (unsigned)body_y;
-    if (ix > 5u || iy > 5u || ix / 2u == iy / 2u) {
-        return QIMU_CF_BAD_CONFIG;
-    }
-    bx[ix / 2u] = (ix & 1u) ? -1.0f : 1.0f;
-    by[iy / 2u] = (iy & 1u) ? -1.0f : 1.0f;
-    /* Columns of the body -> sensor matrix are the body axes in sensor coordinates. */
-    for (unsigned r = 0; r < 3u; r++) {
-        m[r][0] = bx[r];
-        m[r][1] = by[r];
-    }
-    m[0][2] = bx[1] * by[2] - bx[2] * by[1];
-    m[1][2] = bx[2] * by[0] - bx[0] * by[2];
-    m[2][2] = bx[0] * by[1] - bx[1] * by[0];
-    *q_sb = qimu_quat_from_matrix_f32((const float(*)[3])m);
-    return QIMU_CF_OK;
 }
 
 /* Rotate the state about the internal vertical so that the horizontal field (mx_e, my_e) in

@@ -8,16 +8,13 @@
 #include "qimu/quat_f32.h"
 #include "qimu/quat_q30_float.h"
 
+#include "cf_private.h"
+
 #include <math.h>
 #include <string.h>
 
 /* Time parameters are kept as unsigned Q8.8 s (compared with Q8.24 timers). */
 #define TIME_MAX_S 255.0f
-/* Mirrors cf_f32.c: start-up gains STARTUP_TAUS / startup_s, the rest detector's low-pass
- * REST_LP_RATIO / rest_tau_s, over-range at OVERRANGE_FRACTION of the full scale. */
-#define STARTUP_TAUS       5.0f
-#define REST_LP_RATIO      4.0f
-#define OVERRANGE_FRACTION 0.98f
 
 static uint16_t time_q8(float t_s)
 {
@@ -73,9 +70,8 @@ static void gain_split(float g, uint16_t *m, uint8_t *s)
 
 int qimu_cf_config_to_q30(const qimu_cf_config_f32 *c, qimu_cf_config_q30 *out)
 {
-    qimu_cf_f32 probe; /* the float filter validates the common ranges */
     const float pi = 3.14159265f;
-    if (qimu_cf_init_f32(&probe, c) != QIMU_CF_OK || !(c->max_gap_s < 1.0f) ||
+    if (qimu_cf_config_check(c) != QIMU_CF_OK || !(c->max_gap_s < 1.0f) ||
         !(c->sample_rate_hz > 1.0f) || !(c->sample_rate_hz < 65536.0f) ||
         !(c->bias_limit_rad_s < 2.0f) || !(c->mag_tol < 2.0f) ||
         !(c->startup_s > STARTUP_TAUS / 127.0f) || !(c->tau_accel_s > 1.0f / 127.0f) ||

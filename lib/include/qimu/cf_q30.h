@@ -14,7 +14,7 @@
  * Outputs: quaternions Q2.30, gyro bias Q7.25 rad/s, gravity and linear acceleration
  * Q16.16 m/s^2, Euler angles Q3.29 rad, heading Q4.28 rad, matrix Q2.30.
  *
- * Configuration: fill a qimu_cf_config_f32 (cf_f32.h) and convert it once with
+ * Configuration: fill a qimu_cf_config_f32 (cf_config.h) and convert it once with
  * qimu_cf_config_to_q30() (a float function, lib/src/cf_q30_config.c, not part of the fixed-point
  * object), then qimu_cf_init_q30(). The update path itself uses integers only.
  *
@@ -30,7 +30,7 @@
 
 #include <stdint.h>
 
-#include "qimu/cf_f32.h"
+#include "qimu/cf_config.h"
 #include "qimu/fix.h"
 #include "qimu/types.h"
 
@@ -88,7 +88,7 @@ typedef struct {
 } qimu_cf_q30;
 
 /**
- * @brief Convert a float configuration (validated as by qimu_cf_init_f32()) to fixed point.
+ * @brief Convert a float configuration (checked by qimu_cf_config_check()) to fixed point.
  *        Float code: call it once, at start-up or offline (the result may be stored as a
  *        constant). Extra limits of the fixed-point filter: max_gap_s < 1, bias_limit_rad_s < 2,
  *        every time parameter < 256 s (kept to 1/256 s), 1 < sample_rate_hz < 65536,

@@ -1,0 +1,56 @@
+/* SPDX-License-Identifier: MIT */
+/**
+ * @file cf_private.h
+ * @brief Private to lib/src: what the float (cf_f32.c) and fixed-point (cf_q30.c,
+ *        cf_q30_config.c) filters share beyond the public cf_config.h: the layout of the
+ *        private bits of the flag word, the constants of the algorithm both arithmetics
+ *        implement, and the gains per sample that the configuration check limits.
+ *
+ * The float constants are used by the float code only; the fixed-point object never
+ * references them (it keeps its own formats of the same values, derived in cf_q30_config.c).
+ */
+#ifndef QIMU_CF_PRIVATE_H
+#define QIMU_CF_PRIVATE_H
+
+#include "qimu/cf_f32.h"
+
+/* The flag word (uint16_t bits of both filter objects): the public flags, the earth frame,
+ * and whether the tilt and the heading have been initialized. */
+#define FLAGS_PUBLIC  0x0FFFu
+#define FRAME_SHIFT   12u
+#define FRAME_MASK    0x3000u
+#define STATE_INIT    0x4000u
+#define STATE_HEADING 0x8000u
+
+/* Start-up gains have time constant startup_s / STARTUP_TAUS: converged within startup_s. */
+#define STARTUP_TAUS 5.0f
+/* The rest detector's gyro low-pass is this many times faster than the bias mean at rest
+ * (time constant rest_tau_s / 4: VQF's 0.5 s for the default 2 s). */
+#define REST_LP_RATIO 4.0f
+/* Over-range when an axis reaches this fraction of the full scale. */
+#define OVERRANGE_FRACTION 0.98f
+/* Largest gain per sample of the tilt, heading and start-up corrections. */
+#define GAIN_MAX 0.5f
+
+/* Rare-case helpers stay out of line, so the update's common path keeps its registers; the
+ * named steps of an update are inlined into it. */
+#if defined(__GNUC__)
+#define COLD     __attribute__((noinline, cold))
+#define NOINLINE __attribute__((noinline))
+#define INLINE   __attribute__((always_inline)) inline
+#else
+#define COLD
+#define NOINLINE
+#define INLINE inline
+#endif
+
+/*
+ * qimu_cf_config_check() with its results (float, cf_config.c): the gains per sample at the
+ * configured rate and the magnetometer interval (1 / mag_rate_hz when slower than the gyro,
+ * else 0). QIMU_CF_BAD_CONFIG when a field is out of its range or a gain exceeds its limit
+ * (GAIN_MAX; the rest low-pass 1: then the fixed-rate update needs no limits, docs/filter.md,
+ * "Cost"); *k and *mag_dt_s are written only on QIMU_CF_OK.
+ */
+int qimu_cf_gains_at_rate_f32(const qimu_cf_config_f32 *cfg, qimu_cf_gains_f32 *k, float *mag_dt_s);
+
+#endif /* QIMU_CF_PRIVATE_H */
