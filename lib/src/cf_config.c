@@ -54,7 +54,7 @@ static int ranges_ok(const qimu_cf_config_f32 *c)
     /* Each field positive (the first ten) or non-negative (the rest), and at most the bound
      * that keeps every product of the update finite for bounded inputs (cf_config.h, "Input
      * range"): a table of offsets and bounds, read in one loop. */
-    static const unsigned char offset[16] = {offsetof(qimu_cf_config_f32, sample_rate_hz),
+    static const unsigned char offset[17] = {offsetof(qimu_cf_config_f32, sample_rate_hz),
                                              offsetof(qimu_cf_config_f32, tau_accel_s),
                                              offsetof(qimu_cf_config_f32, tau_mag_s),
                                              offsetof(qimu_cf_config_f32, startup_s),
@@ -69,8 +69,9 @@ static int ranges_ok(const qimu_cf_config_f32 *c)
                                              offsetof(qimu_cf_config_f32, rest_time_s),
                                              offsetof(qimu_cf_config_f32, accel_recovery_s),
                                              offsetof(qimu_cf_config_f32, mag_reject_max_s),
-                                             offsetof(qimu_cf_config_f32, gyro_range_rad_s)};
-    static const float most[16] = {QIMU_CF_RATE_LIMIT_HZ,
+                                             offsetof(qimu_cf_config_f32, gyro_range_rad_s),
+                                             offsetof(qimu_cf_config_f32, mag_rate_hz)};
+    static const float most[17] = {QIMU_CF_RATE_LIMIT_HZ,
                                    FLT_MAX,
                                    FLT_MAX,
                                    FLT_MAX,
@@ -85,15 +86,16 @@ static int ranges_ok(const qimu_cf_config_f32 *c)
                                    FLT_MAX,
                                    FLT_MAX,
                                    FLT_MAX,
-                                   QIMU_CF_GYRO_LIMIT_RAD_S};
-    for (unsigned i = 0; i < 16u; i++) {
+                                   QIMU_CF_GYRO_LIMIT_RAD_S,
+                                   FLT_MAX};
+    for (unsigned i = 0; i < 17u; i++) {
         float v;
         memcpy(&v, (const unsigned char *)c + offset[i], sizeof v);
         if (!(i < 10u ? v > 0.0f : v >= 0.0f) || !(v <= most[i])) {
             return 0;
         }
     }
-    if (!(fabsf(n2 - 1.0f) < 1e-3f) || !(c->mag_rate_hz >= 0.0f) || !(c->mag_rate_hz <= FLT_MAX) ||
+    if (!(fabsf(n2 - 1.0f) < 1e-3f) ||
         (c->earth_frame != QIMU_EARTH_ENU && c->earth_frame != QIMU_EARTH_NED &&
          c->earth_frame != QIMU_EARTH_NWU)) {
         return 0;

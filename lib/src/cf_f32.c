@@ -482,84 +482,12 @@ COLD static void gains_for(const qimu_cf_f32 *cf, float dt, qimu_cf_gains_f32 *k
     k->rest = minf(cf->gain.rest * r, 1.0f);
 }
 
-/* The per-sample cost is what the whole design is measured by (docs/filter.md, "Cost"): the
- * common case (valid inputs, filter running) takes one branch-light path, and every rare case
- * (bad dt or gyro, gap, over-range, first sample, saturated bias, bad magnetometer) is decided
- * by one combined test on that path and then handled exactly as specified in a cold helper. */
-/* One update with a valid time step and its gains k (the object's own at the configured
- * rate); both entry points share it, out of line, so the code exists once. */
-NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
-                            const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut,
-                            const qimu_cf_gains_f32 *k)
+/* Rest detector (docs/filter.md, "Rest"), gyro part: the gyro close to its low-pass; once the
+ * bias is known, a slow steady rotation (close to its own low-pass) is not rest either. The
+ * accelerometer part and the timer are in at_rest(). */
+static INLINE int detect_rest(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float gx, float gy,
+                              float gz, float bx, float by, float bz, unsigned bits)
 {
-    unsigned prev = cf->bits;
-    /* MAG_REJECTED is carried: without a new magnetometer sample the last verdict holds. */
-    unsigned bits = prev & (FRAME_MASK | STATE_INIT | STATE_HEADING | QIMU_CF_FLAG_BIAS_VALID |
-                            QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_MAG_REJECTED);
-    unsigned was_rej = prev & QIMU_CF_FLAG_ACCEL_REJECTED;
-    float hdt = k->half_dt_s;
-    float gx = gyro_rad_s->x, gy = gyro_rad_s->y, gz = gyro_rad_s->z;
-    float ax = accel_m_s2->x, ay = accel_m_s2->y, az = accel_m_s2->z;
-    float a2 = NORM2(ax, ay, az);
-
-    /* A bad gyro sample skips the whole sample (nothing can be propagated). gyro_range2 is
-     * +inf when unknown, so the squared test also catches NaN and Inf; a norm below the
-     * threshold implies every axis is below it. */
-    float g2 = NORM2(gx, gy, gz);
-    if (!(g2 < cf->gyro_range2)) {
-        qimu_vec3_f32 gs;
-        bits = check_gyro(cf, gyro_rad_s, (uint16_t)bits, &gs, hdt + hdt);
-        if (bits & QIMU_CF_FLAG_BAD_GYRO) {
-            return;
-        }
-        gx = gs.x;
-        gy = gs.y;
-        gz = gs.z;
-    }
-
-    /* Saturated copies of the accelerometer and magnetometer samples, made in the cold paths
-     * that find them beyond the input bounds (cf_f32.h, "Input range"). */
-    if (!(bits & STATE_INIT)) {
-        if (!(a2 > TINY2 && a2 <= ACCEL_LIM2)) {
-            cf->skipped.accel = sat_inc(cf->skipped.accel);
-            cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
-            return;
-        }
-        const qimu_vec3_f32 *m = NULL;
-        if (mag_ut != NULL && mag_usable(mag_ut, 1.0f)) { /* (its horizontal part comes later) */
-            m = mag_ut;
-        }
-        cf->bits = (uint16_t)bits;
-        init_from(cf, ax, ay, az, 1.0f / sqrtf(a2), m);
-        /* The rest detector's low-pass starts at the first rate, not at zero: a gyro bias of a
-         * few deg/s would otherwise keep it moving through the first rest. */
-        cf->gyro_lp.x = gx;
-        cf->gyro_lp.y = gy;
-        cf->gyro_lp.z = gz;
-        bits = cf->bits;
-    }
-
-    /* R(q_es), rows r1 (east), r2 (north), v (up) in sensor axes. The doubled components make
-     * the products 2 x y etc. directly (exact: scaling by 2 does not round). n2 = |q|^2 from
-     * the same products, for the normalization folded into the propagation. */
-    float w = cf->q.w, x = cf->q.x, y = cf->q.y, z = cf->q.z;
-    float x2 = x + x, y2 = y + y, z2 = z + z;
-    float xx = x * x2, yy = y * y2, zz = z * z2, xy = x * y2, xz = x * z2, yz = y * z2;
-    float wx = w * x2, wy = w * y2, wz = w * z2;
-    float yyzz = yy + zz;
-    float r1x = 1.0f - yyzz, r1y = xy - wz, r1z = xz + wy;
-    float r2x = xy + wz, r2y = 1.0f - (xx + zz), r2z = yz - wx;
-    float n2 = MADD(w, w, 0.5f * (xx + yyzz));
-
-    float bx = cf->bias.x, by = cf->bias.y, bz = cf->bias.z; /* written back once */
-    int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;      /* the start-up phase */
-    float k2 = fast ? k->fast : k->accel;                    /* second stage: the correction */
-    /* Half the correction rotation (rad) over this step: the exponential map takes half
-     * angles, and halving a gain first is exact. */
-    float cx = 0.0f, cy = 0.0f, cz = 0.0f;
-
-    /* Rest detector (docs/filter.md, "Rest"): gyro close to its low-pass, accel close to its
-     * earth-frame low-pass, for rest_time_s. */
     float kd = k->rest;
     float dx = gx - cf->gyro_lp.x, dy = gy - cf->gyro_lp.y, dz = gz - cf->gyro_lp.z;
     cf->gyro_lp.x = MADD(kd, dx, cf->gyro_lp.x);
@@ -567,19 +495,116 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     cf->gyro_lp.z = MADD(kd, dz, cf->gyro_lp.z);
     int still = NORM2(dx, dy, dz) < cf->rest_gyro2;
     if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
-        /* Once the bias is known, a slow steady rotation (close to its own low-pass) is not
-         * rest. */
         float ux = gx - bx, uy = gy - by, uz = gz - bz;
         still = NORM2(ux, uy, uz) < cf->rest_gyro2;
     }
+    return still;
+}
 
+/* The bias-corrected gyro u over half the step plus the half correction c: one exact
+ * exponential-map step (docs/filter.md, "Propagation"). */
+static INLINE void propagate(qimu_cf_f32 *cf, float n2, float ux, float uy, float uz, float hdt,
+                             float cx, float cy, float cz)
+{
+    integrate(&cf->q, n2, MADD(ux, hdt, cx), MADD(uy, hdt, cy), MADD(uz, hdt, cz));
+}
+
+/* The start-up phase ends at t >= startup_s = STARTUP_TAUS dt_s / gain.fast (that sample is
+ * no longer flagged). Returns the flags. */
+static INLINE unsigned advance_startup(qimu_cf_f32 *cf, int fast, float hdt, unsigned bits)
+{
+    if (fast) {
+        float t = cf->t_startup + (hdt + hdt);
+        if (!(t * cf->gain.fast < (2.0f * STARTUP_TAUS) * cf->gain.half_dt_s)) {
+            t = 0.0f;
+            bits &= ~(unsigned)QIMU_CF_FLAG_INITIALIZING;
+        }
+        cf->t_startup = t;
+    }
+    return bits;
+}
+
+/* At rest the rest phase's mean becomes the bias (at_rest()); in motion the rest timer is
+ * reset. Then the per-axis clamp to the bias limit: |b|^2 below limit^2 implies every axis is
+ * inside (rounding is monotonic), so the clamp itself runs only when it can change b. The bias
+ * (*bx, *by, *bz) is written back to the object here. Returns the flags. */
+static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel_m_s2,
+                                     const qimu_cf_gains_f32 *k, int still, unsigned bits,
+                                     float *bx, float *by, float *bz)
+{
+    if (!still) {
+        cf->t_rest = 0.0f;
+    } else {
+        cf->bias.x = *bx;
+        cf->bias.y = *by;
+        cf->bias.z = *bz;
+        bits = at_rest(cf, accel_m_s2, k, bits);
+        *bx = cf->bias.x;
+        *by = cf->bias.y;
+        *bz = cf->bias.z;
+    }
+    if (NORM2(*bx, *by, *bz) < cf->bias_limit2) {
+        cf->bias.x = *bx;
+        cf->bias.y = *by;
+        cf->bias.z = *bz;
+    } else {
+        qimu_vec3_f32 b = {*bx, *by, *bz};
+        clamp_bias(cf, &b);
+        *bx = cf->bias.x;
+        *by = cf->bias.y;
+        *bz = cf->bias.z;
+    }
+    return bits;
+}
+
+/* R(q_es): rows r1 (east), r2 (north) in sensor axes, the products that make the third row
+ * (up) for the heading correction, and n2 = |q|^2 from the same products, for the
+ * normalization folded into the propagation. The doubled components make the products 2 x y
+ * etc. directly (exact: scaling by 2 does not round). */
+typedef struct {
+    float r1x, r1y, r1z, r2x, r2y, r2z;
+    float xx, yy, xz, yz, wx, wy, n2;
+} cf_rows;
+
+static INLINE cf_rows rotation_rows(const qimu_cf_f32 *cf)
+{
+    cf_rows r;
+    float w = cf->q.w, x = cf->q.x, y = cf->q.y, z = cf->q.z;
+    float x2 = x + x, y2 = y + y, z2 = z + z;
+    float xx = x * x2, yy = y * y2, zz = z * z2, xy = x * y2, xz = x * z2, yz = y * z2;
+    float wx = w * x2, wy = w * y2, wz = w * z2;
+    float yyzz = yy + zz;
+    r.r1x = 1.0f - yyzz;
+    r.r1y = xy - wz;
+    r.r1z = xz + wy;
+    r.r2x = xy + wz;
+    r.r2y = 1.0f - (xx + zz);
+    r.r2z = yz - wx;
+    r.xx = xx;
+    r.yy = yy;
+    r.xz = xz;
+    r.yz = yz;
+    r.wx = wx;
+    r.wy = wy;
+    r.n2 = MADD(w, w, 0.5f * (xx + yyzz));
+    return r;
+}
+
+/* Tilt correction (docs/filter.md, item 2, eqs. (3)-(5)) with gain k2 (start-up or running):
+ * adds half the correction rotation to (*cx, *cy, *cz) and, in motion, moves the bias
+ * (*bx, *by, *bz). Returns the flags. */
+static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, const cf_rows *r,
+                                    float ax, float ay, float az, float a2, int fast, float k2,
+                                    float hdt, unsigned was_rej, unsigned bits, float *cx,
+                                    float *cy, float *cz, float *bx, float *by, float *bz)
+{
     if (accel_usable(a2)) { /* nonzero, |a| within QIMU_CF_ACCEL_LIMIT_M_S2 */
         /* Specific force in the earth frame of the estimate; its horizontal part, low-passed,
          * is the tilt innovation (docs/filter.md, item 2, eqs. (3)-(5)). Not normalized per
          * sample: averaging raw vectors cancels zero-mean accelerations, averaging unit
          * vectors does not. */
-        float aex = DOT3(r1x, r1y, r1z, ax, ay, az);
-        float aey = DOT3(r2x, r2y, r2z, ax, ay, az);
+        float aex = DOT3(r->r1x, r->r1y, r->r1z, ax, ay, az);
+        float aey = DOT3(r->r2x, r->r2y, r->r2z, ax, ay, az);
         float ddx = aex - cf->acc_lp_x, ddy = aey - cf->acc_lp_y;
         float k1 = 2.0f * k2;
         float fx = MADD(k1, ddx, cf->acc_lp_x);
@@ -605,17 +630,17 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
              * half gain (the gain scales f first). */
             float kc = (0.5f / QIMU_STANDARD_GRAVITY_M_S2) * k2;
             float sx = kc * fx, sy = kc * fy;
-            cx = MADD(sy, r1x, -(sx * r2x));
-            cy = MADD(sy, r1y, -(sx * r2y));
-            cz = MADD(sy, r1z, -(sx * r2z));
+            *cx = MADD(sy, r->r1x, -(sx * r->r2x));
+            *cy = MADD(sy, r->r1y, -(sx * r->r2y));
+            *cz = MADD(sy, r->r1z, -(sx * r->r2z));
             if (!fast) {
                 /* In motion the bias follows the negative correction rate, low-passed
                  * (an integral term as in Mahony et al. 2008's explicit complementary filter):
                  * b' = -(2 / tau_bias) (c / dt), the gain relative to the correction. */
                 float kb = k->bias;
-                bx = MADD(-kb, cx, bx);
-                by = MADD(-kb, cy, by);
-                bz = MADD(-kb, cz, bz);
+                *bx = MADD(-kb, *cx, *bx);
+                *by = MADD(-kb, *cy, *by);
+                *bz = MADD(-kb, *cz, *bz);
             }
         } else {
             bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
@@ -627,37 +652,23 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
         cf->skipped.accel = sat_inc(cf->skipped.accel);
     }
 
-    if (!still) {
-        cf->t_rest = 0.0f;
-    } else {
-        cf->bias.x = bx;
-        cf->bias.y = by;
-        cf->bias.z = bz;
-        bits = at_rest(cf, accel_m_s2, k, bits);
-        bx = cf->bias.x;
-        by = cf->bias.y;
-        bz = cf->bias.z;
-    }
-    /* Per-axis clamp to the bias limit; |b|^2 below limit^2 implies every axis is inside
-     * (rounding is monotonic), so the clamp itself runs only when it can change b. */
-    if (NORM2(bx, by, bz) < cf->bias_limit2) {
-        cf->bias.x = bx;
-        cf->bias.y = by;
-        cf->bias.z = bz;
-    } else {
-        qimu_vec3_f32 b = {bx, by, bz};
-        clamp_bias(cf, &b);
-        bx = cf->bias.x;
-        by = cf->bias.y;
-        bz = cf->bias.z;
-    }
+    return bits;
+}
 
-    if (mag_ut != NULL) {
+/* Heading correction (docs/filter.md, items 5 and 7): the field in the earth frame; the first
+ * usable sample sets the heading, later ones are tested against the learned reference and
+ * correct the heading about the vertical only, adding to (*cx, *cy, *cz). Returns the flags. */
+static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, cf_rows r,
+                                   const qimu_vec3_f32 *mag_ut, int fast, float hdt,
+                                   unsigned *bitsp, float *cx, float *cy, float *cz)
+{
+    unsigned bits = *bitsp;
+    if (LIKELY(mag_ut != NULL)) { /* (the branch layout measured cheapest in 6D and 9D) */
         bits &= ~(unsigned)QIMU_CF_FLAG_MAG_REJECTED;
         float mx = mag_ut->x, my = mag_ut->y, mz = mag_ut->z;
-        float vx = xz - wy, vy = yz + wx, vz = 1.0f - (xx + yy);
-        float mex = DOT3(r1x, r1y, r1z, mx, my, mz); /* field in the earth frame */
-        float mey = DOT3(r2x, r2y, r2z, mx, my, mz);
+        float vx = r.xz - r.wy, vy = r.yz + r.wx, vz = 1.0f - (r.xx + r.yy);
+        float mex = DOT3(r.r1x, r.r1y, r.r1z, mx, my, mz); /* field in the earth frame */
+        float mey = DOT3(r.r2x, r.r2y, r.r2z, mx, my, mz);
         float mez = DOT3(vx, vy, vz, mx, my, mz);
         float h2 = MADD(mey, mey, mex * mex);
         /* |m_E| = |m| (|q| = 1 within 1e-5): |m_E|^2 below MAG_FAST2 and a horizontal part
@@ -709,26 +720,109 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
                  * (Valenti et al. 2015; docs/filter.md item 5). */
                 float e = mey > 0.0f ? mex / h : (mex >= 0.0f ? 1.0f : -1.0f);
                 km *= e;
-                cx = MADD(km, vx, cx);
-                cy = MADD(km, vy, cy);
-                cz = MADD(km, vz, cz);
+                *cx = MADD(km, vx, *cx);
+                *cy = MADD(km, vy, *cy);
+                *cz = MADD(km, vz, *cz);
             } else {
                 bits |= QIMU_CF_FLAG_MAG_REJECTED;
             }
         }
     }
 
-    integrate(&cf->q, n2, MADD(gx - bx, hdt, cx), MADD(gy - by, hdt, cy), MADD(gz - bz, hdt, cz));
+    *bitsp = bits;
+}
 
-    if (fast) {
-        /* Start-up over at t >= startup_s = STARTUP_TAUS dt_s / gain.fast. */
-        float t = cf->t_startup + (hdt + hdt);
-        if (!(t * cf->gain.fast < (2.0f * STARTUP_TAUS) * cf->gain.half_dt_s)) {
-            t = 0.0f;
-            bits &= ~(unsigned)QIMU_CF_FLAG_INITIALIZING;
+/* Until the tilt is known, the first usable accelerometer sample sets it (and a usable
+ * magnetometer sample the heading; init_from()); a bad one leaves the filter uninitialized.
+ * Returns 0 when the sample ends here. */
+static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, float a2, float gx,
+                               float gy, float gz, const qimu_vec3_f32 *mag_ut, unsigned *bits)
+{
+    if (!(*bits & STATE_INIT)) {
+        if (!(a2 > TINY2 && a2 <= ACCEL_LIM2)) {
+            cf->skipped.accel = sat_inc(cf->skipped.accel);
+            cf->bits = (uint16_t)(*bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
+            return 0;
         }
-        cf->t_startup = t;
+        const qimu_vec3_f32 *m = NULL;
+        if (mag_ut != NULL && mag_usable(mag_ut, 1.0f)) { /* (its horizontal part comes later) */
+            m = mag_ut;
+        }
+        cf->bits = (uint16_t)*bits;
+        init_from(cf, ax, ay, az, 1.0f / sqrtf(a2), m);
+        /* The rest detector's low-pass starts at the first rate, not at zero: a gyro bias of a
+         * few deg/s would otherwise keep it moving through the first rest. */
+        cf->gyro_lp.x = gx;
+        cf->gyro_lp.y = gy;
+        cf->gyro_lp.z = gz;
+        *bits = cf->bits;
     }
+    return 1;
+}
+
+/* The per-sample cost is what the whole design is measured by (docs/filter.md, "Cost"): the
+ * common case (valid inputs, filter running) takes one branch-light path, and every rare case
+ * (bad dt or gyro, gap, over-range, first sample, saturated bias, bad magnetometer) is decided
+ * by one combined test on that path and then handled exactly as specified in a cold helper. */
+/* One update with a valid time step and its gains k (the object's own at the configured
+ * rate); both entry points share it, out of line, so the code exists once. It checks the
+ * inputs, then runs the named steps in the order cf_q30.c's update runs them: first_sample,
+ * rotation_rows, detect_rest, correct_tilt, rest_and_bias, correct_heading, propagate,
+ * advance_startup. The steps are inlined and take and return the update's locals as scalars
+ * (so they stay in registers: the instruction budgets of bench/budgets.json hold). */
+NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
+                            const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut,
+                            const qimu_cf_gains_f32 *k)
+{
+    unsigned prev = cf->bits;
+    /* MAG_REJECTED is carried: without a new magnetometer sample the last verdict holds. */
+    unsigned bits = prev & (FRAME_MASK | STATE_INIT | STATE_HEADING | QIMU_CF_FLAG_BIAS_VALID |
+                            QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_MAG_REJECTED);
+    unsigned was_rej = prev & QIMU_CF_FLAG_ACCEL_REJECTED;
+    float hdt = k->half_dt_s;
+    float gx = gyro_rad_s->x, gy = gyro_rad_s->y, gz = gyro_rad_s->z;
+    float ax = accel_m_s2->x, ay = accel_m_s2->y, az = accel_m_s2->z;
+    float a2 = NORM2(ax, ay, az);
+
+    /* Check the inputs: a bad gyro sample skips the whole sample (nothing can be propagated).
+     * gyro_range2 is finite (an unknown full scale stands for QIMU_CF_GYRO_LIMIT_RAD_S), so
+     * the squared test also catches NaN and Inf; a norm below the threshold implies every axis
+     * is below it. */
+    float g2 = NORM2(gx, gy, gz);
+    if (!(g2 < cf->gyro_range2)) {
+        qimu_vec3_f32 gs;
+        bits = check_gyro(cf, gyro_rad_s, (uint16_t)bits, &gs, hdt + hdt);
+        if (bits & QIMU_CF_FLAG_BAD_GYRO) {
+            return;
+        }
+        gx = gs.x;
+        gy = gs.y;
+        gz = gs.z;
+    }
+
+    if (!first_sample(cf, ax, ay, az, a2, gx, gy, gz, mag_ut, &bits)) {
+        return;
+    }
+    cf_rows r = rotation_rows(cf);
+
+    float bx = cf->bias.x, by = cf->bias.y, bz = cf->bias.z; /* written back once */
+    int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;      /* the start-up phase */
+    float k2 = fast ? k->fast : k->accel;                    /* second stage: the correction */
+    /* Half the correction rotation (rad) over this step: the exponential map takes half
+     * angles, and halving a gain first is exact. */
+    float cx = 0.0f, cy = 0.0f, cz = 0.0f;
+
+    int still = detect_rest(cf, k, gx, gy, gz, bx, by, bz, bits);
+
+    bits = correct_tilt(cf, k, &r, ax, ay, az, a2, fast, k2, hdt, was_rej, bits, &cx, &cy, &cz, &bx,
+                        &by, &bz);
+
+    bits = rest_and_bias(cf, accel_m_s2, k, still, bits, &bx, &by, &bz);
+
+    correct_heading(cf, k, r, mag_ut, fast, hdt, &bits, &cx, &cy, &cz);
+
+    propagate(cf, r.n2, gx - bx, gy - by, gz - bz, hdt, cx, cy, cz);
+    bits = advance_startup(cf, fast, hdt, bits);
     cf->bits = (uint16_t)bits;
 }
 

@@ -33,15 +33,18 @@
 #define GAIN_MAX 0.5f
 
 /* Rare-case helpers stay out of line, so the update's common path keeps its registers; the
- * named steps of an update are inlined into it. */
+ * named steps of an update are inlined into it; LIKELY marks the common case of a test, so that the
+ * common path stays the straight one however the steps are written. */
 #if defined(__GNUC__)
-#define COLD     __attribute__((noinline, cold))
-#define NOINLINE __attribute__((noinline))
-#define INLINE   __attribute__((always_inline)) inline
+#define COLD      __attribute__((noinline, cold))
+#define NOINLINE  __attribute__((noinline))
+#define INLINE    __attribute__((always_inline)) inline
+#define LIKELY(c) __builtin_expect(!!(c), 1)
 #else
 #define COLD
 #define NOINLINE
-#define INLINE inline
+#define INLINE    inline
+#define LIKELY(c) (c)
 #endif
 
 /*
