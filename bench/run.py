@@ -163,9 +163,27 @@ def read_su(out, target):
                     for line in fh:
                         parts = line.rstrip("\n").split("\t")
                         if len(parts) >= 3:
-                            func = parts[0].rsplit(":", 1)[-1]
-                            frames[func] = (int(parts[1]), parts[2])
+                            where = parts[0].split(":")
+                            func = where[-1]
+                            frame = (int(parts[1]), parts[2])
+                            # by name, and by source file and name for the static functions
+                            # that two files both define (the twin filters' step names)
+                            frames[func] = frame
+                            frames[f"{os.path.basename(where[0])}:{func}"] = frame
     return frames
+
+
+def local_files(elf):
+    """The source file of every local function of an ELF (its FILE symbol precedes it)."""
+    table = run(["arm-none-eabi-readelf", "-sW", elf]).stdout
+    files, cur = {}, None
+    for line in table.splitlines():
+        f = line.split()
+        if len(f) >= 8 and f[3] == "FILE":
+            cur = f[7]
+        elif len(f) >= 8 and f[3] == "FUNC" and f[4] == "LOCAL" and cur is not None:
+            files[int(f[1], 16) & ~1] = cur
+    return files
 
 
 def call_graph(elf):
@@ -174,10 +192,18 @@ def call_graph(elf):
     funcs, addr_of, words, cur = {}, {}, {}, None
     head = re.compile(r"^([0-9a-f]+) <([^>]+)>:$")
     insn = re.compile(r"^\s+([0-9a-f]+):\s+(\S+)\s*(.*)$")
+    # A function is named by its symbol, or by "file:symbol" where two files define a static
+    # function of the same name; calls are resolved by address.
+    heads = [(int(m.group(1), 16), m.group(2)) for m in map(head.match, dis.splitlines()) if m]
+    seen = {}
+    for _, name in heads:
+        seen[name] = seen.get(name, 0) + 1
+    files = local_files(elf)
+    key_of = {a: (f"{files[a]}:{n}" if seen[n] > 1 and a in files else n) for a, n in heads}
     for line in dis.splitlines():
         m = head.match(line)
         if m:
-            cur = m.group(2)
+            cur = key_of[int(m.group(1), 16)]
             funcs[cur] = {"frame": 0, "calls": set(), "indirect": False, "n": 0, "open": True}
             addr_of[int(m.group(1), 16)] = cur
             continue
@@ -188,11 +214,13 @@ def call_graph(elf):
         f["n"] += 1
         words[int(m.group(1), 16)] = args
         target = re.search(r"<([^>+]+)>", args)
+        at = re.match(r"([0-9a-f]+) <[^>+]+>", args)
+        callee = key_of.get(int(at.group(1), 16), target.group(1)) if at and target else None
         lit = re.match(r"(r\d+), \[pc, #\d+\]\s+@ \(([0-9a-f]+)", args)
         if op.startswith("ldr") and lit:
             f.setdefault("lit", {})[lit.group(1)] = int(lit.group(2), 16)
         if op in ("bl", "blx") and target:
-            f["calls"].add(target.group(1))
+            f["calls"].add(callee or target.group(1))
         elif op == "blx" and args.strip() in f.get("lit", {}):
             # a call through a register loaded from the literal pool (ARMv6-M code does this
             # for repeated soft-float calls): resolved after the whole listing is read
@@ -200,8 +228,8 @@ def call_graph(elf):
         elif op == "blx":
             f["indirect"] = True  # bx rN is a return (ARMv6-M epilogues pop into r3), not a call
         elif op.startswith("b") and target and "+" not in args.split("<", 1)[1]:
-            if target.group(1) != cur:
-                f["calls"].add(target.group(1))  # tail call
+            if (callee or target.group(1)) != cur:
+                f["calls"].add(callee or target.group(1))  # tail call
         if f["open"]:
             if op in ("push", "push.w", "stmdb", "vpush", "vpush.64", "vstmdb") and "{" in args:
                 f["frame"] += reg_bytes(args[args.index("{"):])

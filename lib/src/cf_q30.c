@@ -161,7 +161,7 @@ static uint64_t sq64(int32_t a)
     return (uint64_t)((int64_t)a * a);
 }
 
-static qimu_quat_q30 q30_frame_quat(uint16_t bits)
+static qimu_quat_q30 frame_quat(uint16_t bits)
 {
     qimu_quat_q30 q = {ONE, 0, 0, 0};
     unsigned frame = (bits & FRAME_MASK) >> FRAME_SHIFT;
@@ -274,7 +274,7 @@ void qimu_cf_reset_q30(qimu_cf_q30 *cf)
 }
 
 /* As cf_f32.c snap_heading: rotate about the vertical so the horizontal field points north. */
-COLD static void q30_snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32_t h)
+COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32_t h)
 {
     qimu_quat_q30 qz = {h + my_e, 0, 0, mx_e}; /* Q16.16, |h| <= 2^28 * sqrt 3 */
     if (qz.w <= (h >> 20)) { /* field (almost) due south: a half turn, as in cf_f32.c */
@@ -284,7 +284,7 @@ COLD static void q30_snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, i
     cf->q = qimu_quat_normalize_q30(qimu_quat_mul_q30(qimu_quat_normalize_q30(qz), cf->q));
 }
 
-COLD static void q30_mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
+COLD static void mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
 {
     qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
     cf->mag_ref_h = (int32_t)qimu_fix_isqrt_u64(sq64(me.x) + sq64(me.y));
@@ -294,7 +294,7 @@ COLD static void q30_mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
 
 /* First valid accelerometer sample (as cf_f32.c init_from; a is not normalized here, the
  * quaternion is normalized at the end). */
-COLD static void q30_init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_vec3_i32 *m)
+COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_vec3_i32 *m)
 {
     uint32_t na = qimu_fix_isqrt_u64(sq64(a->x) + sq64(a->y) + sq64(a->z)); /* Q16.16 */
     qimu_quat_q30 q = {(int32_t)na + a->z, a->y, -a->x, 0};                 /* Q16.16, < 2^26 */
@@ -310,8 +310,8 @@ COLD static void q30_init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qi
         qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
         uint64_t h2 = sq64(me.x) + sq64(me.y);
         if (h2 > 0u) {
-            q30_snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
-            q30_mag_learn(cf, m);
+            snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
+            mag_learn(cf, m);
             cf->bits |= STATE_HEADING;
         }
     }
@@ -566,12 +566,56 @@ static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, i
     return 1;
 }
 
-/* The heading correction and the magnetic disturbance test (docs/filter.md, items 5 and 6). */
-NOINLINE static uint16_t mag_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
-                                    const int32_t r1[3], const int32_t r2[3], const int32_t v[3],
-                                    int fast, uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
-                                    int32_t corr[3], uint16_t bits)
+/* R(q_es) from the 16-bit halves of q_es (qh Q2.14 and the remainder ql): the rows r1 (east)
+ * and r2 (north) in sensor axes, Q2.14, from the nine products of the high halves (Q4.28;
+ * half of each entry, rounded once), and the products correct_heading() makes the third row
+ * (up) of. */
+typedef struct {
+    int32_t qh[4], ql[4];
+    int32_t r1[3], r2[3];
+    int32_t xx, yy, xz, yz, wx, wy;
+} q30_rows;
+
+static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
 {
+    rw->qh[0] = hi16(cf->q.w);
+    rw->qh[1] = hi16(cf->q.x);
+    rw->qh[2] = hi16(cf->q.y);
+    rw->qh[3] = hi16(cf->q.z);
+    rw->ql[0] = lo16(cf->q.w);
+    rw->ql[1] = lo16(cf->q.x);
+    rw->ql[2] = lo16(cf->q.y);
+    rw->ql[3] = lo16(cf->q.z);
+    int32_t w = rw->qh[0], x = rw->qh[1], y = rw->qh[2], z = rw->qh[3];
+    int32_t xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;
+    int32_t wx = w * x, wy = w * y, wz = w * z;
+    const int32_t half28 = (int32_t)1 << 27;
+    rw->r1[0] = rnd32(half28 - yy - zz, 13u);
+    rw->r1[1] = rnd32(xy - wz, 13u);
+    rw->r1[2] = rnd32(xz + wy, 13u);
+    rw->r2[0] = rnd32(xy + wz, 13u);
+    rw->r2[1] = rnd32(half28 - xx - zz, 13u);
+    rw->r2[2] = rnd32(yz - wx, 13u);
+    rw->xx = xx;
+    rw->yy = yy;
+    rw->xz = xz;
+    rw->yz = yz;
+    rw->wx = wx;
+    rw->wy = wy;
+}
+
+/* The heading correction and the magnetic disturbance test (docs/filter.md, items 5 and 6);
+ * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
+ * out of the 6D update). */
+NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
+                                         const q30_rows *rw, int fast, uint32_t dt24,
+                                         const uint16_t *gm, const uint8_t *gs, int32_t corr[3],
+                                         uint16_t bits)
+{
+    const int32_t *r1 = rw->r1, *r2 = rw->r2;
+    const int32_t half28 = (int32_t)1 << 27;
+    int32_t v[3] = {rnd32(rw->xz - rw->wy, 13u), rnd32(rw->yz + rw->wx, 13u),
+                    rnd32(half28 - rw->xx - rw->yy, 13u)};
     const qimu_cf_config_q30 *c = &cf->cfg;
     qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
     int32_t mh[3] = {hi16(m.x), hi16(m.y), hi16(m.z)};
@@ -585,8 +629,8 @@ NOINLINE static uint16_t mag_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q1
     }
     if (!(bits & STATE_HEADING)) {
         cf->bits = bits;
-        q30_snap_heading(cf, mex, mey, (int32_t)qimu_fix_isqrt_u64(sq64(mex) + sq64(mey)));
-        q30_mag_learn(cf, &m);
+        snap_heading(cf, mex, mey, (int32_t)qimu_fix_isqrt_u64(sq64(mex) + sq64(mey)));
+        mag_learn(cf, &m);
         return (uint16_t)(cf->bits | STATE_HEADING);
     }
     mag_eval me;
@@ -722,8 +766,8 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
  * of the gyro low-pass over the rest phase (gain dt / t_in), over at most the last rest_tau_s
  * (gain dt / rest_tau_s beyond; from the start of the rest when a valid estimate is
  * confirmed). Out of line: in motion it is not reached. */
-NOINLINE static uint16_t q30_at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, const uint16_t *gm,
-                                     const uint8_t *gs, uint32_t dt24, int32_t b[3], uint16_t bits)
+NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, const uint16_t *gm,
+                                 const uint8_t *gs, uint32_t dt24, int32_t b[3], uint16_t bits)
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
     const int32_t av[3] = {acc->x, acc->y, acc->z};
@@ -834,8 +878,8 @@ COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
 /* The rest detector's gyro test (docs/filter.md, "Rest"): the rate close to its low-pass
  * (which it updates; deviation in Q1.15 rad/s for the test) and, once the bias is known, close
  * to the bias. Out of line: fewer values live in the update on Cortex-M0+. */
-NOINLINE static int q30_still(qimu_cf_q30 *cf, const int32_t g[3], const int32_t b[3],
-                              const uint16_t *gm, const uint8_t *gs, uint16_t bits)
+NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32_t b[3],
+                                const uint16_t *gm, const uint8_t *gs, uint16_t bits)
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
     uint32_t d2 = 0u;
@@ -868,139 +912,113 @@ NOINLINE static int q30_still(qimu_cf_q30 *cf, const int32_t g[3], const int32_t
     return still;
 }
 
-/* One update with a valid time step dt and its per-step gains gm / gs (docs/filter.md, "One
- * update"); both entry points share it. */
-NOINLINE static void q30_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                                const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                                uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
+ * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
+ * ends here. */
+static INLINE int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, int accel_ok,
+                               const int32_t g[3], const qimu_vec3_i32 *mag_q16, uint16_t *bits)
 {
-    const qimu_cf_config_q30 *c = &cf->cfg;
-    /* INITIALIZING is the start-up phase's state and is carried, as in cf_f32.c. */
-    uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
-                                           QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING));
-    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
-    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
-    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
-    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
-    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
-
-    if (c->gyro_range != 0u) {
-        int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
-        if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {
-            bits |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
-            cf->t_phase = 0u;
-        }
-    }
-
-    if (!(bits & STATE_INIT)) {
+    if (!(*bits & STATE_INIT)) {
         if (!accel_ok) {
             cf->skipped.accel = sat_inc(cf->skipped.accel);
-            cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
-            return;
+            cf->bits = (uint16_t)(*bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
+            return 0;
         }
         qimu_vec3_i32 m0 = {0, 0, 0};
         if (mag_q16 != NULL) {
             m0 = clamp_vec(mag_q16, MAG_LIM);
         }
-        cf->bits = bits;
-        q30_init_from(cf, &a, mag_q16 != NULL ? &m0 : NULL);
+        cf->bits = *bits;
+        init_from(cf, a, mag_q16 != NULL ? &m0 : NULL);
         /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
         cf->gyro_lp[0] = g[0];
         cf->gyro_lp[1] = g[1];
         cf->gyro_lp[2] = g[2];
-        bits = cf->bits;
+        *bits = cf->bits;
     }
+    return 1;
+}
 
-    /* 16-bit halves of q_es (qh Q2.14 and the remainder ql); the rows r1 (east), r2 (north),
-     * v (up) of R(q_es) in sensor axes, Q2.14, from the nine products of the high halves
-     * (Q4.28; half of each entry, rounded once). */
-    int32_t qh[4] = {hi16(cf->q.w), hi16(cf->q.x), hi16(cf->q.y), hi16(cf->q.z)};
-    int32_t ql[4] = {lo16(cf->q.w), lo16(cf->q.x), lo16(cf->q.y), lo16(cf->q.z)};
-    int32_t w = qh[0], x = qh[1], y = qh[2], z = qh[3];
-    int32_t xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;
-    int32_t wx = w * x, wy = w * y, wz = w * z;
-    const int32_t half28 = (int32_t)1 << 27;
-    int32_t r1[3] = {rnd32(half28 - yy - zz, 13u), rnd32(xy - wz, 13u), rnd32(xz + wy, 13u)};
-    int32_t r2[3] = {rnd32(xy + wz, 13u), rnd32(half28 - xx - zz, 13u), rnd32(yz - wx, 13u)};
-
-    int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
-    unsigned ka = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
-    int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
-    int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
-
-    int still = q30_still(cf, g, b, gm, gs, bits);
-
-    if (accel_ok) {
-        /* Specific force in the earth frame (Q2.14 rows x Q8 m/s^2 = Q10.22), low-passed
-         * horizontal part = tilt innovation (docs/filter.md, item 2, eqs. (3)-(5)). */
-        int32_t a8[3] = {rnd32(a.x, 8u), rnd32(a.y, 8u), rnd32(a.z, 8u)};
-        int32_t ar[3] = {a.x - a8[0] * 256, a.y - a8[1] * 256, a.z - a8[2] * 256};
-        int32_t aex = row_dot_accel(r1, a8, ar);
-        int32_t aey = row_dot_accel(r2, a8, ar);
-        int32_t ddx = sub_sat(aex, cf->acc_lp_x), ddy = sub_sat(aey, cf->acc_lp_y);
-        /* k1 = 2 k2 */
-        cf->acc_lp_x += 2 * mul16(ddx, gm[ka], gs[ka]);
-        cf->acc_lp_y += 2 * mul16(ddy, gm[ka], gs[ka]);
-        /* f = acc_lp / g in Q2.14, saturated at +-1.4. */
-        int32_t fx = clamp32(mul16(cf->acc_lp_x, FG_M, FG_S), F_LIM);
-        int32_t fy = clamp32(mul16(cf->acc_lp_y, FG_M, FG_S), F_LIM);
-        /* Hysteresis (as cf_f32.c): once paused, the correction resumes only below half the
-         * threshold. */
-        uint32_t lim2 = (uint32_t)c->accel_sin * c->accel_sin;
-        int inside = (uint32_t)(fx * fx) + (uint32_t)(fy * fy) <= (was_rej ? lim2 >> 2 : lim2);
-        int run = fast || inside;
-        if (!fast) {
-            /* the rejection time (the start-up time while fast) */
-            cf->t_phase = inside ? 0u : time_add(cf->t_phase, dt24);
-            run = run || cf->t_phase > time24(c->accel_recovery);
-        }
-        if (run) {
-            for (unsigned i = 0; i < 3u; i++) {
-                /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
-                int32_t e = (fy * r1[i] - fx * r2[i]) * 4;
-                corr[i] = mul16(e, gm[ka], gs[ka] + 1u); /* k2 e / 2 */
-                if (!fast) {
-                    b[i] -= mul16(e, gm[G_BIAS], gs[G_BIAS]);
-                }
-            }
-        } else {
-            bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
-        }
-    } else {
-        /* still stays the gyro's verdict: q30_at_rest() keeps the rest timer for a bad
+/* Tilt correction (docs/filter.md, item 2, eqs. (3)-(5)) with the gain ka (start-up or
+ * running): the specific force in the earth frame (Q2.14 rows x Q8 m/s^2 = Q10.22), its
+ * low-passed horizontal part the tilt innovation; adds half the correction rotation to corr and,
+ * in motion, moves the bias b. Returns the flags. */
+static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const qimu_vec3_i32 *a,
+                                    int accel_ok, int fast, unsigned ka, uint16_t was_rej,
+                                    uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
+                                    int32_t corr[3], int32_t b[3], uint16_t bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    if (!accel_ok) {
+        /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
          * accelerometer sample (as cf_f32.c). */
-        bits |= QIMU_CF_FLAG_BAD_ACCEL;
         cf->skipped.accel = sat_inc(cf->skipped.accel);
+        return (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL);
     }
+    int32_t a8[3] = {rnd32(a->x, 8u), rnd32(a->y, 8u), rnd32(a->z, 8u)};
+    int32_t ar[3] = {a->x - a8[0] * 256, a->y - a8[1] * 256, a->z - a8[2] * 256};
+    int32_t aex = row_dot_accel(rw->r1, a8, ar);
+    int32_t aey = row_dot_accel(rw->r2, a8, ar);
+    int32_t ddx = sub_sat(aex, cf->acc_lp_x), ddy = sub_sat(aey, cf->acc_lp_y);
+    /* k1 = 2 k2 */
+    cf->acc_lp_x += 2 * mul16(ddx, gm[ka], gs[ka]);
+    cf->acc_lp_y += 2 * mul16(ddy, gm[ka], gs[ka]);
+    /* f = acc_lp / g in Q2.14, saturated at +-1.4. */
+    int32_t fx = clamp32(mul16(cf->acc_lp_x, FG_M, FG_S), F_LIM);
+    int32_t fy = clamp32(mul16(cf->acc_lp_y, FG_M, FG_S), F_LIM);
+    /* Hysteresis (as cf_f32.c): once paused, the correction resumes only below half the
+     * threshold. */
+    uint32_t lim2 = (uint32_t)c->accel_sin * c->accel_sin;
+    int inside = (uint32_t)(fx * fx) + (uint32_t)(fy * fy) <= (was_rej ? lim2 >> 2 : lim2);
+    int run = fast || inside;
+    if (!fast) {
+        /* the rejection time (the start-up time while fast) */
+        cf->t_phase = inside ? 0u : time_add(cf->t_phase, dt24);
+        run = run || cf->t_phase > time24(c->accel_recovery);
+    }
+    if (!run) {
+        return (uint16_t)(bits | QIMU_CF_FLAG_ACCEL_REJECTED);
+    }
+    for (unsigned i = 0; i < 3u; i++) {
+        /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
+        int32_t e = (fy * rw->r1[i] - fx * rw->r2[i]) * 4;
+        corr[i] = mul16(e, gm[ka], gs[ka] + 1u); /* k2 e / 2 */
+        if (!fast) {
+            b[i] -= mul16(e, gm[G_BIAS], gs[G_BIAS]);
+        }
+    }
+    return bits;
+}
 
+/* At rest the rest phase's mean becomes the bias (at_rest()); in motion the rest timer is
+ * reset. Then the bias b, clamped to the bias limit, is stored. Returns the flags. */
+static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, int still,
+                                     const uint16_t *gm, const uint8_t *gs, uint32_t dt24,
+                                     int32_t b[3], uint16_t bits)
+{
     if (!still) {
         cf->t_rest = 0u;
     } else {
-        bits = q30_at_rest(cf, &a, gm, gs, dt24, b, bits);
+        bits = at_rest(cf, a, gm, gs, dt24, b, bits);
     }
-    int32_t blim = c->bias_limit;
+    int32_t blim = cf->cfg.bias_limit;
     for (unsigned i = 0; i < 3u; i++) {
         cf->bias[i] = clamp32(b[i], blim);
     }
+    return bits;
+}
 
-    int resplit = 0;
-    if (mag_q16 != NULL) {
-        int32_t v[3] = {rnd32(xz - wy, 13u), rnd32(yz + wx, 13u), rnd32(half28 - xx - yy, 13u)};
-        uint16_t before = bits;
-        bits = mag_update(cf, mag_q16, r1, r2, v, fast, dt24, gm, gs, corr, bits);
-        resplit = (bits & STATE_HEADING) && !(before & STATE_HEADING);
-    } else if (cf->bits & QIMU_CF_FLAG_MAG_REJECTED) {
-        bits |= QIMU_CF_FLAG_MAG_REJECTED;
-    }
-
-    /* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
-     * from four 16 x 16 products. Steps beyond the fast range take the exact path. */
+/* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
+ * from four 16 x 16 products. Steps beyond the fast range (or a heading just set: big) take the
+ * exact path (docs/filter.md, "Propagation"). */
+static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t g[3], uint32_t dt,
+                             const int32_t corr[3], int big)
+{
     int32_t ub[3];
     for (unsigned i = 0; i < 3u; i++) {
         ub[i] = sub_sat(g[i], rnd32(cf->bias[i], 5u));
     }
     int32_t th[3];
-    int big = resplit;
     int32_t dh = (int32_t)(dt >> 16), dl = (int32_t)(dt & 0xFFFFu);
     for (unsigned i = 0; i < 3u && !big; i++) {
         int32_t uh = asr32(ub[i], 16u);
@@ -1019,27 +1037,79 @@ NOINLINE static void q30_update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         integrate_exact(&cf->q, ub, dt, corr);
     } else if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
                th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
-        integrate_tiny(&cf->q, qh, th);
+        integrate_tiny(&cf->q, rw->qh, th);
     } else {
-        integrate_fast(&cf->q, qh, ql, th);
+        integrate_fast(&cf->q, rw->qh, rw->ql, th);
     }
+}
 
+/* The start-up phase ends at startup_s (as cf_f32.c). Returns the flags. */
+static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24, uint16_t bits)
+{
     if (fast) {
-        /* Start-up over at startup_s (as cf_f32.c). */
         uint32_t t = time_add(cf->t_phase, dt24);
-        if (t >= time24(c->startup)) {
+        if (t >= time24(cf->cfg.startup)) {
             t = 0u;
             bits &= (uint16_t)~QIMU_CF_FLAG_INITIALIZING;
         }
         cf->t_phase = t;
     }
-    cf->bits = bits;
+    return bits;
+}
+
+/* One update with a valid time step dt and its per-step gains gm / gs (docs/filter.md, "One
+ * update"); both entry points share it. It checks the inputs (saturated by their formats;
+ * over-range against the full scale), then runs the named steps in the order cf_f32.c's
+ * update runs them: first_sample, rotation_rows, detect_rest, correct_tilt, rest_and_bias,
+ * correct_heading, propagate, advance_startup. */
+NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    /* INITIALIZING is the start-up phase's state and is carried, as in cf_f32.c. */
+    uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
+                                           QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING));
+    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
+    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
+    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
+    if (c->gyro_range != 0u) {
+        int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
+        if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {
+            bits |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
+            cf->t_phase = 0u;
+        }
+    }
+    if (!first_sample(cf, &a, accel_ok, g, mag_q16, &bits)) {
+        return;
+    }
+    q30_rows rw;
+    rotation_rows(cf, &rw);
+    int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
+    unsigned ka = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
+    int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
+    int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
+    int still = detect_rest(cf, g, b, gm, gs, bits);
+    bits = correct_tilt(cf, &rw, &a, accel_ok, fast, ka, was_rej, dt24, gm, gs, corr, b, bits);
+    bits = rest_and_bias(cf, &a, still, gm, gs, dt24, b, bits);
+    int resplit = 0;
+    if (mag_q16 != NULL) {
+        uint16_t before = bits;
+        bits = correct_heading(cf, mag_q16, &rw, fast, dt24, gm, gs, corr, bits);
+        resplit = (bits & STATE_HEADING) && !(before & STATE_HEADING);
+    } else if (cf->bits & QIMU_CF_FLAG_MAG_REJECTED) {
+        bits |= QIMU_CF_FLAG_MAG_REJECTED;
+    }
+    propagate(cf, &rw, g, dt, corr, resplit);
+    cf->bits = advance_startup(cf, fast, dt24, bits);
 }
 
 void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                         const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
-    q30_update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+    update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
 }
 
 void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
@@ -1063,7 +1133,7 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         return;
     }
     if (dt == c->dt) {
-        q30_update(cf, gyro_q25, accel_q16, mag_q16, dt, c->gain_m, c->gain_s);
+        update(cf, gyro_q25, accel_q16, mag_q16, dt, c->gain_m, c->gain_s);
         return;
     }
     uint32_t rho = dt_ratio(cf, dt); /* dt / dt_cfg, Q16.16 */
@@ -1072,7 +1142,7 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     for (unsigned i = 0; i < (unsigned)QIMU_CF_Q30_GAINS; i++) {
         gain_scale(c->gain_m[i], c->gain_s[i], rho, &gm[i], &gs[i]);
     }
-    q30_update(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
+    update(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
 }
 
 uint16_t qimu_cf_flags_q30(const qimu_cf_q30 *cf)
@@ -1088,7 +1158,7 @@ qimu_cf_counters qimu_cf_skipped_q30(const qimu_cf_q30 *cf)
 qimu_quat_q30 qimu_cf_quat_q30(const qimu_cf_q30 *cf)
 {
     qimu_quat_q30 q = qimu_quat_normalize_q30(
-        qimu_quat_mul_q30(qimu_quat_mul_q30(q30_frame_quat(cf->bits), cf->q), cf->cfg.align));
+        qimu_quat_mul_q30(qimu_quat_mul_q30(frame_quat(cf->bits), cf->q), cf->cfg.align));
     if (q.w < 0 || (q.w == 0 && (q.x < 0 || (q.x == 0 && (q.y < 0 || (q.y == 0 && q.z < 0)))))) {
         q.w = -q.w;
         q.x = -q.x;
@@ -1104,7 +1174,7 @@ void qimu_cf_set_quat_q30(qimu_cf_q30 *cf, const qimu_quat_q30 *q_eb)
         return;
     }
     qimu_quat_q30 q = qimu_quat_normalize_q30(*q_eb);
-    q = qimu_quat_mul_q30(qimu_quat_mul_q30(qimu_quat_conj_q30(q30_frame_quat(cf->bits)), q),
+    q = qimu_quat_mul_q30(qimu_quat_mul_q30(qimu_quat_conj_q30(frame_quat(cf->bits)), q),
                           qimu_quat_conj_q30(cf->cfg.align));
     cf->q = qimu_quat_normalize_q30(q);
     cf->bits |= STATE_INIT | STATE_HEADING;
@@ -1168,7 +1238,7 @@ qimu_vec3_i32 qimu_cf_linear_accel_q30(const qimu_cf_q30 *cf, const qimu_vec3_i3
 
 qimu_vec3_i32 qimu_cf_earth_accel_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *accel_q16)
 {
-    return qimu_quat_rotate_q30(qimu_quat_mul_q30(q30_frame_quat(cf->bits), cf->q),
+    return qimu_quat_rotate_q30(qimu_quat_mul_q30(frame_quat(cf->bits), cf->q),
                                 qimu_cf_linear_accel_q30(cf, accel_q16));
 }
 
