@@ -254,28 +254,79 @@ $(WIRE_DECODE): tests/tools/wire_decode.c $(LIBQIMU)
 .PHONY: wire-tools fuzz
 wire-tools: $(WIRE_EMIT) $(WIRE_DECODE)
 
-# libFuzzer over the C decoder for FUZZ_SECONDS, seeded with the golden frames. Needs clang and
-# its fuzzer runtime (Debian: libclang-rt-14-dev).
-FUZZ_SECONDS ?= 30
+# libFuzzer over the C decoder for FUZZ_SECONDS, seeded with the golden frames, then over the
+# two complementary filters (tests/fuzz/fuzz_cf.c: cf_f32 against cf_q30 on the same stream)
+# for FUZZ_SECONDS, each input limited to FUZZ_TIMEOUT s (a longer one is a hang). The filter
+# fuzzer runs in fork mode and keeps going after a failure; every failing input is replayed
+# and its check printed (tests/fuzz/cf_figures.sh). Needs clang and its fuzzer runtime
+# (Debian: libclang-rt-14-dev). make fuzz-long: FUZZ_LONG_SECONDS for the filter fuzzer (both
+# filters, then the fixed point alone, which a float hang cannot stop) and MIX_LONG_EPISODES
+# of the seeded mix. The mix (tests/fuzz/mix.c) runs MIX_EPISODES in make test.
+FUZZ_SECONDS      ?= 30
+FUZZ_TIMEOUT      ?= 10
+FUZZ_LONG_SECONDS ?= 600
+MIX_EPISODES      ?= 40
+MIX_LONG_EPISODES ?= 2000
 FUZZ_DIR     := $(BUILD)/fuzz
 FUZZ_BIN     := $(FUZZ_DIR)/fuzz_wire_decoder
+FUZZ_CF_BIN  := $(FUZZ_DIR)/fuzz_cf
+MIX_BIN      := $(OUT)/tests/mix
+FUZZ_CF_LIB  := $(filter-out lib/src/wire.c lib/src/version.c,$(LIB_SRC))
+FUZZ_CF_DEPS := tests/fuzz/cf_pair.h tests/c/cf_truth_f64.h tests/c/quat_ref_f64.h \
+                $(wildcard lib/include/qimu/*.h lib/src/*.h)
+FUZZ_FLAGS   := -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
 
 $(FUZZ_BIN): tests/fuzz/fuzz_wire_decoder.c lib/src/wire.c lib/include/qimu/wire.h
 	@mkdir -p $(@D)
-	clang -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-	    -Ilib/include tests/fuzz/fuzz_wire_decoder.c lib/src/wire.c -o $@
+	clang -std=c99 $(FUZZ_FLAGS) -Ilib/include tests/fuzz/fuzz_wire_decoder.c lib/src/wire.c -o $@
 
+$(FUZZ_CF_BIN): tests/fuzz/fuzz_cf.c $(FUZZ_CF_LIB) $(FUZZ_CF_DEPS)
+	@mkdir -p $(@D)
+	clang -std=gnu11 $(FUZZ_FLAGS) -Wall -Wextra -Werror -Ilib/include -Itests/c -Itests/fuzz \
+	    tests/fuzz/fuzz_cf.c $(FUZZ_CF_LIB) -lm -o $@
+
+$(MIX_BIN): tests/fuzz/mix.c $(FUZZ_CF_DEPS) $(LIBQIMU) | $(OUT)/tests
+	$(CC) $(TEST_WARN) $(OPT) -Ilib/include -Itests/c -Itests/fuzz tests/fuzz/mix.c $(LIBQIMU) \
+	    -lm -o $@
+
+.PHONY: fuzz-wire fuzz-cf fuzz-long test-cf-mix
 fuzz:
 	@$(call require,clang,clang); \
 	 $(call require,file:$$(clang -print-file-name=libclang_rt.fuzzer-$$(uname -m).a),libclang-rt-14-dev); \
-	 $(MAKE) --no-print-directory $(FUZZ_BIN) && \
-	 rm -rf $(FUZZ_DIR)/corpus && mkdir -p $(FUZZ_DIR)/corpus && \
+	 rc=0; $(MAKE) --no-print-directory fuzz-wire || rc=1; \
+	 $(MAKE) --no-print-directory fuzz-cf || rc=1; exit $$rc
+
+fuzz-wire: $(FUZZ_BIN)
+	@rm -rf $(FUZZ_DIR)/corpus && mkdir -p $(FUZZ_DIR)/corpus && \
 	 $(PYTHON) tests/fuzz/seed_corpus.py tests/data/wire/vectors.txt $(FUZZ_DIR)/corpus && \
+	 echo "fuzz: wire decoder, $(FUZZ_SECONDS) s" && \
 	 $(FUZZ_BIN) -max_total_time=$(FUZZ_SECONDS) -max_len=2048 -print_final_stats=1 \
 	     -artifact_prefix=$(FUZZ_DIR)/ \
 	     $(FUZZ_DIR)/corpus 2> $(FUZZ_DIR)/fuzz.log; rc=$$?; \
 	 grep -E '^(stat::number_of_executed_units|stat::peak_rss_mb)|ERROR|SUMMARY' $(FUZZ_DIR)/fuzz.log; \
 	 exit $$rc
+
+# One filter fuzzer run: FUZZ_CF_SECONDS, FUZZ_CF_ONLY (empty, f32 or q30), FUZZ_CF_RUN (a name).
+FUZZ_CF_SECONDS ?= $(FUZZ_SECONDS)
+FUZZ_CF_RUN     ?= cf
+fuzz-cf: $(FUZZ_CF_BIN)
+	@d=$(FUZZ_DIR)/$(FUZZ_CF_RUN); rm -rf $$d && mkdir -p $$d/corpus $$d/artifacts && \
+	 $(PYTHON) tests/fuzz/seed_cf.py $$d/corpus && \
+	 echo "fuzz: cf_f32 vs cf_q30$(if $(FUZZ_CF_ONLY), ($(FUZZ_CF_ONLY) alone)), $(FUZZ_CF_SECONDS) s, $(FUZZ_TIMEOUT) s per input" && \
+	 QIMU_FUZZ_CF_ONLY=$(FUZZ_CF_ONLY) $(FUZZ_CF_BIN) -fork=1 -ignore_crashes=1 -ignore_timeouts=1 \
+	     -ignore_ooms=1 -max_total_time=$(FUZZ_CF_SECONDS) -timeout=$(FUZZ_TIMEOUT) -max_len=4096 \
+	     -artifact_prefix=$$d/artifacts/ $$d/corpus > $$d/fuzz.log 2>&1; \
+	 QIMU_FUZZ_CF_ONLY=$(FUZZ_CF_ONLY) tests/fuzz/cf_figures.sh $(FUZZ_CF_BIN) $$d $(FUZZ_TIMEOUT)
+
+test-cf-mix: $(MIX_BIN)
+	$(MIX_BIN) $(MIX_EPISODES)
+test: test-cf-mix
+
+fuzz-long:
+	@rc=0; $(MAKE) --no-print-directory fuzz-cf FUZZ_CF_SECONDS=$(FUZZ_LONG_SECONDS) FUZZ_CF_RUN=cf-long || rc=1; \
+	 $(MAKE) --no-print-directory fuzz-cf FUZZ_CF_SECONDS=$(FUZZ_LONG_SECONDS) FUZZ_CF_RUN=cf-long-q30 \
+	     FUZZ_CF_ONLY=q30 || rc=1; \
+	 $(MAKE) --no-print-directory test-cf-mix MIX_EPISODES=$(MIX_LONG_EPISODES) || rc=1; exit $$rc
 
 # The Python tests drive the stream through these programs (tests/python/test_wire_*.py).
 test-python: $(WIRE_EMIT) $(WIRE_DECODE)

@@ -18,11 +18,12 @@
  * Checks after every update (cf_pair.h): float outputs finite, | |q| - 1 | <= 1e-5 (cf_f32.h),
  * fixed-point | |q| - 2^30 | within its renormalization band. Agreement of the two filters, when
  * they run the same config:
- *   - on the realistic prefix (no sample outside the realistic classes since init): the tilt
+ *   - on the realistic prefix (no sample outside the realistic classes since init, and no
+ *     split decision, CF_DECISIONS below): the tilt
  *     (up direction in sensor axes) within CF_TILT_TOL_DEG, and in 9D the orientation within
  *     CF_QUAT_TOL_DEG, at every sample (in 6D the heading has no reference, but both integrate
  *     the same gyro from the same start, so the orientation is compared in 6D too);
- *   - after garbage, the filters may disagree (the fixed point saturates what the float takes
+ *   - after garbage (or a split decision), the filters may disagree (the fixed point saturates what the float takes
  *     at face value, e.g. a 1e6 rad/s rate), and the difference must decay: once the realistic
  *     run since the last garbage sample is longer than the settling time
  *         startup_s + accel_recovery_s + 7 tau_accel_s
@@ -51,10 +52,18 @@
  * thresholds at zero) quantize coarser in fixed point, so the fuzz bound is wider. */
 #define CF_TILT_TOL_DEG 0.5
 #define CF_QUAT_TOL_DEG 1.0
+/* Threshold decisions: when the two filters' flags differ in one of these after an update
+ * (one declares rest, rejects the accelerometer or the magnetometer, or re-learns the field, and
+ * the other does not: possible at a threshold's edge, as the formats differ), they follow
+ * different corrections from then on, and the check treats it as garbage: settle again. */
+#define CF_DECISIONS                                                                               \
+    (QIMU_CF_FLAG_AT_REST | QIMU_CF_FLAG_ACCEL_REJECTED | QIMU_CF_FLAG_MAG_REJECTED |              \
+     QIMU_CF_FLAG_MAG_RELEARNED | QIMU_CF_FLAG_INITIALIZING)
 /* Decay: the settling time spans this many time constants (e^-7 pi = 0.18 deg). */
 #define CF_SETTLE_TAUS 7.0
-/* Upper limit of samples per input (keeps one input below a second or so under ASan). */
-#define CF_MAX_SAMPLES 200000L
+/* Upper limit of samples per input: 300 s at 100 Hz, longer than the settling time of the
+ * default config in 9D (192 s), and about 0.3 s of fuzzing time under the sanitizers. */
+#define CF_MAX_SAMPLES 30000L
 
 typedef struct {
     const uint8_t *p;
@@ -205,10 +214,12 @@ typedef struct {
     int q30_same;           /* the fixed point runs the float's config */
     qimu_cf_config_f32 cfg; /* the float's */
     double settle_s[2];     /* settling time after garbage, per dimension */
-    double good_s;          /* realistic run since the last garbage sample [s] */
-    int clean;              /* no garbage since init */
+    double good_s[2];       /* per dimension: realistic run since the last garbage sample or
+                             * split decision [s] */
+    int clean[2];           /* per dimension: no garbage and no split decision since init */
     int retired[2][3];      /* per dimension: float, fixed point, agreement check failed */
     int failed;
+    long splits;
     double db_env[2][2];    /* per dimension: bias difference envelopes [deg/s] (step()) */
     float dt_nom;
     long samples;
@@ -222,21 +233,21 @@ static void fail(fz *z, int d, int which, const char *what, double a, double b)
     fprintf(stderr,
             "fuzz_cf: FAIL %s %s %s at sample %ld: %.6g (limit %.6g); %s, good run %.3f s\n",
             what, d ? "9D" : "6D", z->p[d].use_dt ? "update_dt" : "update", z->samples, a, b,
-            z->clean ? "realistic so far" : "after garbage", z->good_s);
+            z->clean[d] ? "realistic so far" : "after garbage or a split decision", z->good_s[d]);
     z->retired[d][which] = 1;
     z->failed = 1;
 }
 
 static void step(fz *z, const cfp_sample *s, int garbage, double adv_dt)
 {
-    if (garbage) {
-        z->clean = 0;
-        z->good_s = 0.0;
-    } else {
-        z->good_s += adv_dt;
-    }
     for (int d = 0; d < 2; d++) {
         cfp_pair *p = &z->p[d];
+        if (garbage) {
+            z->clean[d] = 0;
+            z->good_s[d] = 0.0;
+        } else {
+            z->good_s[d] += adv_dt;
+        }
         if (!z->retired[d][0]) {
             cfp_update_f32(p, s);
             unsigned bf = cfp_check_f32(&p->f);
@@ -259,7 +270,13 @@ static void step(fz *z, const cfp_sample *s, int garbage, double adv_dt)
          * constant tau, so it is bounded by tau times the envelope max(|Db(t)|, its past values
          * decayed by e^(-(t - s) / tau)). Kept in deg/s, for tau_accel_s (tilt) and the
          * larger of tau_accel_s and tau_mag_s (orientation in 9D). */
-        if (!z->clean && !z->retired[d][0] && !z->retired[d][1]) {
+        if (!z->retired[d][0] && !z->retired[d][1] &&
+            ((qimu_cf_flags_f32(&p->f) ^ qimu_cf_flags_q30(&p->q)) & CF_DECISIONS)) {
+            z->clean[d] = 0;
+            z->good_s[d] = 0.0;
+            z->splits++;
+        }
+        if (!z->clean[d] && !z->retired[d][0] && !z->retired[d][1]) {
             double db = cfp_bias_diff(p) * (180.0 / M_PI);
             double taus[2] = {z->cfg.tau_accel_s,
                               d ? fmax(z->cfg.tau_accel_s, z->cfg.tau_mag_s) : z->cfg.tau_accel_s};
@@ -268,7 +285,7 @@ static void step(fz *z, const cfp_sample *s, int garbage, double adv_dt)
             }
         }
         if (z->retired[d][0] || z->retired[d][1] || z->retired[d][2] || !z->q30_same ||
-            !(z->clean || z->good_s > z->settle_s[d])) {
+            !(z->clean[d] || z->good_s[d] > z->settle_s[d])) {
             continue;
         }
         double tau = d ? fmax(z->cfg.tau_accel_s, z->cfg.tau_mag_s) : z->cfg.tau_accel_s;
@@ -278,25 +295,11 @@ static void step(fz *z, const cfp_sample *s, int garbage, double adv_dt)
         double dq = cfp_quat_diff_deg(p);
         if (!(tilt <= tilt_tol)) {
             fail(z, d, 2, "tilt disagreement [deg]", tilt, tilt_tol);
-        } else if ((d || z->clean) && !(dq <= quat_tol)) {
+        } else if ((d || z->clean[d]) && !(dq <= quat_tol)) {
             /* 6D after garbage: no heading reference, so a heading difference never decays */
             fail(z, d, 2, "orientation disagreement [deg]", dq, quat_tol);
         }
     }
-#ifdef FUZZ_CF_TRACE
-    if (z->samples % 50 == 0) {
-        qref_vec u = qref_rotate(qref_conj(z->t.q), (qref_vec){0.0, 0.0, 1.0});
-        qimu_vec3_f32 gf = qimu_cf_gravity_f32(&z->p[0].f);
-        qimu_vec3_i32 gq = qimu_cf_gravity_q30(&z->p[0].q);
-        qimu_vec3_f32 bf = qimu_cf_bias_f32(&z->p[0].f);
-        qimu_vec3_i32 bq = qimu_cf_bias_q30(&z->p[0].q);
-        fprintf(stderr, "%ld f %.3f q %.3f bf %.4f %.4f %.4f bq %.4f %.4f %.4f fl %x %x\n",
-                z->samples, cfp_angle_deg(gf.x, gf.y, gf.z, u.x, u.y, u.z),
-                cfp_angle_deg(gq.x, gq.y, gq.z, u.x, u.y, u.z), bf.x, bf.y, bf.z,
-                bq.x / 33554432.0, bq.y / 33554432.0, bq.z / 33554432.0,
-                qimu_cf_flags_f32(&z->p[0].f), qimu_cf_flags_q30(&z->p[0].q));
-    }
-#endif
     z->samples++;
 }
 
@@ -392,7 +395,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         z.retired[d][1] = strcmp(only, "f32") == 0;
     }
     z.dt_nom = 1.0f / z.cfg.sample_rate_hz;
-    z.clean = 1;
+    z.clean[0] = z.clean[1] = 1;
     z.t = cft_at(0.3 * ((int)rd8(&r) - 128) / 128.0 * M_PI, 0.45 * ((int)rd8(&r) - 128) / 128.0 * M_PI,
                  ((int)rd8(&r) - 128) / 128.0 * M_PI);
     while (r.i < r.n && z.samples < CF_MAX_SAMPLES) {
