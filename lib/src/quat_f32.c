@@ -460,6 +460,18 @@ void qimu_quat_to_euler_zyx_f32(qimu_quat_f32 q, float *yaw_rad, float *pitch_ra
      * (The matrix route, atan2 of R21/R22 and R10/R00, loses digits of both yaw and roll, and
      * asin(-R20) loses half the digits of pitch.)
      */
+    float m = max4_abs(q.w, q.x, q.y, q.z);
+    if (m <= 0.0f) {
+        /* The zero quaternion has no rotation: the identity's angles, as in the fixed-point
+         * version (whose normalization turns it into the identity). NaN goes on below. */
+        *yaw_rad = *pitch_rad = *roll_rad = 0.0f;
+        return;
+    }
+    if (isfinite(m) && (m < 0x1p-50f || m > 0x1p50f)) {
+        /* tiny or huge: the squares below would underflow or overflow; the angles are scale
+         * invariant, so scale the largest component to 1 */
+        q = quat_div(q, m);
+    }
     float sum_h = atan2f(q.z + q.x, q.w - q.y);
     float dif_h = atan2f(q.z - q.x, q.w + q.y);
     float a = sqrtf((q.w + q.y) * (q.w + q.y) + (q.z - q.x) * (q.z - q.x));
@@ -514,7 +526,9 @@ qimu_quat_f32 qimu_quat_exp_f32(qimu_vec3_f32 rotvec_rad)
         c = 1.0f - h2 * (0.5f - h2 * (1.0f / 24.0f));
         sc = 1.0f - h2 * ((1.0f / 6.0f) - h2 * (1.0f / 120.0f));
     } else {
-        float h = 0.5f * qimu_vec3_norm_f32(rotvec_rad);
+        /* |r| / 2 as the norm of r / 2: |r| itself overflows for components near FLT_MAX
+         * (|r| <= sqrt(3) FLT_MAX), half of it never does (h2 above may be Inf here). */
+        float h = qimu_vec3_norm_f32(qimu_vec3_scale_f32(rotvec_rad, 0.5f));
         c = cosf(h);
         sc = sinf(h) / h;
     }

@@ -750,6 +750,57 @@ Test(quat_f32, denormal_and_huge_inputs)
     f32_check_two_vectors(f32_vec(1e-41, 0, 0), f32_vec(0, 2e-41, 0), "denormal", 0);
 }
 
+/* Finite rotation vectors whose length overflows float: exp still gives a unit quaternion about
+ * the axis of r (the header's promise of a finite result for every finite input). */
+Test(quat_f32, exp_of_huge_finite_rotation_vectors)
+{
+    const qimu_vec3_f32 rs[] = {{3e38f, 3e38f, 0.0f},   {FLT_MAX, FLT_MAX, FLT_MAX},
+                                {-FLT_MAX, 0.0f, 0.0f}, {2e38f, -2e38f, 2e38f},
+                                {1e30f, 0.0f, -1e30f},  {0.0f, 5e19f, 0.0f}};
+    for (unsigned k = 0; k < sizeof rs / sizeof rs[0]; k++) {
+        qimu_vec3_f32 r = rs[k];
+        qimu_quat_f32 q = qimu_quat_exp_f32(r);
+        cr_assert(f32_finite(q), "exp(r %u) = (%g %g %g %g) is not finite", k, q.w, q.x, q.y, q.z);
+        cr_assert_leq(f32_norm_err(q), 4.0 * QIMU_NORM_BOUND_F32, "exp(r %u): | |q| - 1 | = %g", k,
+                      f32_norm_err(q));
+        /* the vector part is parallel to r: (q.x, q.y, q.z) x r / (|q_v| |r|) ~ 0 */
+        qref_vec u = {q.x, q.y, q.z}, v = {r.x, r.y, r.z};
+        double un = qref_vnorm(u), vn = qref_vnorm(v);
+        if (un > 1e-3) {
+            qref_vec c = {u.y * v.z - u.z * v.y, u.z * v.x - u.x * v.z, u.x * v.y - u.y * v.x};
+            cr_assert_leq(qref_vnorm(c) / (un * vn), F32_ANGLE_TOL_RAD, "exp(r %u): axis", k);
+        }
+    }
+    qimu_quat_f32 q = qimu_quat_exp_f32(rs[0]);
+    cr_assert(q.x >= q.y && q.x <= q.y && !(fabsf(q.z) > 0.0f), "symmetric input, symmetric q");
+}
+
+/* The zero quaternion has no rotation: Euler angles (0, 0, 0), as in fixed point; tiny and
+ * huge quaternions give the angles of their direction. */
+Test(quat_f32, euler_of_zero_tiny_and_huge_quaternions)
+{
+    float y, p, r;
+    qimu_quat_f32 z = {0.0f, 0.0f, 0.0f, 0.0f}, mz = {-0.0f, 0.0f, -0.0f, 0.0f};
+    qimu_quat_to_euler_zyx_f32(z, &y, &p, &r);
+    cr_assert(!(fabsf(y) > 0.0f) && !(fabsf(p) > 0.0f) && !(fabsf(r) > 0.0f),
+              "euler(0) = (%g, %g, %g), not (0, 0, 0)", y, p, r);
+    qimu_quat_to_euler_zyx_f32(mz, &y, &p, &r);
+    cr_assert(!(fabsf(y) > 0.0f) && !(fabsf(p) > 0.0f) && !(fabsf(r) > 0.0f), "euler(-0)");
+    qimu_quat_f32 n = qimu_quat_from_euler_zyx_f32(0.3f, -0.4f, 1.1f);
+    const float scales[] = {1e-41f, 1e-30f, 1e-20f, 1e20f, 1e30f, 1e38f};
+    for (unsigned k = 0; k < sizeof scales / sizeof scales[0]; k++) {
+        qimu_quat_f32 q = qimu_quat_scale_f32(n, scales[k]);
+        qimu_quat_to_euler_zyx_f32(q, &y, &p, &r);
+        /* a denormal scale keeps only a few digits of each component */
+        double tol = scales[k] < 1e-38f ? 1e-3 : 1e-6;
+        cr_assert(fabs(y - 0.3) < tol && fabs(p + 0.4) < tol && fabs(r - 1.1) < tol,
+                  "scale %g: (%g, %g, %g)", scales[k], y, p, r);
+    }
+    qimu_quat_f32 nq = {NAN, 0.0f, 0.0f, 0.0f};
+    qimu_quat_to_euler_zyx_f32(nq, &y, &p, &r);
+    cr_assert(isnan(p), "NaN in, NaN out");
+}
+
 Test(quat_f32, vector_helpers)
 {
     qimu_vec3_f32 a = {1, 2, 3}, b = {-2, 0.5f, 4};

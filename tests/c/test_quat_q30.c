@@ -302,6 +302,62 @@ Test(quat_q30, rotate_extremes_and_composition)
     }
 }
 
+/* A non-unit q (|q|^2 = n): the rotation of q / |q| plus an error of at most
+ * QIMU_QUAT_Q30_ROTATE_NORM_FACTOR |v| |n - 1| per component; the factor 2 is reached (a half
+ * turn doubles the error), so a smaller documented factor would not hold. */
+Test(quat_q30, rotate_non_unit_q_error_bound)
+{
+    q30t_rng rng = {0x9B05688C2B3E6C1Fu};
+    double worst_excess = 0.0, worst_ratio = 0.0;
+    for (long i = 0; i < Q30T_SAMPLES; ++i) {
+        /* |q| = 1 + d with |d| from 2^-20 to 2^-5; every fourth q near a half turn */
+        q30t_qd u = q30t_to_d(q30t_random_unit(&rng));
+        if (i % 4 == 0) {
+            u.w *= 1e-3;
+            u = q30t_normalize_d(u);
+        }
+        double d = ldexp(q30t_uniform(&rng) < 0.0 ? -1.0 : 1.0, -5 - (int)(q30t_next(&rng) % 16u));
+        q30t_qd s = {u.w * (1.0 + d), u.x * (1.0 + d), u.y * (1.0 + d), u.z * (1.0 + d)};
+        qimu_quat_q30 q = q30t_from_d(s);
+        qimu_vec3_i32 v = vv((int32_t)q30t_next(&rng) >> 3, (int32_t)q30t_next(&rng) >> 3,
+                             (int32_t)q30t_next(&rng) >> 3);
+        q30t_qd qd = q30t_to_d(q);
+        double n = qd.w * qd.w + qd.x * qd.x + qd.y * qd.y + qd.z * qd.z;
+        q30t_qd e = q30t_normalize_d(qd);
+        /* R v of the normalized q, from its matrix */
+        double vd[3] = {v.x, v.y, v.z};
+        double m[3][3] = {{1 - 2 * (e.y * e.y + e.z * e.z), 2 * (e.x * e.y - e.w * e.z),
+                           2 * (e.x * e.z + e.w * e.y)},
+                          {2 * (e.x * e.y + e.w * e.z), 1 - 2 * (e.x * e.x + e.z * e.z),
+                           2 * (e.y * e.z - e.w * e.x)},
+                          {2 * (e.x * e.z - e.w * e.y), 2 * (e.y * e.z + e.w * e.x),
+                           1 - 2 * (e.x * e.x + e.y * e.y)}};
+        qimu_vec3_i32 r = qimu_quat_rotate_q30(q, v);
+        double got[3] = {r.x, r.y, r.z};
+        double len = sqrt(vd[0] * vd[0] + vd[1] * vd[1] + vd[2] * vd[2]);
+        double scale = len * fabs(n - 1.0);
+        for (int k = 0; k < 3; ++k) {
+            double ref = m[k][0] * vd[0] + m[k][1] * vd[1] + m[k][2] * vd[2];
+            double err = fabs(got[k] - ref);
+            double bound =
+                QIMU_QUAT_Q30_ROTATE_MAX_ERR_LSB + QIMU_QUAT_Q30_ROTATE_NORM_FACTOR * scale;
+            cr_assert_leq(err, bound,
+                          "q (%d %d %d %d), v (%d %d %d): component %d off by %.1f LSB, "
+                          "bound %.1f",
+                          q.w, q.x, q.y, q.z, v.x, v.y, v.z, k, err, bound);
+            worst_excess = fmax(worst_excess, err - bound);
+            if (scale > 1e4) {
+                worst_ratio = fmax(worst_ratio, (err - QIMU_QUAT_Q30_ROTATE_MAX_ERR_LSB) / scale);
+            }
+        }
+    }
+    cr_log_info("qimu_quat_rotate_q30, non-unit q: error up to %.3f |v| | |q|^2 - 1 |",
+                worst_ratio);
+    /* the factor is needed: errors near 2 |v| | |q|^2 - 1 | occur */
+    cr_assert_geq(worst_ratio, 1.9);
+    cr_assert_leq(worst_excess, 0.0);
+}
+
 Test(quat_q30, from_axis_angle_matches_double)
 {
     q30t_rng rng = {0x9B05688C2B3E6C1Fu};

@@ -187,3 +187,19 @@ Test(quat_q30_vs_f32, euler_and_interpolation)
     cr_assert_leq(max_euler, AGREE_ANGLE_TOL_RAD);
     cr_assert_leq(max_interp, AGREE_ANGLE_TOL_RAD);
 }
+
+/* The zero quaternion: both cores give the identity's angles (0, 0, 0). */
+Test(quat_q30_vs_f32, euler_of_the_zero_quaternion_agrees)
+{
+    qimu_quat_q30 zq = {0, 0, 0, 0};
+    qimu_quat_f32 zf = {0.0f, 0.0f, 0.0f, 0.0f};
+    int32_t yq, pq, rq;
+    float yf, pf, rf;
+    qimu_quat_to_euler_zyx_q30(zq, &yq, &pq, &rq);
+    qimu_quat_to_euler_zyx_f32(zf, &yf, &pf, &rf);
+    cr_assert(yq == 0 && pq == 0 && rq == 0, "fixed point: (%d, %d, %d)", yq, pq, rq);
+    cr_assert(fabs(yf - yq / Q29_SCALE) <= 0.0 && fabs(pf - pq / Q29_SCALE) <= 0.0 &&
+                  fabs(rf - rq / Q29_SCALE) <= 0.0,
+              "float (%g, %g, %g) vs fixed point (%g, %g, %g)", yf, pf, rf, yq / Q29_SCALE,
+              pq / Q29_SCALE, rq / Q29_SCALE);
+}

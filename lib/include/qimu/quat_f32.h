@@ -304,7 +304,9 @@ qimu_quat_f32 qimu_quat_from_matrix_f32(const float m[3][3]);
  * defined combination stays accurate. Gimbal lock: when cos(pitch) < QIMU_EULER_GIMBAL_COS_F32,
  * pitch is returned as exactly +-pi/2 (the float nearest), roll as 0 and the combined angle
  * (yaw - roll at +90 deg, yaw + roll at -90 deg, wrapped) as yaw; the rotation these angles
- * describe is then within about QIMU_EULER_GIMBAL_COS_F32 rad of q.
+ * describe is then within about QIMU_EULER_GIMBAL_COS_F32 rad of q. Scale: any non-zero q
+ * (tiny and huge ones are scaled first); the zero quaternion gives (0, 0, 0), the identity's
+ * angles, as qimu_quat_to_euler_zyx_q30() does. A NaN component gives NaN angles.
  * @param[in] q unit quaternion q_es (sensor -> earth)
  * @param[out] yaw_rad yaw about earth z [rad], in [-pi, pi]
  * @param[out] pitch_rad pitch about the once-rotated y [rad], in [-pi/2, pi/2]
@@ -324,7 +326,10 @@ qimu_quat_f32 qimu_quat_from_euler_zyx_f32(float yaw_rad, float pitch_rad, float
 /**
  * @brief Exponential map: rotation vector r = angle * axis -> q = cos(|r|/2) + sin(|r|/2) r/|r|.
  *
- * For |r| < 0.25 rad a Taylor series is used (no libm call, truncation error < 1e-8).
+ * For |r| < 0.25 rad a Taylor series is used (no libm call, truncation error < 1e-8). Any
+ * finite r works, up to components of FLT_MAX (|r| itself may then exceed FLT_MAX: |r| / 2 is
+ * formed without overflow); for |r| far beyond 2 pi the angle carries no accurate digits, but
+ * the result is still a unit quaternion about the axis of r.
  * @param[in] rotvec_rad rotation vector [rad] in the frame the rotation acts in
  * @return unit quaternion; the identity if a component is NaN or Inf
  */

@@ -150,13 +150,19 @@ qimu_quat_q30 qimu_quat_from_axis_angle_q30(qimu_vec3_i32 axis, int32_t angle_q2
  * 64-bit intermediates. Scaling and overflow: for a unit q the error is at most
  * QIMU_QUAT_Q30_ROTATE_MAX_ERR_LSB LSB of v's format per component (the rotation preserves |v|,
  * so a component saturates only when |v| >= 2^31 LSB). No undefined behaviour for any input.
+ * A non-unit q (|q|^2 = n) is not normalized: the cheap form then gives
+ * R v + (n - 1) (R v - v), R the rotation of q / |q|, so the error against R v grows by up to
+ * QIMU_QUAT_Q30_ROTATE_NORM_FACTOR |v| |n - 1| per component (|R v - v| <= 2 |v|, reached for
+ * a half turn; it is not |v| |n - 1|, the length change of q v q*).
  * Cost: eighteen 32x64-bit multiplies.
  */
 qimu_vec3_i32 qimu_quat_rotate_q30(qimu_quat_q30 q, qimu_vec3_i32 v);
 
-/** Maximum error of qimu_quat_rotate_q30 for a unit q [LSB of the vector's format], plus
- *  |v| * | |q|^2 - 1 | from the input's own norm error. */
+/** Maximum error of qimu_quat_rotate_q30 for a unit q [LSB of the vector's format]; a non-unit
+ *  q adds QIMU_QUAT_Q30_ROTATE_NORM_FACTOR * |v| * | |q|^2 - 1 | (see above). */
 #define QIMU_QUAT_Q30_ROTATE_MAX_ERR_LSB 1.0 /* measured 0.87 */
+/** Factor of |v| | |q|^2 - 1 | in the error of qimu_quat_rotate_q30 for a non-unit q. */
+#define QIMU_QUAT_Q30_ROTATE_NORM_FACTOR 2.0
 
 /**
  * @brief Inverse rotation: v' = q* v q (for q_es: earth frame -> sensor frame).
