@@ -125,8 +125,7 @@ static inline void cfp_update_q30(cfp_pair *p, const cfp_sample *s)
 }
 
 /* Angle between two directions [deg] (double, from float and fixed-point vectors). */
-static inline double cfp_angle_deg(double ax, double ay, double az, double bx, double by,
-                                   double bz)
+static inline double cfp_angle_deg(double ax, double ay, double az, double bx, double by, double bz)
 {
     double cx = ay * bz - az * by, cy = az * bx - ax * bz, cz = ax * by - ay * bx;
     return atan2(sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz) * (180.0 / M_PI);

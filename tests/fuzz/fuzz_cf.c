@@ -23,21 +23,19 @@
  *     (up direction in sensor axes) within CF_TILT_TOL_DEG, and in 9D the orientation within
  *     CF_QUAT_TOL_DEG, at every sample (in 6D the heading has no reference, but both integrate
  *     the same gyro from the same start, so the orientation is compared in 6D too);
- *   - after garbage (or a split decision), the filters may disagree (the fixed point saturates what the float takes
- *     at face value, e.g. a 1e6 rad/s rate), and the difference must decay: once the realistic
- *     run since the last garbage sample is longer than the settling time
- *         startup_s + accel_recovery_s + 7 tau_accel_s
- *     (9D: + mag_reject_max_s + 7 tau_mag_s), i.e. every rejection timer ran out and a
- *     difference of pi decayed below 0.2 deg, the tilt must agree within CF_TILT_TOL_DEG plus
- *     the tilt offset a bias difference Db leaves, 1.5 tau_accel_s E, E the envelope of |Db|
- *     decaying with tau_accel_s (9D: the orientation within CF_QUAT_TOL_DEG + 1.5 tau E, with
- *     tau = max(tau_accel_s, tau_mag_s)). The bias estimates may keep the garbage's imprint
- *     for bias_tau_motion_s, and one filter may then declare rest (and re-estimate its bias)
- *     long before the other, which is why the offset they cause is allowed for instead of
- *     requiring the biases to agree.
- * A hang is caught by libFuzzer's -timeout. A failed check prints one line
- * "fuzz_cf: FAIL <what> ..." and retires that filter for the rest of the input; the input then
- * aborts at its end, so libFuzzer saves it as a crash.
+ *   - after garbage (or a split decision), the filters may disagree (the fixed point saturates what
+ * the float takes at face value, e.g. a 1e6 rad/s rate), and the difference must decay: once the
+ * realistic run since the last garbage sample is longer than the settling time startup_s +
+ * accel_recovery_s + 7 tau_accel_s (9D: + mag_reject_max_s + 7 tau_mag_s), i.e. every rejection
+ * timer ran out and a difference of pi decayed below 0.2 deg, the tilt must agree within
+ * CF_TILT_TOL_DEG plus the tilt offset a bias difference Db leaves, 1.5 tau_accel_s E, E the
+ * envelope of |Db| decaying with tau_accel_s (9D: the orientation within CF_QUAT_TOL_DEG + 1.5 tau
+ * E, with tau = max(tau_accel_s, tau_mag_s)). The bias estimates may keep the garbage's imprint for
+ * bias_tau_motion_s, and one filter may then declare rest (and re-estimate its bias) long before
+ * the other, which is why the offset they cause is allowed for instead of requiring the biases to
+ * agree. A hang is caught by libFuzzer's -timeout. A failed check prints one line "fuzz_cf: FAIL
+ * <what> ..." and retires that filter for the rest of the input; the input then aborts at its end,
+ * so libFuzzer saves it as a crash.
  */
 #include <float.h>
 #include <stddef.h>
@@ -99,7 +97,8 @@ typedef struct {
 #define F(name) offsetof(qimu_cf_config_f32, name)
 #define TINY    1.4e-45f
 static const field fields[] = {
-    {F(sample_rate_hz), {100.0f, 50.0f, 200.0f, 1000.0f, 10.5f, 1.5f, 65535.0f, 1e6f, 3e38f, 20.0f}},
+    {F(sample_rate_hz),
+     {100.0f, 50.0f, 200.0f, 1000.0f, 10.5f, 1.5f, 65535.0f, 1e6f, 3e38f, 20.0f}},
     {F(tau_accel_s), {TINY, 0.01f, 0.5f, 1.0f, 30.0f, 254.0f, 1e6f, 3e38f, 0.04f, 10.0f}},
     {F(tau_mag_s), {TINY, 0.01f, 0.5f, 2.0f, 30.0f, 254.0f, 1e6f, 3e38f, 0.04f, 10.0f}},
     {F(startup_s), {TINY, 0.05f, 0.2f, 0.5f, 5.0f, 254.0f, 1e6f, 3e38f, 0.1f, 2.0f}},
@@ -150,9 +149,8 @@ static void draw_config(reader *r, int common, qimu_cf_config_f32 *cf, qimu_cf_c
         } else {
             /* one of the 24 axis permutations (some pairs are not perpendicular: rejected) */
             qimu_quat_f32 a;
-            if (qimu_cf_alignment_from_axes_f32((qimu_axis)(choice % 6u),
-                                                (qimu_axis)((choice / 6u) % 6u),
-                                                &a) == QIMU_CF_OK) {
+            if (qimu_cf_alignment_from_axes_f32(
+                    (qimu_axis)(choice % 6u), (qimu_axis)((choice / 6u) % 6u), &a) == QIMU_CF_OK) {
                 t.alignment = a;
             }
         }
@@ -171,9 +169,9 @@ static void draw_config(reader *r, int common, qimu_cf_config_f32 *cf, qimu_cf_c
  * ------------------------------------------------------------------------------------------ */
 
 static const float specials[] = {
-    1e18f,    -1e18f,   1e6f, -1e6f, 3e38f,   -3e38f,    FLT_MAX, -FLT_MAX, 1e10f, 1e15f,   1.4e-45f,
-    -1e-40f,  -0.0f,    0.0f, NAN,   INFINITY, -INFINITY, 64.0f,  -64.0f,   256.5f, 4096.5f, 1e-20f,
-    -1.4e-45f, 1.18e-38f,
+    1e18f,     -1e18f, 1e6f,     -1e6f,   3e38f,   -3e38f, FLT_MAX,   -FLT_MAX,
+    1e10f,     1e15f,  1.4e-45f, -1e-40f, -0.0f,   0.0f,   NAN,       INFINITY,
+    -INFINITY, 64.0f,  -64.0f,   256.5f,  4096.5f, 1e-20f, -1.4e-45f, 1.18e-38f,
 };
 #define NSPECIAL (sizeof specials / sizeof specials[0])
 
@@ -220,19 +218,53 @@ typedef struct {
     int retired[2][3];      /* per dimension: float, fixed point, agreement check failed */
     int failed;
     long splits;
-    double db_env[2][2];    /* per dimension: bias difference envelopes [deg/s] (step()) */
+    double db_env[2][2]; /* per dimension: bias difference envelopes [deg/s] (step()) */
     float dt_nom;
     long samples;
     cft_truth t;
 } fz;
 
+static const char *const field_names[] = {
+    "sample_rate_hz",    "tau_accel_s",      "tau_mag_s",        "startup_s",
+    "bias_tau_motion_s", "rest_tau_s",       "bias_limit_rad_s", "rest_gyro_rad_s",
+    "rest_accel_m_s2",   "rest_time_s",      "accel_reject_rad", "accel_recovery_s",
+    "mag_tol",           "mag_reject_max_s", "gyro_range_rad_s", "max_gap_s",
+    "mag_rate_hz"};
+
+/* The config fields that differ from the defaults, for the failure report. */
+static void print_config(const fz *z)
+{
+    qimu_cf_config_f32 d;
+    qimu_cf_config_default_f32(&d);
+    fprintf(stderr, "fuzz_cf: config (%s):", z->q30_same ? "both filters" : "float only");
+    for (size_t i = 0; i < NFIELDS; i++) {
+        float a, b;
+        memcpy(&a, (const char *)&z->cfg + fields[i].off, sizeof a);
+        memcpy(&b, (const char *)&d + fields[i].off, sizeof b);
+        if (memcmp(&a, &b, sizeof a) != 0) {
+            fprintf(stderr, " %s=%.9g", field_names[i], a);
+        }
+    }
+    if (z->cfg.earth_frame != d.earth_frame) {
+        fprintf(stderr, " earth_frame=%d", (int)z->cfg.earth_frame);
+    }
+    if (memcmp(&z->cfg.alignment, &d.alignment, sizeof d.alignment) != 0) {
+        fprintf(stderr, " alignment=(%g %g %g %g)", z->cfg.alignment.w, z->cfg.alignment.x,
+                z->cfg.alignment.y, z->cfg.alignment.z);
+    }
+    fprintf(stderr, "\n");
+}
+
 /* A failed check retires that filter for the rest of the input (so a shallow float failure
  * does not hide the fixed point's behaviour further on) and fails the input at its end. */
 static void fail(fz *z, int d, int which, const char *what, double a, double b)
 {
+    if (!z->failed) {
+        print_config(z);
+    }
     fprintf(stderr,
-            "fuzz_cf: FAIL %s %s %s at sample %ld: %.6g (limit %.6g); %s, good run %.3f s\n",
-            what, d ? "9D" : "6D", z->p[d].use_dt ? "update_dt" : "update", z->samples, a, b,
+            "fuzz_cf: FAIL %s %s %s at sample %ld: %.6g (limit %.6g); %s, good run %.3f s\n", what,
+            d ? "9D" : "6D", z->p[d].use_dt ? "update_dt" : "update", z->samples, a, b,
             z->clean[d] ? "realistic so far" : "after garbage or a split decision", z->good_s[d]);
     z->retired[d][which] = 1;
     z->failed = 1;
@@ -396,8 +428,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     z.dt_nom = 1.0f / z.cfg.sample_rate_hz;
     z.clean[0] = z.clean[1] = 1;
-    z.t = cft_at(0.3 * ((int)rd8(&r) - 128) / 128.0 * M_PI, 0.45 * ((int)rd8(&r) - 128) / 128.0 * M_PI,
-                 ((int)rd8(&r) - 128) / 128.0 * M_PI);
+    z.t = cft_at(0.3 * ((int)rd8(&r) - 128) / 128.0 * M_PI,
+                 0.45 * ((int)rd8(&r) - 128) / 128.0 * M_PI, ((int)rd8(&r) - 128) / 128.0 * M_PI);
     while (r.i < r.n && z.samples < CF_MAX_SAMPLES) {
         uint8_t op = rd8(&r);
         switch (op % 8u) {

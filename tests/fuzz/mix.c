@@ -49,13 +49,14 @@ typedef struct {
     long updates;
     long bad_at;       /* first update that broke an invariant, -1 if none */
     unsigned bad_what; /* CFP_* bits of it */
+    double bad_q[4];   /* the state q_es after it (fixed point: divided by 2^30) */
     double window_max; /* largest tilt error in the recovery window [deg] (NaN: not finite) */
     int recovered;
 } result;
 
-static const float specials[] = {1e18f, -1e18f,    1e6f,      -1e6f,   3e38f,   -3e38f, FLT_MAX,
-                                 1e10f, 1e15f,     1.4e-45f,  -1e-40f, -0.0f,   0.0f,   NAN,
-                                 INFINITY, -INFINITY, 1e-20f, 64.0f,   -300.0f, 5000.0f};
+static const float specials[] = {1e18f,    -1e18f,    1e6f,     -1e6f,   3e38f,   -3e38f, FLT_MAX,
+                                 1e10f,    1e15f,     1.4e-45f, -1e-40f, -0.0f,   0.0f,   NAN,
+                                 INFINITY, -INFINITY, 1e-20f,   64.0f,   -300.0f, 5000.0f};
 #define NSPECIAL (sizeof specials / sizeof specials[0])
 static const float bad_dts[] = {1.4e-45f, 0.0f, -0.01f, NAN, 0.7f, 1e30f, INFINITY, 1e-9f, 3e38f};
 #define NBADDT (sizeof bad_dts / sizeof bad_dts[0])
@@ -172,7 +173,7 @@ static result run_episode(uint64_t seed, int v)
     cfp_pair p;
     qimu_cf_config_f32 cfg;
     qimu_cf_config_q30 c30;
-    result r = {0, -1, 0, 0.0, 1};
+    result r = {0, -1, 0, {0.0, 0.0, 0.0, 0.0}, 0.0, 1};
     int q30 = v == V_Q30_6D || v == V_Q30_9D;
     memset(&e, 0, sizeof e);
     memset(&p, 0, sizeof p);
@@ -235,6 +236,10 @@ static result run_episode(uint64_t seed, int v)
         if (bad && r.bad_at < 0) {
             r.bad_at = i;
             r.bad_what = bad;
+            r.bad_q[0] = q30 ? p.q.q.w / 1073741824.0 : p.f.q.w;
+            r.bad_q[1] = q30 ? p.q.q.x / 1073741824.0 : p.f.q.x;
+            r.bad_q[2] = q30 ? p.q.q.y / 1073741824.0 : p.f.q.y;
+            r.bad_q[3] = q30 ? p.q.q.z / 1073741824.0 : p.f.q.z;
         }
         advance(&e, dt);
         if (i >= n_a + burst) {
@@ -357,7 +362,8 @@ int main(int argc, char **argv)
             if (kind >= 0 && shown[v][kind]++ < 3) {
                 printf("mix: %s episode %llu: %s", vname[v], (unsigned long long)seed, what);
                 if (rc == 0 && r.bad_at >= 0) {
-                    printf(" at sample %ld", r.bad_at);
+                    printf(" at sample %ld (state q %.9g %.9g %.9g %.9g)", r.bad_at, r.bad_q[0],
+                           r.bad_q[1], r.bad_q[2], r.bad_q[3]);
                 }
                 if (rc == 0) {
                     printf(", tilt error 25-30 s after the garbage up to %.3g deg", r.window_max);
