@@ -34,7 +34,7 @@
 #include "cf_pair.h"
 #include "cf_truth_f64.h"
 
-#define MIX_LIMIT_S     10u  /* per episode and filter; an episode takes milliseconds */
+#define MIX_LIMIT_S     2u   /* per episode and filter; an episode takes milliseconds */
 #define MIX_RECOVER_DEG 3.0  /* tilt error bound 25 to 30 s after good data resumed */
 #define MIX_GOOD_A_S    15.0 /* phase A */
 #define MIX_GOOD_C_S    30.0 /* phase C */
@@ -320,6 +320,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: mix EPISODES [FIRST_SEED] | mix --show SEED\n");
         return 2;
     }
+    setvbuf(stdout, NULL, _IOLBF, 0); /* the failure lines as they come */
     long n = strtol(argv[1], NULL, 10);
     uint64_t first = argc == 3 ? strtoull(argv[2], NULL, 10) : 1u;
     tally t[V_N];
