@@ -257,8 +257,9 @@ wire-tools: $(WIRE_EMIT) $(WIRE_DECODE)
 # libFuzzer over the C decoder for FUZZ_SECONDS, seeded with the golden frames, then over the
 # two complementary filters (tests/fuzz/fuzz_cf.c: cf_f32 against cf_q30 on the same stream)
 # for FUZZ_SECONDS, each input limited to FUZZ_TIMEOUT s (a longer one is a hang). The filter
-# fuzzer runs in fork mode and keeps going after a failure; every failing input is replayed
-# and its check printed (tests/fuzz/cf_figures.sh). Needs clang and its fuzzer runtime
+# fuzzer runs in fork mode and keeps going after a failure; every failing input, and every seed
+# (fork mode leaves failing seeds out silently), is replayed and its checks printed
+# (tests/fuzz/cf_figures.sh). Needs clang and its fuzzer runtime
 # (Debian: libclang-rt-14-dev). make fuzz-long: FUZZ_LONG_SECONDS for the filter fuzzer (both
 # filters, then the fixed point alone, which a float hang cannot stop) and MIX_LONG_EPISODES
 # of the seeded mix. The mix (tests/fuzz/mix.c) runs MIX_EPISODES in make test.
@@ -310,12 +311,12 @@ fuzz-wire: $(FUZZ_BIN)
 FUZZ_CF_SECONDS ?= $(FUZZ_SECONDS)
 FUZZ_CF_RUN     ?= cf
 fuzz-cf: $(FUZZ_CF_BIN)
-	@d=$(FUZZ_DIR)/$(FUZZ_CF_RUN); rm -rf $$d && mkdir -p $$d/corpus $$d/artifacts && \
-	 $(PYTHON) tests/fuzz/seed_cf.py $$d/corpus && \
+	@d=$(FUZZ_DIR)/$(FUZZ_CF_RUN); rm -rf $$d && mkdir -p $$d/corpus $$d/seeds $$d/artifacts && \
+	 $(PYTHON) tests/fuzz/seed_cf.py $$d/seeds && \
 	 echo "fuzz: cf_f32 vs cf_q30$(if $(FUZZ_CF_ONLY), ($(FUZZ_CF_ONLY) alone)), $(FUZZ_CF_SECONDS) s, $(FUZZ_TIMEOUT) s per input" && \
 	 QIMU_FUZZ_CF_ONLY=$(FUZZ_CF_ONLY) $(FUZZ_CF_BIN) -fork=1 -ignore_crashes=1 -ignore_timeouts=1 \
 	     -ignore_ooms=1 -max_total_time=$(FUZZ_CF_SECONDS) -timeout=$(FUZZ_TIMEOUT) -max_len=4096 \
-	     -artifact_prefix=$$d/artifacts/ $$d/corpus > $$d/fuzz.log 2>&1; \
+	     -artifact_prefix=$$d/artifacts/ $$d/corpus $$d/seeds > $$d/fuzz.log 2>&1; \
 	 QIMU_FUZZ_CF_ONLY=$(FUZZ_CF_ONLY) tests/fuzz/cf_figures.sh $(FUZZ_CF_BIN) $$d $(FUZZ_TIMEOUT)
 
 test-cf-mix: $(MIX_BIN)
