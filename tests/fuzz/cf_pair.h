@@ -91,8 +91,10 @@ static inline unsigned cfp_check_q30(const qimu_cf_q30 *c)
     return 0;
 }
 
-/* The sample in the fixed-point input formats, saturated: gyro Q7.25 rad/s, accel and mag
- * Q16.16, dt unsigned Q0.32 s (0 for dt <= 0, NaN or below 2^-33 s; UINT32_MAX from 1 s). */
+/* The sample in the fixed-point input formats, saturated (qimu_fix_from_f32: +-Inf and values
+ * beyond the range to INT32_MIN / INT32_MAX, NaN to 0): gyro Q7.25 rad/s (|w| < 64), accel and
+ * mag Q16.16, dt unsigned Q0.32 s (0 for dt <= 0, NaN or below 2^-33 s; UINT32_MAX from 1 s).
+ * A fixed-point caller has no NaN to pass, so a NaN reaches the fixed-point filter as 0. */
 static inline void cfp_to_q30(const cfp_sample *s, qimu_vec3_i32 *g, qimu_vec3_i32 *a,
                               qimu_vec3_i32 *m, uint32_t *dt)
 {
