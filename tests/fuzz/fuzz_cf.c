@@ -5,37 +5,38 @@
  * per-sample update_dt (one input byte chooses).
  *
  * Input layout (every byte is optional: a short input reads zeros):
- *   mode byte     bit 0: update_dt; bit 1: config changes must be accepted by both filters
- *   n, changes    n % 16 config changes: a field byte, a choice byte, and for a raw choice the
- *                 float's four bytes. A change is kept only if qimu_cf_init_f32() accepts the
- *                 config with it (and, in the common mode, qimu_cf_config_to_q30() too), so the
- *                 config is hostile but accepted. The fixed-point filter runs on the last config
- *                 both accept.
- *   ops           GOOD runs (realistic samples of a known motion), single samples whose fields
- *                 are realistic, extreme finite (1e18, 3e38, denormals, -0), NaN or Inf, with
- *                 dt 1.4e-45, 0 or huge, and resets.
+ *   mode byte   bit 0: update_dt; bit 1: config changes must be accepted by both filters.
+ *   n, changes  n % 16 config changes: a field byte, a choice byte, and for a raw choice the
+ *               float's four bytes. A change is kept only if qimu_cf_init_f32() accepts the
+ *               config with it (in the common mode: and qimu_cf_config_to_q30() and
+ *               qimu_cf_init_q30() too), so the config is hostile but accepted. The fixed
+ *               point runs on the last config both accept.
+ *   ops         runs of realistic samples of a known motion; single samples whose fields are
+ *               realistic, extreme finite (1e18, 3e38, denormals, -0), NaN or Inf, with dt
+ *               1.4e-45, 0 or huge; resets.
  *
- * Checks after every update (cf_pair.h): float outputs finite, | |q| - 1 | <= 1e-5 (cf_f32.h),
- * fixed-point | |q| - 2^30 | within its renormalization band. Agreement of the two filters, when
- * they run the same config:
- *   - on the realistic prefix (no sample outside the realistic classes since init, and no
- *     split decision, CF_DECISIONS below): the tilt
- *     (up direction in sensor axes) within CF_TILT_TOL_DEG, and in 9D the orientation within
- *     CF_QUAT_TOL_DEG, at every sample (in 6D the heading has no reference, but both integrate
- *     the same gyro from the same start, so the orientation is compared in 6D too);
- *   - after garbage (or a split decision), the filters may disagree (the fixed point saturates what
- * the float takes at face value, e.g. a 1e6 rad/s rate), and the difference must decay: once the
- * realistic run since the last garbage sample is longer than the settling time startup_s +
- * accel_recovery_s + 7 tau_accel_s (9D: + mag_reject_max_s + 7 tau_mag_s), i.e. every rejection
- * timer ran out and a difference of pi decayed below 0.2 deg, the tilt must agree within
- * CF_TILT_TOL_DEG plus the tilt offset a bias difference Db leaves, 1.5 tau_accel_s E, E the
- * envelope of |Db| decaying with tau_accel_s (9D: the orientation within CF_QUAT_TOL_DEG + 1.5 tau
- * E, with tau = max(tau_accel_s, tau_mag_s)). The bias estimates may keep the garbage's imprint for
- * bias_tau_motion_s, and one filter may then declare rest (and re-estimate its bias) long before
- * the other, which is why the offset they cause is allowed for instead of requiring the biases to
- * agree. A hang is caught by libFuzzer's -timeout. A failed check prints one line "fuzz_cf: FAIL
- * <what> ..." and retires that filter for the rest of the input; the input then aborts at its end,
- * so libFuzzer saves it as a crash.
+ * Checks after every update (cf_pair.h): float outputs and state finite, | |q| - 1 | <= 1e-5
+ * (cf_f32.h), the fixed-point | |q| - 2^30 | within its renormalization band. Agreement of the
+ * two filters, when they run the same config:
+ *   - On the realistic prefix (no garbage sample and no split decision, CF_DECISIONS, since
+ *     init): the tilt (the up direction in sensor axes) within CF_TILT_TOL_DEG and the
+ *     orientation within CF_QUAT_TOL_DEG at every sample (6D too: without a heading reference
+ *     both still integrate the same gyro from the same start).
+ *   - After garbage or a split decision the filters may disagree (the fixed point saturates
+ *     what the float takes at face value, e.g. a 1e6 rad/s rate), and the difference must
+ *     decay: once the realistic run since then is longer than the settling time
+ *         startup_s + accel_recovery_s + 7 tau_accel_s  (9D: + mag_reject_max_s + 7 tau_mag_s),
+ *     i.e. every rejection timer ran out and a difference of 180 deg decayed below 0.2 deg, the
+ *     tilt must agree within CF_TILT_TOL_DEG + 1.5 tau_accel_s E, E the envelope of the bias
+ *     difference |Db| decaying with tau_accel_s (the offset a bias difference leaves in a
+ *     first-order correction); in 9D the orientation within CF_QUAT_TOL_DEG + 1.5 tau E, tau
+ *     the larger of tau_accel_s and tau_mag_s. The biases themselves are not required to
+ *     agree: they may keep the garbage's imprint for bias_tau_motion_s, and one filter may
+ *     declare rest (and re-estimate its bias) long before the other.
+ * A hang is caught by libFuzzer's -timeout. A failed check prints "fuzz_cf: FAIL <what> ..."
+ * (the first one also the config) and retires that filter for the rest of the input, so a
+ * shallow float failure does not hide the fixed point's behaviour; the input aborts at its end
+ * and libFuzzer saves it as a crash.
  */
 #include <float.h>
 #include <stddef.h>
@@ -57,7 +58,7 @@
 #define CF_DECISIONS                                                                               \
     (QIMU_CF_FLAG_AT_REST | QIMU_CF_FLAG_ACCEL_REJECTED | QIMU_CF_FLAG_MAG_REJECTED |              \
      QIMU_CF_FLAG_MAG_RELEARNED | QIMU_CF_FLAG_INITIALIZING)
-/* Decay: the settling time spans this many time constants (e^-7 pi = 0.18 deg). */
+/* Decay: the settling time spans this many time constants (180 deg e^-7 = 0.16 deg). */
 #define CF_SETTLE_TAUS 7.0
 /* Upper limit of samples per input: 300 s at 100 Hz, longer than the settling time of the
  * default config in 9D (192 s), and about 0.3 s of fuzzing time under the sanitizers. */
