@@ -245,11 +245,16 @@ static result run_episode(uint64_t seed, int v)
         if (i >= n_a + burst) {
             t_c += dt;
 #ifdef MIX_TRACE
-            if ((i - n_a - burst) % 100 == 0 && q30) {
-                qimu_vec3_i32 b = qimu_cf_bias_q30(&p.q);
-                fprintf(stderr, "t %.2f err %.3f bias %.4f %.4f %.4f flags %x\n", t_c,
-                        tilt_err_deg(&p, q30, e.t.q), b.x / 33554432.0, b.y / 33554432.0,
-                        b.z / 33554432.0, qimu_cf_flags_q30(&p.q));
+            /* -DMIX_TRACE: the recovery of each filter, once a second */
+            if ((i - n_a - burst) % 100 == 0) {
+                qimu_vec3_f32 b = qimu_cf_bias_f32(&p.f);
+                qimu_vec3_i32 bq = qimu_cf_bias_q30(&p.q);
+                if (q30) {
+                    b = qimu_vec3_i32_to_f32(bq, QIMU_RATE_FRAC);
+                }
+                fprintf(stderr, "%s t %.2f tilt error %.3f deg bias %.4f %.4f %.4f flags %#x\n",
+                        vname[v], t_c, tilt_err_deg(&p, q30, e.t.q), b.x, b.y, b.z,
+                        q30 ? qimu_cf_flags_q30(&p.q) : qimu_cf_flags_f32(&p.f));
             }
 #endif
             if (t_c >= MIX_WINDOW_S) {

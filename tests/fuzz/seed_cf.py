@@ -21,7 +21,6 @@ POSE = bytes([150, 100, 200])
 SHORT = good(20, 2, 200, 90, 140) + good(30, 0, 128, 128, 128) + good(10, 3, 140, 100, 128)
 MOTION = (good(60, 2, 200, 90, 140) + good(150, 0, 128, 128, 128) + good(60, 3, 140, 100, 128)
           + good(200, 0, 128, 128, 128))
-ALL = bytes([2, 0, 0, 0])  # accel 1e18 on one axis (class 2 reads three special indexes: 0, 13, 13)
 seeds = {
     "clean-update": bytes([0, 0]) + POSE + SHORT,
     "clean-update-dt": bytes([1, 0]) + POSE + good(20, 2, 200, 90, 140, 37) + SHORT,
