@@ -11,6 +11,7 @@
  *               config with it (in the common mode: and qimu_cf_config_to_q30() and
  *               qimu_cf_init_q30() too), so the config is hostile but accepted. The fixed
  *               point runs on the last config both accept.
+ *   pose, bias  the start pose and a constant gyro bias of the realistic readings (6 bytes).
  *   ops         runs of realistic samples of a known motion; single samples whose fields are
  *               realistic, extreme finite (1e18, 3e38, denormals, -0), NaN or Inf, with dt
  *               1.4e-45, 0 or huge; resets.
@@ -223,6 +224,7 @@ typedef struct {
     float dt_nom;
     long samples;
     cft_truth t;
+    float gyro_bias[3]; /* added to the realistic gyro readings [rad/s] */
 } fz;
 
 static const char *const field_names[] = {
@@ -340,6 +342,9 @@ static void step(fz *z, const cfp_sample *s, int garbage, double adv_dt)
 static void realistic(fz *z, cfp_sample *s, float dt)
 {
     cft_sense(&z->t, &s->gyro, &s->accel, &s->mag);
+    s->gyro.x += z->gyro_bias[0];
+    s->gyro.y += z->gyro_bias[1];
+    s->gyro.z += z->gyro_bias[2];
     s->dt = dt;
 }
 
@@ -429,8 +434,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     z.dt_nom = 1.0f / z.cfg.sample_rate_hz;
     z.clean[0] = z.clean[1] = 1;
-    z.t = cft_at(0.3 * ((int)rd8(&r) - 128) / 128.0 * M_PI,
-                 0.45 * ((int)rd8(&r) - 128) / 128.0 * M_PI, ((int)rd8(&r) - 128) / 128.0 * M_PI);
+    /* the start pose (yaw, pitch, roll), then the gyro's constant bias (up to 1.15 deg/s per
+     * axis: with it the corrections work all the time, so a gain that differs between the two
+     * filters shows; noise-free readings of a known motion alone leave them nothing to do) */
+    double pose[3];
+    for (int k = 0; k < 3; k++) {
+        pose[k] = ((int)rd8(&r) - 128) / 128.0 * M_PI;
+    }
+    z.t = cft_at(0.3 * pose[0], 0.45 * pose[1], pose[2]);
+    for (int k = 0; k < 3; k++) {
+        z.gyro_bias[k] = 0.02f * (float)((int)rd8(&r) - 128) / 128.0f;
+    }
     while (r.i < r.n && z.samples < CF_MAX_SAMPLES) {
         uint8_t op = rd8(&r);
         switch (op % 8u) {

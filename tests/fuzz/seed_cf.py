@@ -16,7 +16,7 @@ def sample(gyro=b"\0", accel=b"\0", mag=b"\0", dt=b"\0"):
     return bytes([3]) + gyro + accel + mag + dt
 
 
-POSE = bytes([150, 100, 200])
+POSE = bytes([150, 100, 200]) + bytes([160, 90, 140])  # start pose, then the gyro bias
 # about 10 s of motion and rest; the long one (about 90 s) reaches the settled check after garbage
 SHORT = good(20, 2, 200, 90, 140) + good(30, 0, 128, 128, 128) + good(10, 3, 140, 100, 128)
 MOTION = (good(60, 2, 200, 90, 140) + good(150, 0, 128, 128, 128) + good(60, 3, 140, 100, 128)
