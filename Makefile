@@ -357,7 +357,7 @@ fuzz-cf: $(FUZZ_CF_BIN)
 
 test-cf-mix: $(MIX_BIN)
 	$(MIX_BIN) $(MIX_EPISODES)
-test: test-cf-mix
+TEST_GROUPS += test-cf-mix
 
 fuzz-long:
 	@rc=0; $(MAKE) --no-print-directory fuzz-cf FUZZ_CF_SECONDS=$(FUZZ_LONG_SECONDS) FUZZ_CF_RUN=cf-long || rc=1; \

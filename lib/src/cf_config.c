@@ -134,10 +134,17 @@ int qimu_cf_gains_at_rate_f32(const qimu_cf_config_f32 *c, qimu_cf_gains_f32 *ou
     k.rest = (REST_LP_RATIO / c->rest_tau_s) * dt_s; /* the rest detector's low-pass */
     /* (the start-up heading gain spans a magnetometer interval too) */
     /* The motion bias gain per sample, k.bias k.accel / 2 = dt / (tau_accel tau_bias), at most
-     * GAIN_MAX as the others (cf_q30 keeps it as a gain too); this also keeps k.bias finite. */
+     * GAIN_MAX as the others (cf_q30 keeps it as a gain too); this also keeps k.bias finite.
+     * And the bias loop no faster than the tilt correction: with the correction
+     * 1 / tau_accel and its integral 1 / (tau_accel tau_bias) (the proportional and integral
+     * gains of Mahony et al. 2008's explicit complementary filter), the tilt error
+     * obeys s^2 + s / tau_accel + 1 / (tau_accel tau_bias) = 0, damped by
+     * sqrt(tau_bias / tau_accel) / 2: tau_bias >= tau_accel keeps that at 0.5 or more (below,
+     * the tilt rings, and the two arithmetics' roundings are amplified apart). */
     if (!(k.accel <= GAIN_MAX && k.mag <= 0.5f * GAIN_MAX && k.fast <= GAIN_MAX && k.rest <= 1.0f &&
           (STARTUP_TAUS / c->startup_s) * mag_dt_s <= GAIN_MAX &&
-          0.5f * k.bias * k.accel <= GAIN_MAX)) {
+          0.5f * k.bias * k.accel <= GAIN_MAX &&
+          (!(c->bias_tau_motion_s > 0.0f) || c->bias_tau_motion_s >= c->tau_accel_s))) {
         return QIMU_CF_BAD_CONFIG;
     }
     *out = k;

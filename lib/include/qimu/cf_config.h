@@ -88,8 +88,9 @@ typedef struct {
      *  Default: 1. */
     float startup_s;
     /** Time constant of the gyro bias estimation in motion [s] (integral of the tilt
-     *  correction; 0 disables it). Otherwise its gain per sample, 1 / (sample_rate_hz
-     *  tau_accel_s bias_tau_motion_s), must be at most 1/2. Default: 100. */
+     *  correction; 0 disables it). Otherwise at least tau_accel_s (the tilt loop then has a
+     *  damping of at least 0.5, docs/filter.md, "Gyro bias"), and its gain per sample,
+     *  1 / (sample_rate_hz tau_accel_s bias_tau_motion_s), at most 1/2. Default: 100. */
     float bias_tau_motion_s;
     /** Rest [s]: the rest detector's gyro low-pass has time constant rest_tau_s / 4; at rest
      *  the bias is the mean of that low-pass over the rest phase so far, over at most the last
