@@ -1,514 +1,39 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * Behaviour tests of the float complementary filter on synthetic, noise-free sensor readings
- * generated in double precision from a known motion (quat_ref_f64.h): initialization, tracking,
- * rest and bias, each disturbance case, each flag, bad input, frames, alignment, outputs.
- * At the end, trace tests on the committed simulated traces (suite cf_f32_trace).
+ * Tests of the float complementary filter that have no fixed-point twin: its object size, NaN
+ * and infinite inputs and setters, and the trace tests on the committed simulated traces (suite
+ * cf_f32_trace). The behaviour tests it shares with the fixed-point filter (initialization,
+ * tracking, rest and bias, disturbances, flags, frames, outputs) are in test_cf_behaviour.c.
  */
 #include <criterion/criterion.h>
 #include <math.h>
 #include <string.h>
 
+#include "cf_adapter.h"
 #include "cf_truth_f64.h"
 #include "qimu/cf_f32.h"
 #include "quat_ref_f64.h"
 
-#define CF_RATE_HZ CFT_RATE_HZ
-#define CF_DT      CFT_DT
-#define CF_G       CFT_G
-
-#define DEG (M_PI / 180.0)
-/* Orientation error after an exact initialization, float rounding only [deg]. */
-#define INIT_TOL_DEG 0.01
-/* Tracking error on noise-free rotation at up to 90 deg/s [deg]. */
-#define TRACK_TOL_DEG 0.05
-/* Bias error after a 15 s rest [rad/s] (rest after 1.5 s, then the mean of the rest phase). */
-#define BIAS_TOL_RAD_S (0.01 * DEG)
-/* Tilt caused by a 0.3 g sustained horizontal acceleration for 4 s [deg]: the correction runs
- * until the low-passed innovation crosses the 10 deg threshold (measured 2.98 deg); without the
- * rejection the estimate follows the apparent vertical towards 16.7 deg. */
-#define SUSTAINED_TILT_TOL_DEG            3.5
-#define SUSTAINED_TILT_UNREJECTED_MIN_DEG 10.0
-/* After a forced recovery the estimate is back within this [deg]. */
-#define RECOVER_TOL_DEG 0.5
-/* Norm bound of the state quaternion. */
-#define NORM_TOL 1e-5
-
-typedef cft_truth cf_truth;
-
-/* One step: feed the sensors of the truth now, then advance the truth by its body rate. */
-static void cf_step(qimu_cf_f32 *cf, cf_truth *t, int use_mag)
-{
-    qimu_vec3_f32 g, a, m;
-    cft_sense(t, &g, &a, &m);
-    qimu_cf_update_f32(cf, &g, &a, use_mag ? &m : NULL);
-    cft_advance(t);
-}
-
-static double cf_err_deg(const qimu_cf_f32 *cf, qref_quat truth)
-{
-    return qref_angle_between(qref_from_f32(qimu_cf_quat_f32(cf)), truth) / DEG;
-}
-
-/* Inclination error: angle between the estimated and the true up in sensor axes [deg]. */
-static double cf_incl_deg(const qimu_cf_f32 *cf, qref_quat truth)
-{
-    qimu_vec3_f32 g = qimu_cf_gravity_f32(cf);
-    qref_vec up = {0.0, 0.0, 1.0};
-    qref_vec u = qref_rotate(qref_conj(truth), up);
-    qref_vec gv = {g.x, g.y, g.z};
-    qref_vec c = {gv.y * u.z - gv.z * u.y, gv.z * u.x - gv.x * u.z, gv.x * u.y - gv.y * u.x};
-    return atan2(qref_vnorm(c), gv.x * u.x + gv.y * u.y + gv.z * u.z) / DEG;
-}
-
-static double cf_norm_err(const qimu_cf_f32 *cf)
-{
-    return fabs(qref_norm(qref_from_f32(cf->q)) - 1.0);
-}
-
-static void cf_make(qimu_cf_f32 *cf, qimu_cf_config_f32 *cfg)
-{
-    qimu_cf_config_f32 local;
-    if (cfg == NULL) {
-        cfg = &local;
-        qimu_cf_config_default_f32(cfg);
-    }
-    cfg->sample_rate_hz = (float)CF_RATE_HZ;
-    cr_assert_eq(qimu_cf_init_f32(cf, cfg), QIMU_CF_OK);
-}
+#define DEG CFA_DEG
+/* Orientation error after the bad samples of bad_inputs_never_reach_the_state [deg]. */
+#define BAD_INPUT_TOL_DEG 0.1
+/* A bias set by the caller reads back within this [rad/s] (float). */
+#define BIAS_SET_TOL_RAD_S 1e-9f
 
 Test(cf_f32, object_fits_budget)
 {
     cr_assert_leq(sizeof(qimu_cf_f32), 160u, "sizeof = %zu", sizeof(qimu_cf_f32));
 }
 
-Test(cf_f32, bad_config_is_rejected_and_leaves_object)
-{
-    qimu_cf_f32 cf;
-    qimu_cf_config_f32 cfg;
-    memset(&cf, 0x5A, sizeof cf);
-    unsigned char before[sizeof cf];
-    memcpy(before, &cf, sizeof cf);
-    float *fields[] = {&cfg.sample_rate_hz, &cfg.tau_accel_s, &cfg.tau_mag_s,       &cfg.startup_s,
-                       &cfg.rest_tau_s,     &cfg.max_gap_s,   &cfg.bias_limit_rad_s};
-    for (size_t i = 0; i < sizeof fields / sizeof fields[0]; i++) {
-        qimu_cf_config_default_f32(&cfg);
-        *fields[i] = -1.0f;
-        cr_assert_eq(qimu_cf_init_f32(&cf, &cfg), QIMU_CF_BAD_CONFIG, "field %zu", i);
-        *fields[i] = NAN;
-        cr_assert_eq(qimu_cf_init_f32(&cf, &cfg), QIMU_CF_BAD_CONFIG, "field %zu", i);
-    }
-    qimu_cf_config_default_f32(&cfg);
-    cfg.alignment.w = 2.0f;
-    cr_assert_eq(qimu_cf_init_f32(&cf, &cfg), QIMU_CF_BAD_CONFIG);
-    qimu_cf_config_default_f32(&cfg);
-    cfg.earth_frame = (qimu_earth_frame)7;
-    cr_assert_eq(qimu_cf_init_f32(&cf, &cfg), QIMU_CF_BAD_CONFIG);
-    cr_assert(memcmp(before, &cf, sizeof cf) == 0);
-}
-
-Test(cf_f32, init_from_first_sample_6d_tilt_and_9d_heading)
-{
-    qref_rng rng = {7};
-    for (int i = 0; i < 50; i++) {
-        double yaw = qref_uniform(&rng, -M_PI, M_PI), pitch = qref_uniform(&rng, -1.4, 1.4);
-        double roll = qref_uniform(&rng, -M_PI, M_PI);
-        cf_truth t = cft_at(yaw, pitch, roll);
-        qimu_cf_f32 cf;
-        cf_make(&cf, NULL);
-        cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING);
-        qimu_vec3_f32 g, a, m;
-        cft_sense(&t, &g, &a, &m);
-        qimu_cf_update_f32(&cf, &g, &a, NULL);
-        cr_assert_lt(cf_incl_deg(&cf, t.q), INIT_TOL_DEG, "case %d", i);
-        cf_make(&cf, NULL);
-        qimu_cf_update_f32(&cf, &g, &a, &m);
-        cr_assert_lt(cf_err_deg(&cf, t.q), INIT_TOL_DEG, "case %d: %g deg", i,
-                     cf_err_deg(&cf, t.q));
-        cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING);
-    }
-}
-
-Test(cf_f32, init_upside_down_accel_is_handled)
-{
-    cf_truth t = cft_at(0.3, 0.0, M_PI);
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    for (int i = 0; i < 10; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_lt(cf_err_deg(&cf, t.q), INIT_TOL_DEG);
-}
-
-Test(cf_f32, startup_converges_within_a_second)
-{
-    /* The first sample is a shock (45 deg off); afterwards the sensor reads the truth. */
-    cf_truth t = cft_at(1.0, 0.2, -0.3);
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    qimu_vec3_f32 g, a, m;
-    cft_sense(&t, &g, &a, &m);
-    qimu_vec3_f32 shock = {a.x + 9.8f, a.y, a.z};
-    qimu_cf_update_f32(&cf, &g, &shock, &m);
-    cr_assert_gt(cf_err_deg(&cf, t.q), 20.0);
-    for (int i = 0; i < (int)(1.1 * CF_RATE_HZ); i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_lt(cf_err_deg(&cf, t.q), 1.0, "%g deg after 1.1 s", cf_err_deg(&cf, t.q));
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
-}
-
-Test(cf_f32, tracks_rotation_in_all_axes)
-{
-    cf_truth t = cft_at(0.2, 0.1, 0.0);
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    double worst = 0.0;
-    for (int i = 0; i < 3000; i++) {
-        double s = i * CF_DT;
-        t.w.x = 1.5 * sin(0.7 * s);
-        t.w.y = 1.2 * cos(0.5 * s);
-        t.w.z = 0.8 * sin(0.3 * s + 1.0);
-        cf_step(&cf, &t, 1);
-        double e = cf_err_deg(&cf, t.q);
-        worst = e > worst ? e : worst;
-    }
-    cr_assert_lt(worst, TRACK_TOL_DEG, "worst %g deg", worst);
-    cr_assert_lt(cf_norm_err(&cf), NORM_TOL);
-}
-
-Test(cf_f32, rest_detected_and_bias_estimated)
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.5, 0.3, -0.2);
-    const qimu_vec3_f32 bias = {0.02f, -0.015f, 0.01f}; /* about 1 deg/s */
-    for (int i = 0; i < 1500; i++) {
-        qimu_vec3_f32 g, a, m;
-        cft_sense(&t, &g, &a, &m);
-        g.x += bias.x;
-        g.y += bias.y;
-        g.z += bias.z;
-        qimu_cf_update_f32(&cf, &g, &a, &m);
-        if (i == 100) {
-            cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_AT_REST, 0, "rest after 1 s");
-        }
-    }
-    uint16_t f = qimu_cf_flags_f32(&cf);
-    cr_assert(f & QIMU_CF_FLAG_AT_REST);
-    cr_assert(f & QIMU_CF_FLAG_BIAS_VALID);
-    qimu_vec3_f32 b = qimu_cf_bias_f32(&cf);
-    cr_assert_lt(fabs(b.x - bias.x), BIAS_TOL_RAD_S, "bx %g", (double)b.x);
-    cr_assert_lt(fabs(b.y - bias.y), BIAS_TOL_RAD_S);
-    cr_assert_lt(fabs(b.z - bias.z), BIAS_TOL_RAD_S);
-    /* Motion ends the rest. */
-    t.w.x = 0.5;
-    cf_step(&cf, &t, 1);
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_AT_REST, 0);
-}
-
-/* Error of the bias estimate [rad/s] (norm). */
-static double cf_bias_err(const qimu_cf_f32 *cf, const qimu_vec3_f32 *bias)
-{
-    qimu_vec3_f32 b = qimu_cf_bias_f32(cf);
-    qref_vec d = {(double)b.x - bias->x, (double)b.y - bias->y, (double)b.z - bias->z};
-    return qref_vnorm(d);
-}
-
-/* A long rest makes the bias valid (then the estimate is moved by offset_x [rad/s] about x);
- * then four smooth turns (rate sin^2 up and down, as a hand stops), each followed by a 2.5 s
- * rest. err[k]: the bias error at the last sample of short rest k [rad/s]. */
-static void cf_short_rests(double offset_x, double err[4])
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.2, 0.1, -0.3);
-    const qimu_vec3_f32 bias = {0.02f, -0.015f, 0.01f};
-    int rests = 0;
-    for (int i = 0; i < 1500 + 4 * 550; i++) {
-        double s = (i - 1500) % 550 * CF_DT; /* 3 s turn, then 2.5 s still */
-        double w = i >= 1500 && s < 3.0 ? 0.5 * pow(sin(M_PI * s / 3.0), 2.0) : 0.0;
-        int axis = (i - 1500) / 550 % 3;
-        t.w.x = axis == 0 ? w : 0.0;
-        t.w.y = axis == 1 ? w : 0.0;
-        t.w.z = axis == 2 ? w : 0.0;
-        qimu_vec3_f32 g, a, m;
-        cft_sense(&t, &g, &a, &m);
-        g.x += bias.x;
-        g.y += bias.y;
-        g.z += bias.z;
-        qimu_cf_update_f32(&cf, &g, &a, NULL);
-        cft_advance(&t);
-        if (i == 1499) {
-            cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID);
-            cr_assert_lt(cf_bias_err(&cf, &bias), BIAS_TOL_RAD_S);
-            qimu_vec3_f32 b = qimu_cf_bias_f32(&cf);
-            b.x += (float)offset_x;
-            qimu_cf_set_bias_f32(&cf, &b);
-        }
-        if (i > 1500 && (i - 1500) % 550 == 549) { /* the last sample of a short rest */
-            cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_AT_REST, "rest %d declared", rests);
-            err[rests++] = cf_bias_err(&cf, &bias);
-        }
-    }
-    cr_assert_eq(rests, 4);
-}
-
-Test(cf_f32, short_rest_refines_a_valid_bias)
-{
-    /* Rest is declared near the end of each short rest, while the detector's low-pass still
-     * carries the end of the turn: restarting the mean there would replace a good estimate by
-     * half a second of that low-pass (0.068 deg/s after each rest). Continuing the mean keeps
-     * the error after each short rest at 0.013-0.025 deg/s (the motion between the rests moves
-     * it too). */
-    const double SHORT_REST_TOL_RAD_S = 0.034 * DEG; /* half the error of a restarted mean */
-    double err[4];
-    cf_short_rests(0.0, err);
-    for (int k = 0; k < 4; k++) {
-        cr_assert_lt(err[k], SHORT_REST_TOL_RAD_S, "after short rest %d: %g deg/s", k,
-                     err[k] / DEG);
-    }
-}
-
-Test(cf_f32, short_rest_moves_an_offset_bias_towards_the_truth)
-{
-    /* The same, from an estimate 0.05 deg/s off (inside the window in which the low-pass
-     * confirms it, rest_gyro / 16 = 0.125 deg/s): the short rests pull it towards the true
-     * bias rather than hold it (an estimate held at rest stays 0.05 deg/s off, and the turns
-     * move it too), and it stays better than a restarted mean's 0.068 deg/s. Measured after
-     * the four rests: 0.051, 0.043, 0.034, 0.038 deg/s. */
-    const double OFFSET_RAD_S = 0.05 * DEG;
-    const double RESTARTED_RAD_S = 0.068 * DEG;
-    double err[4];
-    cf_short_rests(OFFSET_RAD_S, err);
-    cr_assert_lt(err[3], 0.9 * OFFSET_RAD_S, "after the last rest: %g deg/s", err[3] / DEG);
-    for (int k = 0; k < 4; k++) {
-        cr_assert_lt(err[k], RESTARTED_RAD_S, "after short rest %d: %g deg/s", k, err[k] / DEG);
-    }
-}
-
-Test(cf_f32, bias_in_motion_reduces_drift)
-{
-    /* Slow rotation about the vertical with a horizontal gyro bias: the tilt correction's
-     * integral learns it without any rest. */
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.0, 0.0, 0.0);
-    for (int i = 0; i < 60000; i++) {
-        t.w.z = 0.3 * sin(i * CF_DT * 0.2);
-        qimu_vec3_f32 g, a, m;
-        cft_sense(&t, &g, &a, &m);
-        g.x += 0.01f;
-        qimu_cf_update_f32(&cf, &g, &a, NULL);
-        cft_advance(&t);
-    }
-    qimu_vec3_f32 b = qimu_cf_bias_f32(&cf);
-    cr_assert_lt(fabs(b.x - 0.01), 0.002, "bx %g", (double)b.x);
-}
-
-Test(cf_f32, bias_is_readable_writable_and_limited)
-{
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
-    cfg.bias_limit_rad_s = 0.05f;
-    qimu_cf_f32 cf;
-    cf_make(&cf, &cfg);
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID, 0);
-    qimu_vec3_f32 b = {0.01f, -0.2f, 0.03f}, nan_b = {NAN, 0.0f, 0.0f};
-    qimu_cf_set_bias_f32(&cf, &b);
-    qimu_vec3_f32 r = qimu_cf_bias_f32(&cf);
-    cr_assert_float_eq(r.x, 0.01f, 1e-9f);
-    cr_assert_float_eq(r.y, -0.05f, 1e-9f);
-    cr_assert_float_eq(r.z, 0.03f, 1e-9f);
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID);
-    qimu_cf_set_bias_f32(&cf, &nan_b);
-    cr_assert_float_eq(qimu_cf_bias_f32(&cf).x, 0.01f, 1e-9f);
-    /* A huge constant gyro offset at "rest" cannot push the estimate beyond the limit. */
-    cf_truth t = cft_at(0.0, 0.0, 0.0);
-    for (int i = 0; i < 2000; i++) {
-        qimu_vec3_f32 g, a, m;
-        cft_sense(&t, &g, &a, &m);
-        g.z = 0.2f;
-        qimu_cf_update_f32(&cf, &g, &a, NULL);
-        cr_assert_leq(fabsf(qimu_cf_bias_f32(&cf).z), 0.05f);
-    }
-}
-
-Test(cf_f32, sustained_acceleration_without_rejection_tilts)
-{
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
-    cfg.accel_reject_rad = 2.0f;
-    qimu_cf_f32 cf;
-    cf_make(&cf, &cfg);
-    cf_truth t = cft_at(0.4, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    t.lin.y = 0.3 * CF_G;
-    for (int i = 0; i < 400; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_gt(cf_incl_deg(&cf, t.q), SUSTAINED_TILT_UNREJECTED_MIN_DEG, "%g deg",
-                 cf_incl_deg(&cf, t.q));
-}
-
-Test(cf_f32, sustained_acceleration_tilt_bounded_and_never_locks_out)
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.4, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    /* 0.3 g forward for 4 s (a braking car): rejected, tilt held. */
-    t.lin.y = 0.3 * CF_G;
-    int rejected = 0;
-    for (int i = 0; i < 400; i++) {
-        cf_step(&cf, &t, 1);
-        rejected |= (qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED) != 0;
-    }
-    cr_assert(rejected);
-    cr_assert_lt(cf_incl_deg(&cf, t.q), SUSTAINED_TILT_TOL_DEG, "%g deg", cf_incl_deg(&cf, t.q));
-    t.lin.y = 0.0;
-    for (int i = 0; i < 1000; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED, 0);
-    cr_assert_lt(cf_incl_deg(&cf, t.q), RECOVER_TOL_DEG);
-
-    /* A genuine 30 deg tilt error (set by hand) is corrected after accel_recovery_s. */
-    qimu_quat_f32 wrong = qref_to_f32(qref_mul(qref_axis_angle(1, 0, 0, 30 * DEG), t.q));
-    qimu_cf_set_quat_f32(&cf, &wrong);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED);
-    for (int i = 0; i < 3000; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_lt(cf_incl_deg(&cf, t.q), RECOVER_TOL_DEG, "%g deg", cf_incl_deg(&cf, t.q));
-}
-
-Test(cf_f32, shocks_do_not_tilt)
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.0, 0.2, 0.1);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    /* Taps: +5 g then -5 g horizontal over 20 ms, once a second (zero net velocity). */
-    for (int i = 0; i < 1000; i++) {
-        int ph = i % 100;
-        t.lin.x = ph < 1 ? 5.0 * CF_G : (ph < 2 ? -5.0 * CF_G : 0.0);
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_lt(cf_incl_deg(&cf, t.q), 0.5, "%g deg", cf_incl_deg(&cf, t.q));
-}
-
-Test(cf_f32, magnetic_disturbance_rejected_then_relearned)
-{
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
-    cfg.mag_reject_max_s = 10.0f;
-    qimu_cf_f32 cf;
-    cf_make(&cf, &cfg);
-    cf_truth t = cft_at(1.0, 0.1, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    /* A magnet: +30 uT east. Heading must hold. */
-    cr_assert_lt(cf_err_deg(&cf, t.q), 0.01, "before: %g deg", cf_err_deg(&cf, t.q));
-    t.mdist.x = 30.0;
-    for (int i = 0; i < 500; i++) {
-        t.w.z = 0.2 * cos(i * CF_DT);
-        cf_step(&cf, &t, 1);
-        cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_MAG_REJECTED, "sample %d", i);
-    }
-    t.w.z = 0.0;
-    cr_assert_lt(cf_err_deg(&cf, t.q), 0.2, "%g deg", cf_err_deg(&cf, t.q));
-    /* It stays: after mag_reject_max_s the new field is the reference. */
-    int relearned = 0;
-    for (int i = 0; i < 600; i++) {
-        cf_step(&cf, &t, 1);
-        relearned |= (qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_MAG_RELEARNED) != 0;
-    }
-    cr_assert(relearned);
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_MAG_REJECTED, 0);
-}
-
-Test(cf_f32, magnetometer_cannot_tilt)
-{
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
-    cfg.mag_tol = 100.0f; /* accept anything */
-    qimu_cf_f32 cf;
-    cf_make(&cf, &cfg);
-    cf_truth t = cft_at(0.0, 0.3, 0.2);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    t.mdist.x = 25.0;
-    t.mdist.z = 60.0;
-    for (int i = 0; i < 3000; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_lt(cf_incl_deg(&cf, t.q), 0.01, "%g deg", cf_incl_deg(&cf, t.q));
-    cr_assert_gt(cf_err_deg(&cf, t.q), 10.0, "the heading did follow the field");
-}
-
-Test(cf_f32, mag_dropout_holds_heading_on_gyro)
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(-2.0, 0.0, 0.3);
-    for (int i = 0; i < 2000; i++) {
-        t.w.z = 0.5 * sin(i * CF_DT);
-        cf_step(&cf, &t, (i % 10) == 0 && i < 500); /* mag at 10 Hz, then gone */
-    }
-    cr_assert_lt(cf_err_deg(&cf, t.q), TRACK_TOL_DEG, "%g deg", cf_err_deg(&cf, t.q));
-}
-
-Test(cf_f32, gyro_overrange_flagged_and_recovers_fast)
-{
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
-    cfg.gyro_range_rad_s = 4.0f;
-    qimu_cf_f32 cf;
-    cf_make(&cf, &cfg);
-    cf_truth t = cft_at(0.0, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    /* 0.5 s spin at 8 rad/s that the gyro clips to 4 rad/s. */
-    for (int i = 0; i < 50; i++) {
-        qimu_vec3_f32 g, a, m;
-        t.w.x = 8.0;
-        cft_sense(&t, &g, &a, &m);
-        g.x = 4.0f;
-        qimu_cf_update_f32(&cf, &g, &a, &m);
-        cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE);
-        qref_vec r = {t.w.x * CF_DT, 0.0, 0.0};
-        t.q = qref_normalize(qref_mul(t.q, qref_exp(r)));
-    }
-    t.w.x = 0.0;
-    cr_assert_gt(cf_err_deg(&cf, t.q), 30.0);
-    for (int i = 0; i < 150; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, 0);
-    cr_assert_lt(cf_err_deg(&cf, t.q), 2.0, "%g deg 1.5 s after", cf_err_deg(&cf, t.q));
-}
-
 Test(cf_f32, bad_inputs_never_reach_the_state)
 {
     const float bad[] = {NAN, INFINITY, -INFINITY, 0.0f};
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.7, -0.2, 0.4);
+    cfa_filter fw;
+    cfa_make(&fw, CFA_F32, NULL);
+    qimu_cf_f32 *cf = &fw.f;
+    cft_truth t = cft_at(0.7, -0.2, 0.4);
     for (int i = 0; i < 200; i++) {
-        cf_step(&cf, &t, 1);
+        cfa_step(&fw, &t, 1);
     }
     qimu_vec3_f32 g, a, m;
     cft_sense(&t, &g, &a, &m);
@@ -518,233 +43,60 @@ Test(cf_f32, bad_inputs_never_reach_the_state)
             float *pg = axis == 0 ? &gb.x : (axis == 1 ? &gb.y : &gb.z);
             float *pa = axis == 0 ? &ab.x : (axis == 1 ? &ab.y : &ab.z);
             float *pm = axis == 0 ? &mb.x : (axis == 1 ? &mb.y : &mb.z);
-            qimu_cf_counters c0 = qimu_cf_skipped_f32(&cf);
+            qimu_cf_counters c0 = qimu_cf_skipped_f32(cf);
             if (k < 3) {
                 *pg = bad[k];
-                qimu_cf_update_f32(&cf, &gb, &a, &m);
-                cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BAD_GYRO);
-                cr_assert_eq(qimu_cf_skipped_f32(&cf).samples, c0.samples + 1);
+                qimu_cf_update_f32(cf, &gb, &a, &m);
+                cr_assert(qimu_cf_flags_f32(cf) & QIMU_CF_FLAG_BAD_GYRO);
+                cr_assert_eq(qimu_cf_skipped_f32(cf).samples, c0.samples + 1);
                 *pa = bad[k];
                 *pm = bad[k];
             } else {
                 ab.x = ab.y = ab.z = 0.0f;
                 mb.x = mb.y = mb.z = 0.0f;
             }
-            qimu_cf_update_f32(&cf, &g, &ab, &mb);
-            uint16_t f = qimu_cf_flags_f32(&cf);
+            qimu_cf_update_f32(cf, &g, &ab, &mb);
+            uint16_t f = qimu_cf_flags_f32(cf);
             cr_assert(f & QIMU_CF_FLAG_BAD_ACCEL);
             cr_assert(f & QIMU_CF_FLAG_BAD_MAG);
-            cr_assert_eq(qimu_cf_skipped_f32(&cf).accel, c0.accel + 1);
-            cr_assert_eq(qimu_cf_skipped_f32(&cf).mag, c0.mag + 1);
-            qimu_cf_update_dt_f32(&cf, &g, &a, &m, bad[k] > 0.0f ? -1.0f : bad[k]);
-            cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_DT_INVALID);
-            qimu_quat_f32 q = qimu_cf_quat_f32(&cf);
+            cr_assert_eq(qimu_cf_skipped_f32(cf).accel, c0.accel + 1);
+            cr_assert_eq(qimu_cf_skipped_f32(cf).mag, c0.mag + 1);
+            qimu_cf_update_dt_f32(cf, &g, &a, &m, bad[k] > 0.0f ? -1.0f : bad[k]);
+            cr_assert(qimu_cf_flags_f32(cf) & QIMU_CF_FLAG_DT_INVALID);
+            qimu_quat_f32 q = qimu_cf_quat_f32(cf);
             cr_assert(isfinite(q.w) && isfinite(q.x) && isfinite(q.y) && isfinite(q.z));
-            qimu_vec3_f32 b = qimu_cf_bias_f32(&cf);
+            qimu_vec3_f32 b = qimu_cf_bias_f32(cf);
             cr_assert(isfinite(b.x) && isfinite(b.y) && isfinite(b.z));
         }
     }
-    cr_assert_lt(cf_err_deg(&cf, t.q), 0.1, "%g deg", cf_err_deg(&cf, t.q));
+    cr_assert_lt(cfa_err_deg(&fw, t.q), BAD_INPUT_TOL_DEG, "%g deg", cfa_err_deg(&fw, t.q));
     /* Uninitialized filter fed a zero accel stays uninitialized. */
     qimu_vec3_f32 zero = {0.0f, 0.0f, 0.0f};
-    cf_make(&cf, NULL);
-    qimu_cf_update_f32(&cf, &g, &zero, NULL);
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING);
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BAD_ACCEL);
+    cfa_make(&fw, CFA_F32, NULL);
+    qimu_cf_update_f32(cf, &g, &zero, NULL);
+    cr_assert(qimu_cf_flags_f32(cf) & QIMU_CF_FLAG_INITIALIZING);
+    cr_assert(qimu_cf_flags_f32(cf) & QIMU_CF_FLAG_BAD_ACCEL);
 }
 
-Test(cf_f32, gap_restarts_startup_and_is_flagged)
+/* Non-finite values given to the setters are ignored (the fixed-point setters take integers). */
+Test(cf_f32, non_finite_bias_and_heading_are_ignored)
 {
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.0, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cf_step(&cf, &t, 1);
-    }
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
-    qimu_vec3_f32 g, a, m;
-    cft_sense(&t, &g, &a, &m);
-    qimu_cf_update_dt_f32(&cf, &g, &a, &m, 2.0f);
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GAP);
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING);
-    cr_assert_eq(qimu_cf_skipped_f32(&cf).samples, 1);
-    qimu_cf_update_dt_f32(&cf, &g, &a, &m, 0.01f);
-    cr_assert_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GAP, 0);
-    cr_assert_lt(cf_err_deg(&cf, t.q), 0.01);
-}
-
-Test(cf_f32, per_sample_dt_matches_fixed_rate)
-{
-    qimu_cf_f32 a, b;
-    cf_make(&a, NULL);
-    cf_make(&b, NULL);
-    cf_truth t = cft_at(0.1, 0.2, 0.3);
-    for (int i = 0; i < 500; i++) {
-        t.w.y = 0.7;
-        qimu_vec3_f32 g, ac, m;
-        cft_sense(&t, &g, &ac, &m);
-        qimu_cf_update_f32(&a, &g, &ac, &m);
-        qimu_cf_update_dt_f32(&b, &g, &ac, &m, (float)CF_DT);
-        qref_vec r = {0.0, 0.7 * CF_DT, 0.0};
-        t.q = qref_normalize(qref_mul(t.q, qref_exp(r)));
-    }
-    qimu_quat_f32 qa = qimu_cf_quat_f32(&a), qb = qimu_cf_quat_f32(&b);
-    cr_assert(memcmp(&qa, &qb, sizeof qa) == 0);
-}
-
-Test(cf_f32, norm_stays_bounded_on_random_finite_inputs)
-{
-    qref_rng rng = {42};
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    for (int i = 0; i < 200000; i++) {
-        qimu_vec3_f32 g = {(float)qref_uniform(&rng, -30, 30), (float)qref_uniform(&rng, -30, 30),
-                           (float)qref_uniform(&rng, -30, 30)};
-        qimu_vec3_f32 a = {(float)qref_uniform(&rng, -100, 100),
-                           (float)qref_uniform(&rng, -100, 100),
-                           (float)qref_uniform(&rng, -100, 100)};
-        qimu_vec3_f32 m = {(float)qref_uniform(&rng, -500, 500),
-                           (float)qref_uniform(&rng, -500, 500),
-                           (float)qref_uniform(&rng, -500, 500)};
-        float dt = (float)qref_uniform(&rng, 1e-5, 0.6);
-        qimu_cf_update_dt_f32(&cf, &g, &a, (i & 1) ? &m : NULL, dt);
-        if (i % 1000 == 0) {
-            cr_assert_lt(cf_norm_err(&cf), NORM_TOL, "step %d: %g", i, cf_norm_err(&cf));
-        }
-    }
-    cr_assert_lt(cf_norm_err(&cf), NORM_TOL);
-}
-
-Test(cf_f32, earth_frames_relate_by_fixed_rotations)
-{
-    cf_truth t = cft_at(0.8, -0.4, 1.1);
     qimu_cf_config_f32 cfg;
-    qimu_cf_f32 cf[3];
-    for (int f = 0; f < 3; f++) {
-        qimu_cf_config_default_f32(&cfg);
-        cfg.earth_frame = (qimu_earth_frame)f;
-        cf_make(&cf[f], &cfg);
-        cf_truth tt = t;
-        cf_step(&cf[f], &tt, 1);
-    }
-    /* ENU -> NED: x_n = y_e, y_e = x_e, z_d = -z_u; ENU -> NWU: x_n = y_e, y_w = -x_e. */
-    const double s = sqrt(0.5);
-    qref_quat ned = {0.0, s, s, 0.0}, nwu = {s, 0.0, 0.0, -s};
-    cr_assert_lt(cf_err_deg(&cf[QIMU_EARTH_ENU], t.q), INIT_TOL_DEG);
-    cr_assert_lt(cf_err_deg(&cf[QIMU_EARTH_NED], qref_mul(ned, t.q)), INIT_TOL_DEG);
-    cr_assert_lt(cf_err_deg(&cf[QIMU_EARTH_NWU], qref_mul(nwu, t.q)), INIT_TOL_DEG);
-    /* Heading is the compass heading in every frame. */
-    for (int f = 1; f < 3; f++) {
-        cr_assert_float_eq(qimu_cf_heading_f32(&cf[f]), qimu_cf_heading_f32(&cf[0]), 1e-4f);
-    }
-    /* In NED, yaw equals the compass heading. */
-    float yaw, pitch, roll;
-    qimu_cf_euler_f32(&cf[QIMU_EARTH_NED], &yaw, &pitch, &roll);
-    double h = qimu_cf_heading_f32(&cf[QIMU_EARTH_NED]);
-    cr_assert_lt(fabs(qref_wrap(yaw - h)), 1e-4);
-}
-
-Test(cf_f32, alignment_24_permutations)
-{
-    int valid = 0;
-    for (int x = 0; x < 6; x++) {
-        for (int y = 0; y < 6; y++) {
-            qimu_quat_f32 q;
-            int rc = qimu_cf_alignment_from_axes_f32((qimu_axis)x, (qimu_axis)y, &q);
-            if (x / 2 == y / 2) {
-                cr_assert_eq(rc, QIMU_CF_BAD_CONFIG);
-                continue;
-            }
-            cr_assert_eq(rc, QIMU_CF_OK);
-            valid++;
-            /* q_sb maps the body x axis onto the named sensor axis. */
-            qref_vec ex = {1, 0, 0}, ey = {0, 1, 0};
-            qref_vec bx = qref_rotate(qref_from_f32(q), ex), by = qref_rotate(qref_from_f32(q), ey);
-            double sx[3] = {bx.x, bx.y, bx.z}, sy[3] = {by.x, by.y, by.z};
-            cr_assert_float_eq(sx[x / 2], (x & 1) ? -1.0 : 1.0, 1e-6);
-            cr_assert_float_eq(sy[y / 2], (y & 1) ? -1.0 : 1.0, 1e-6);
-            /* The filter reports the body: q_eb = q_es * q_sb. */
-            qimu_cf_config_f32 cfg;
-            qimu_cf_config_default_f32(&cfg);
-            cfg.alignment = q;
-            qimu_cf_f32 cf;
-            cf_make(&cf, &cfg);
-            cf_truth t = cft_at(0.3, 0.2, 0.1);
-            cf_step(&cf, &t, 1);
-            qref_quat t0 = qref_mul(qref_from_euler_zyx(0.3, 0.2, 0.1), qref_from_f32(q));
-            cr_assert_lt(cf_err_deg(&cf, t0), INIT_TOL_DEG);
-        }
-    }
-    cr_assert_eq(valid, 24);
-}
-
-Test(cf_f32, outputs_set_get_heading_reset)
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
+    qimu_cf_config_default_f32(&cfg);
+    cfg.bias_limit_rad_s = 0.05f;
+    cfa_filter fw;
+    cfa_make(&fw, CFA_F32, &cfg);
+    qimu_cf_f32 *cf = &fw.f;
+    qimu_vec3_f32 b = {0.01f, -0.2f, 0.03f}, nan_b = {NAN, 0.0f, 0.0f};
+    qimu_cf_set_bias_f32(cf, &b);
+    qimu_cf_set_bias_f32(cf, &nan_b);
+    cr_assert_float_eq(qimu_cf_bias_f32(cf).x, 0.01f, BIAS_SET_TOL_RAD_S);
     qimu_quat_f32 q = qref_to_f32(qref_from_euler_zyx(0.5, 0.2, -0.1));
-    qimu_cf_set_quat_f32(&cf, &q);
-    cr_assert_lt(cf_err_deg(&cf, qref_from_f32(q)), INIT_TOL_DEG);
-    float yaw, pitch, roll, m[3][3];
-    qimu_cf_euler_f32(&cf, &yaw, &pitch, &roll);
-    cr_assert_float_eq(yaw, 0.5f, 1e-5f);
-    cr_assert_float_eq(pitch, 0.2f, 1e-5f);
-    cr_assert_float_eq(roll, -0.1f, 1e-5f);
-    /* ENU yaw 0.5 rad from east = compass heading pi/2 - 0.5. */
-    cr_assert_float_eq(qimu_cf_heading_f32(&cf), (float)(M_PI / 2 - 0.5), 1e-5f);
-    qimu_cf_set_heading_f32(&cf, 1.0f);
-    cr_assert_float_eq(qimu_cf_heading_f32(&cf), 1.0f, 1e-5f);
-    qimu_cf_euler_f32(&cf, &yaw, &pitch, &roll);
-    cr_assert_float_eq(pitch, 0.2f, 1e-5f);
-    qimu_cf_matrix_f32(&cf, m);
-    double ref[3][3];
-    qref_to_matrix(qref_from_f32(qimu_cf_quat_f32(&cf)), ref);
-    for (int i = 0; i < 3; i++) {
-        for (int j = 0; j < 3; j++) {
-            cr_assert_float_eq(m[i][j], ref[i][j], 1e-6);
-        }
-    }
-    /* Gravity and linear acceleration. */
-    qref_quat qt = qref_from_f32(qimu_cf_quat_f32(&cf));
-    qref_vec up = {0, 0, CF_G}, lin_e = {1.0, -2.0, 0.5};
-    qref_vec ups = qref_rotate(qref_conj(qt), up), lins = qref_rotate(qref_conj(qt), lin_e);
-    qimu_vec3_f32 g = qimu_cf_gravity_f32(&cf);
-    cr_assert_float_eq(g.x, ups.x, 1e-5);
-    cr_assert_float_eq(g.y, ups.y, 1e-5);
-    cr_assert_float_eq(g.z, ups.z, 1e-5);
-    qimu_vec3_f32 acc = {(float)(ups.x + lins.x), (float)(ups.y + lins.y), (float)(ups.z + lins.z)};
-    qimu_vec3_f32 ls = qimu_cf_linear_accel_f32(&cf, &acc), le = qimu_cf_earth_accel_f32(&cf, &acc);
-    cr_assert_float_eq(ls.x, lins.x, 1e-5);
-    cr_assert_float_eq(ls.z, lins.z, 1e-5);
-    cr_assert_float_eq(le.x, 1.0, 1e-5);
-    cr_assert_float_eq(le.y, -2.0, 1e-5);
-    cr_assert_float_eq(le.z, 0.5, 1e-5);
-    /* Bad setters are ignored; reset forgets the orientation but keeps the bias. */
-    qimu_quat_f32 zero = {0, 0, 0, 0};
-    qimu_quat_f32 before = qimu_cf_quat_f32(&cf);
-    qimu_cf_set_quat_f32(&cf, &zero);
-    qimu_cf_set_heading_f32(&cf, NAN);
-    qimu_quat_f32 after = qimu_cf_quat_f32(&cf);
+    qimu_cf_set_quat_f32(cf, &q);
+    qimu_quat_f32 before = qimu_cf_quat_f32(cf);
+    qimu_cf_set_heading_f32(cf, NAN);
+    qimu_quat_f32 after = qimu_cf_quat_f32(cf);
     cr_assert(memcmp(&before, &after, sizeof before) == 0);
-    qimu_vec3_f32 b = {0.01f, 0.0f, 0.0f};
-    qimu_cf_set_bias_f32(&cf, &b);
-    qimu_cf_reset_f32(&cf);
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING);
-    cr_assert(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_BIAS_VALID);
-    cr_assert_float_eq(qimu_cf_bias_f32(&cf).x, 0.01f, 1e-9f);
-}
-
-Test(cf_f32, euler_gimbal_lock_puts_angle_in_yaw)
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    qimu_quat_f32 q = qref_to_f32(qref_from_euler_zyx(0.7, M_PI / 2, 0.2));
-    qimu_cf_set_quat_f32(&cf, &q);
-    float yaw, pitch, roll;
-    qimu_cf_euler_f32(&cf, &yaw, &pitch, &roll);
-    cr_assert_float_eq(pitch, (float)(M_PI / 2), 1e-3f);
-    cr_assert_float_eq(roll, 0.0f, 1e-6f);
-    cr_assert_float_eq(yaw, 0.5f, 1e-3f);
 }
 
 /* ---------------------------------------------------------------------------------------------
@@ -1064,32 +416,6 @@ Test(cf_f32_trace, rest_and_bias_follow_a_drifting_bias)
     cr_expect_leq(rms9, TRACE_DRIFT_9D_RMS_DEG, "9D %.3f deg", rms9);
     cf_trace_free(&r);
     cf_trace_free(&m);
-}
-
-/* A time step far beyond the series range (half-angle 1.5 rad: gaps below max_gap_s at high
- * rates) is integrated by halving and doubling the series; per step the error stays far below
- * this [deg] (truncation 1e-8 rad times 2^3, plus float rounding). */
-#define LARGE_STEP_TOL_DEG 0.001
-
-Test(cf_f32, large_time_step_integrates_exactly)
-{
-    qimu_cf_f32 cf;
-    cf_make(&cf, NULL);
-    cf_truth t = cft_at(0.0, 0.0, 0.0);
-    qimu_vec3_f32 g, a, m;
-    cft_sense(&t, &g, &a, &m);
-    qimu_cf_update_f32(&cf, &g, &a, NULL); /* level, heading 0 */
-    t.w.z = 10.0;
-    const double dt = 0.3;
-    for (int i = 0; i < 20; i++) {
-        cft_sense(&t, &g, &a, &m);
-        qimu_cf_update_dt_f32(&cf, &g, &a, NULL, (float)dt);
-        qref_vec r = {0.0, 0.0, t.w.z * dt};
-        t.q = qref_normalize(qref_mul(t.q, qref_exp(r)));
-        cr_assert_lt(cf_err_deg(&cf, t.q), LARGE_STEP_TOL_DEG * (i + 1), "step %d: %g deg", i,
-                     cf_err_deg(&cf, t.q));
-    }
-    cr_assert_lt(cf_norm_err(&cf), NORM_TOL);
 }
 
 /* ---- disturbance cases made from traces: a gap, a clipping gyro, bad samples ---- */
