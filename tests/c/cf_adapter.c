@@ -50,13 +50,9 @@ int cfa_init(cfa_filter *cf, cfa_kind kind, const qimu_cf_config_f32 *cfg)
     if (kind == CFA_F32) {
         rc = qimu_cf_init_f32(&cf->f, cfg);
     } else {
-        qimu_cf_config_q30 qc;
-        rc = qimu_cf_config_to_q30(cfg, &qc);
+        rc = qimu_cf_config_to_q30(cfg, &cf->qcfg);
         if (rc == QIMU_CF_OK) {
-            rc = qimu_cf_init_q30(&cf->q, &qc);
-        }
-        if (rc == QIMU_CF_OK) {
-            cf->qcfg = qc;
+            rc = qimu_cf_init_q30(&cf->q, &cf->qcfg);
         }
     }
     if (rc == QIMU_CF_OK) {

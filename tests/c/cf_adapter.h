@@ -42,8 +42,8 @@ typedef struct {
 const char *cfa_name(cfa_kind kind);
 
 /* qimu_cf_init_f32(), or qimu_cf_config_to_q30() into cf->qcfg then qimu_cf_init_q30(): the
- * first status that is not QIMU_CF_OK, or QIMU_CF_OK. On failure nothing in *cf but kind has
- * been written. */
+ * first status that is not QIMU_CF_OK, or QIMU_CF_OK. kind is set on success only, so a config
+ * that init (f32) or the conversion (q30) refuses leaves *cf as it was. */
 int cfa_init(cfa_filter *cf, cfa_kind kind, const qimu_cf_config_f32 *cfg);
 
 /* Init with the defaults (cfg NULL) or cfg, at the test motion's rate CFT_RATE_HZ (written into

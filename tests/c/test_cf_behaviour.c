@@ -186,11 +186,39 @@
 #define CF_LOCK_ROLL_TOL_Q30_RAD 1e-6
 #define CF_LOCK_ROLL_TOL_RAD(k)  CFA_PICK(k, CF_LOCK_ROLL_TOL_F32_RAD, CF_LOCK_ROLL_TOL_Q30_RAD)
 
+/* The default configuration. */
+static qimu_cf_config_f32 cf_defaults(void)
+{
+    qimu_cf_config_f32 cfg;
+    qimu_cf_config_default_f32(&cfg);
+    return cfg;
+}
+
+/* n samples of the truth t, 9D (cfa_step). */
+static void cf_run(cfa_filter *cf, cft_truth *t, int n)
+{
+    for (int i = 0; i < n; i++) {
+        cfa_step(cf, t, 1);
+    }
+}
+
+/* A filter of arithmetic k (cfg, or the defaults for NULL) settled for 3 s, 9D, at rest in the
+ * pose of Euler ZYX angles yaw, pitch, roll [rad]; returns that truth. */
+static cft_truth cf_settled(cfa_filter *cf, cfa_kind k, qimu_cf_config_f32 *cfg, double yaw,
+                            double pitch, double roll)
+{
+    cft_truth t = cft_at(yaw, pitch, roll);
+    cfa_make(cf, k, cfg);
+    cf_run(cf, &t, 300);
+    return t;
+}
+
 /* ---- configuration ---- */
 
 CF_BOTH(bad_config_is_rejected_and_leaves_object)
 {
-    /* The whole wrapper is compared: the filter object and, for q30, the converted config. */
+    /* The whole wrapper is compared: the filter object and, for q30, the output of
+     * qimu_cf_config_to_q30(), which refuses each of these configs itself. */
     cfa_filter cf;
     qimu_cf_config_f32 cfg;
     memset(&cf, 0x5A, sizeof cf);
@@ -243,9 +271,7 @@ CF_BOTH(init_upside_down_accel_is_handled)
     cft_truth t = cft_at(0.3, 0.0, M_PI);
     cfa_filter cf;
     cfa_make(&cf, k, NULL);
-    for (int i = 0; i < 10; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, 10);
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_INIT_TOL_DEG(k), "%g deg", cfa_err_deg(&cf, t.q));
 }
 
@@ -260,9 +286,7 @@ CF_BOTH(startup_converges_within_a_second)
     qimu_vec3_f32 shock = {a.x + 9.8f, a.y, a.z};
     cfa_update(&cf, &g, &shock, &m);
     cr_assert_gt(cfa_err_deg(&cf, t.q), CF_SHOCK_FIRST_MIN_DEG);
-    for (int i = 0; i < (int)(1.1 * CFT_RATE_HZ); i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, (int)(1.1 * CFT_RATE_HZ));
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_STARTUP_TOL_DEG(k), "%g deg after 1.1 s",
                  cfa_err_deg(&cf, t.q));
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
@@ -411,8 +435,7 @@ CF_BOTH(bias_in_motion_reduces_drift)
 
 CF_BOTH(bias_is_readable_writable_and_limited)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
+    qimu_cf_config_f32 cfg = cf_defaults();
     cfg.bias_limit_rad_s = 0.05f;
     cfa_filter cf;
     cfa_make(&cf, k, &cfg);
@@ -448,19 +471,12 @@ CF_BOTH(bias_is_readable_writable_and_limited)
 
 CF_BOTH(sustained_acceleration_without_rejection_tilts)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
+    qimu_cf_config_f32 cfg = cf_defaults();
     cfg.accel_reject_rad = 2.0f;
     cfa_filter cf;
-    cfa_make(&cf, k, &cfg);
-    cft_truth t = cft_at(0.4, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, &cfg, 0.4, 0.0, 0.0);
     t.lin.y = 0.3 * CF_G;
-    for (int i = 0; i < 400; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, 400);
     cr_assert_gt(cfa_incl_deg(&cf, t.q), CF_SUSTAINED_TILT_UNREJECTED_MIN_DEG, "%g deg",
                  cfa_incl_deg(&cf, t.q));
 }
@@ -468,11 +484,7 @@ CF_BOTH(sustained_acceleration_without_rejection_tilts)
 CF_BOTH(sustained_acceleration_tilt_bounded_and_never_locks_out)
 {
     cfa_filter cf;
-    cfa_make(&cf, k, NULL);
-    cft_truth t = cft_at(0.4, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, NULL, 0.4, 0.0, 0.0);
     /* 0.3 g forward for 4 s (a braking car): rejected, tilt held. */
     t.lin.y = 0.3 * CF_G;
     int rejected = 0;
@@ -484,32 +496,22 @@ CF_BOTH(sustained_acceleration_tilt_bounded_and_never_locks_out)
     cr_assert_lt(cfa_incl_deg(&cf, t.q), CF_SUSTAINED_TILT_TOL_DEG(k), "%g deg",
                  cfa_incl_deg(&cf, t.q));
     t.lin.y = 0.0;
-    for (int i = 0; i < 1000; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, 1000);
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED, 0);
     cr_assert_lt(cfa_incl_deg(&cf, t.q), CF_RECOVER_TOL_DEG(k));
 
     /* A genuine 30 deg tilt error (set by hand) is corrected after accel_recovery_s. */
     cfa_set_quat(&cf, qref_mul(qref_axis_angle(1, 0, 0, 30 * DEG), t.q));
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, 300);
     cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED);
-    for (int i = 0; i < 3000; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, 3000);
     cr_assert_lt(cfa_incl_deg(&cf, t.q), CF_RECOVER_TOL_DEG(k), "%g deg", cfa_incl_deg(&cf, t.q));
 }
 
 CF_BOTH(shocks_do_not_tilt)
 {
     cfa_filter cf;
-    cfa_make(&cf, k, NULL);
-    cft_truth t = cft_at(0.0, 0.2, 0.1);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, NULL, 0.0, 0.2, 0.1);
     /* Taps: +5 g then -5 g horizontal over 20 ms, once a second (zero net velocity). */
     for (int i = 0; i < 1000; i++) {
         int ph = i % 100;
@@ -521,15 +523,10 @@ CF_BOTH(shocks_do_not_tilt)
 
 CF_BOTH(magnetic_disturbance_rejected_then_relearned)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
+    qimu_cf_config_f32 cfg = cf_defaults();
     cfg.mag_reject_max_s = 10.0f;
     cfa_filter cf;
-    cfa_make(&cf, k, &cfg);
-    cft_truth t = cft_at(1.0, 0.1, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, &cfg, 1.0, 0.1, 0.0);
     /* A magnet: +30 uT east. Heading must hold. */
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_MAG_BEFORE_TOL_DEG(k), "before: %g deg",
                  cfa_err_deg(&cf, t.q));
@@ -554,15 +551,10 @@ CF_BOTH(magnetic_disturbance_rejected_then_relearned)
 /* A disturbed field that mag_tol accepts (never rejected) turns the heading, never the tilt. */
 static void cf_mag_cannot_tilt(cfa_kind k, float mag_tol, double dist_up_ut)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
+    qimu_cf_config_f32 cfg = cf_defaults();
     cfg.mag_tol = mag_tol;
     cfa_filter cf;
-    cfa_make(&cf, k, &cfg);
-    cft_truth t = cft_at(0.0, 0.3, 0.2);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, &cfg, 0.0, 0.3, 0.2);
     t.mdist.x = 25.0;
     t.mdist.z = dist_up_ut;
     for (int i = 0; i < 3000; i++) {
@@ -602,15 +594,10 @@ CF_BOTH(mag_dropout_holds_heading_on_gyro)
 
 CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
+    qimu_cf_config_f32 cfg = cf_defaults();
     cfg.gyro_range_rad_s = 4.0f;
     cfa_filter cf;
-    cfa_make(&cf, k, &cfg);
-    cft_truth t = cft_at(0.0, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, &cfg, 0.0, 0.0, 0.0);
     /* 0.5 s spin at 8 rad/s that the gyro clips to 4 rad/s. */
     for (int i = 0; i < 50; i++) {
         qimu_vec3_f32 g, a, m;
@@ -623,9 +610,7 @@ CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
     }
     t.w.x = 0.0;
     cr_assert_gt(cfa_err_deg(&cf, t.q), CF_CLIPPED_SPIN_MIN_DEG);
-    for (int i = 0; i < 150; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, 150);
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, 0);
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_OVERRANGE_RECOVER_TOL_DEG(k), "%g deg 1.5 s after",
                  cfa_err_deg(&cf, t.q));
@@ -633,15 +618,10 @@ CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
 
 CF_BOTH(overrange_gap_and_bad_inputs_are_flagged_and_skipped)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
+    qimu_cf_config_f32 cfg = cf_defaults();
     cfg.gyro_range_rad_s = 10.0f;
     cfa_filter cf;
-    cfa_make(&cf, k, &cfg);
-    cft_truth t = cft_at(0.3, -0.2, 0.1);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, &cfg, 0.3, -0.2, 0.1);
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
     qimu_vec3_f32 g, a, m;
     cft_sense(&t, &g, &a, &m);
@@ -652,9 +632,7 @@ CF_BOTH(overrange_gap_and_bad_inputs_are_flagged_and_skipped)
     cr_assert(f & QIMU_CF_FLAG_INITIALIZING, "fast gains after over-range");
     /* The real orientation moved by 9.9 rad/s over 10 ms; it is re-acquired fast. */
     t.q = qref_normalize(qref_mul(t.q, qref_axis_angle(1, 0, 0, 9.9 * CF_DT)));
-    for (int i = 0; i < 150; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cf_run(&cf, &t, 150);
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_SKIP_RECOVER_TOL_DEG(k), "%g deg",
                  cfa_err_deg(&cf, t.q));
 
@@ -701,11 +679,7 @@ CF_BOTH(overrange_gap_and_bad_inputs_are_flagged_and_skipped)
 CF_BOTH(gap_restarts_startup_and_is_flagged)
 {
     cfa_filter cf;
-    cfa_make(&cf, k, NULL);
-    cft_truth t = cft_at(0.0, 0.0, 0.0);
-    for (int i = 0; i < 300; i++) {
-        cfa_step(&cf, &t, 1);
-    }
+    cft_truth t = cf_settled(&cf, k, NULL, 0.0, 0.0, 0.0);
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
     qimu_vec3_f32 g, a, m;
     cft_sense(&t, &g, &a, &m);
@@ -739,8 +713,7 @@ CF_BOTH(per_sample_dt_matches_fixed_rate)
 CF_BOTH(per_sample_dt_rescales_the_gains)
 {
     /* A filter at 100 Hz fed 75 Hz samples with their dt behaves as one configured at 75 Hz. */
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
+    qimu_cf_config_f32 cfg = cf_defaults();
     cfg.sample_rate_hz = 75.0f;
     cfa_filter a, b;
     cr_assert_eq(cfa_init(&a, k, &cfg), QIMU_CF_OK);

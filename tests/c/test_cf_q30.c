@@ -36,16 +36,8 @@ Test(cf_q30, bad_config_is_rejected_and_leaves_output)
     memset(&out, 0x5A, sizeof out);
     unsigned char before[sizeof out];
     memcpy(before, &out, sizeof out);
-    float *fields[] = {&cfg.sample_rate_hz, &cfg.tau_accel_s, &cfg.startup_s, &cfg.max_gap_s,
-                       &cfg.bias_limit_rad_s};
-    for (size_t i = 0; i < sizeof fields / sizeof fields[0]; i++) {
-        qimu_cf_config_default_f32(&cfg);
-        *fields[i] = -1.0f;
-        cr_assert_eq(qimu_cf_config_to_q30(&cfg, &out), QIMU_CF_BAD_CONFIG, "field %zu", i);
-        *fields[i] = NAN;
-        cr_assert_eq(qimu_cf_config_to_q30(&cfg, &out), QIMU_CF_BAD_CONFIG, "field %zu", i);
-    }
-    /* Limits of the fixed-point formats. */
+    /* Limits of the fixed-point formats (a field out of the float range: cf_q30 suite's
+     * bad_config_is_rejected_and_leaves_object in test_cf_behaviour.c). */
     qimu_cf_config_default_f32(&cfg);
     cfg.max_gap_s = 1.5f;
     cr_assert_eq(qimu_cf_config_to_q30(&cfg, &out), QIMU_CF_BAD_CONFIG);
