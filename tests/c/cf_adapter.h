@@ -30,6 +30,20 @@ typedef enum { CFA_F32, CFA_Q30 } cfa_kind;
 /* Pick the value of one arithmetic, e.g. a tolerance: CFA_PICK(k, X_F32_DEG, X_Q30_DEG). */
 #define CFA_PICK(k, f32, q30) ((k) == CFA_F32 ? (f32) : (q30))
 
+/* One test body run on both arithmetics: registers suite_f32/name and suite_q30/name, each
+ * calling the body that follows with its kind k. (Criterion must be included first.) */
+#define CFA_TEST_BOTH(suite_f32, suite_q30, name)                                                  \
+    static void name##_on(cfa_kind k);                                                             \
+    Test(suite_f32, name)                                                                          \
+    {                                                                                              \
+        name##_on(CFA_F32);                                                                        \
+    }                                                                                              \
+    Test(suite_q30, name)                                                                          \
+    {                                                                                              \
+        name##_on(CFA_Q30);                                                                        \
+    }                                                                                              \
+    static void name##_on(cfa_kind k)
+
 /* One filter of either arithmetic; only the member of `kind` is used. */
 typedef struct {
     cfa_kind kind;

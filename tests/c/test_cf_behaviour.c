@@ -23,17 +23,7 @@
 #define CF_DT CFT_DT
 
 /* One test body, registered as cf_f32/name and cf_q30/name; k is the arithmetic. */
-#define CF_BOTH(name)                                                                              \
-    static void name##_on(cfa_kind k);                                                             \
-    Test(cf_f32, name)                                                                             \
-    {                                                                                              \
-        name##_on(CFA_F32);                                                                        \
-    }                                                                                              \
-    Test(cf_q30, name)                                                                             \
-    {                                                                                              \
-        name##_on(CFA_Q30);                                                                        \
-    }                                                                                              \
-    static void name##_on(cfa_kind k)
+#define CF_BOTH(name) CFA_TEST_BOTH(cf_f32, cf_q30, name)
 
 /* ---- tolerances, per arithmetic ---- */
 
