@@ -848,9 +848,11 @@ CF_BOTH(norm_stays_bounded_on_random_finite_inputs)
 
 /* ---- frames, alignment, outputs ---- */
 
-CF_BOTH(earth_frames_relate_by_fixed_rotations)
+/* The three earth frames, each filter initialized from one 9D sample at rest in the pose of
+ * Euler ZYX angles yaw, pitch, roll [rad]. */
+static void cf_frames_at(cfa_kind k, double yaw, double pitch, double roll)
 {
-    cft_truth t = cft_at(0.8, -0.4, 1.1);
+    cft_truth t = cft_at(yaw, pitch, roll);
     qimu_cf_config_f32 cfg;
     cfa_filter cf[3];
     qimu_vec3_f32 g, a, m;
@@ -878,20 +880,26 @@ CF_BOTH(earth_frames_relate_by_fixed_rotations)
                      "frame %d", f);
     }
     /* In NED, yaw equals the compass heading. */
-    double yaw, pitch, roll;
-    cfa_euler(&cf[QIMU_EARTH_NED], &yaw, &pitch, &roll);
+    double ye, pe, re;
+    cfa_euler(&cf[QIMU_EARTH_NED], &ye, &pe, &re);
     double h = cfa_heading(&cf[QIMU_EARTH_NED]);
-    cr_assert_lt(fabs(qref_wrap(yaw - h)), CF_FRAME_HEADING_TOL_RAD(k));
+    cr_assert_lt(fabs(qref_wrap(ye - h)), CF_FRAME_HEADING_TOL_RAD(k));
     /* The Euler angles match the float conversion of the filter's quaternion. */
     float yf, pf, rf;
     qimu_quat_to_euler_zyx_f32(qref_to_f32(cfa_quat(&cf[QIMU_EARTH_NED])), &yf, &pf, &rf);
-    cr_assert_lt(fabs(yaw - yf) + fabs(pitch - pf) + fabs(roll - rf), CF_EULER_CONV_TOL_RAD(k));
+    cr_assert_lt(fabs(ye - yf) + fabs(pe - pf) + fabs(re - rf), CF_EULER_CONV_TOL_RAD(k));
     /* At rest the reading is gravity: no linear acceleration, in every frame. */
     for (int f = 0; f < 3; f++) {
         qref_vec lin = cfa_linear_accel(&cf[f], &a);
         cr_assert_lt(fabs(lin.x) + fabs(lin.y) + fabs(lin.z), CF_REST_LIN_TOL_M_S2(k), "frame %d",
                      f);
     }
+}
+
+CF_BOTH(earth_frames_relate_by_fixed_rotations)
+{
+    cf_frames_at(k, 0.8, -0.4, 1.1);
+    cf_frames_at(k, 0.8, 0.2, -0.1);
 }
 
 CF_BOTH(alignment_24_permutations)
