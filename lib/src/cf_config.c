@@ -46,6 +46,9 @@ int qimu_cf_config_check(const qimu_cf_config_f32 *c)
     return qimu_cf_gains_at_rate_f32(c, &k, &mag_dt_s);
 }
 
+/* Every float field's offset, in floats, fits the 5 bits ranges_ok() keeps it in. */
+typedef char cf_config_offsets_fit[offsetof(qimu_cf_config_f32, mag_rate_hz) / 4u < 32u ? 1 : -1];
+
 /* The ranges of every field (cf_config.h), then the gains per sample. */
 static int ranges_ok(const qimu_cf_config_f32 *c)
 {
@@ -53,45 +56,24 @@ static int ranges_ok(const qimu_cf_config_f32 *c)
     float n2 = align.w * align.w + align.x * align.x + align.y * align.y + align.z * align.z;
     /* Each field positive (the first ten) or non-negative (the rest), and at most the bound
      * that keeps every product of the update finite for bounded inputs (cf_config.h, "Input
-     * range"): a table of offsets and bounds, read in one loop. */
-    static const unsigned char offset[17] = {offsetof(qimu_cf_config_f32, sample_rate_hz),
-                                             offsetof(qimu_cf_config_f32, tau_accel_s),
-                                             offsetof(qimu_cf_config_f32, tau_mag_s),
-                                             offsetof(qimu_cf_config_f32, startup_s),
-                                             offsetof(qimu_cf_config_f32, rest_tau_s),
-                                             offsetof(qimu_cf_config_f32, rest_gyro_rad_s),
-                                             offsetof(qimu_cf_config_f32, rest_accel_m_s2),
-                                             offsetof(qimu_cf_config_f32, accel_reject_rad),
-                                             offsetof(qimu_cf_config_f32, mag_tol),
-                                             offsetof(qimu_cf_config_f32, max_gap_s),
-                                             offsetof(qimu_cf_config_f32, bias_tau_motion_s),
-                                             offsetof(qimu_cf_config_f32, bias_limit_rad_s),
-                                             offsetof(qimu_cf_config_f32, rest_time_s),
-                                             offsetof(qimu_cf_config_f32, accel_recovery_s),
-                                             offsetof(qimu_cf_config_f32, mag_reject_max_s),
-                                             offsetof(qimu_cf_config_f32, gyro_range_rad_s),
-                                             offsetof(qimu_cf_config_f32, mag_rate_hz)};
-    static const float most[17] = {QIMU_CF_RATE_LIMIT_HZ,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   QIMU_CF_GYRO_LIMIT_RAD_S,
-                                   QIMU_CF_ACCEL_LIMIT_M_S2,
-                                   FLT_MAX,
-                                   1e3f,
-                                   QIMU_CF_MAX_GAP_LIMIT_S,
-                                   FLT_MAX,
-                                   QIMU_CF_GYRO_LIMIT_RAD_S,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   FLT_MAX,
-                                   QIMU_CF_GYRO_LIMIT_RAD_S,
-                                   FLT_MAX};
+     * range"): one byte per field, its offset in floats (low 5 bits) and its bound (high 3),
+     * read in one loop. */
+    static const float bound[6] = {
+        FLT_MAX, QIMU_CF_RATE_LIMIT_HZ,  QIMU_CF_GYRO_LIMIT_RAD_S, QIMU_CF_ACCEL_LIMIT_M_S2,
+        1e3f,    QIMU_CF_MAX_GAP_LIMIT_S};
+#define FIELD(name, b) (unsigned char)(offsetof(qimu_cf_config_f32, name) / 4u | (b) << 5)
+    static const unsigned char field[17] = {
+        FIELD(sample_rate_hz, 1u),   FIELD(tau_accel_s, 0u),       FIELD(tau_mag_s, 0u),
+        FIELD(startup_s, 0u),        FIELD(rest_tau_s, 0u),        FIELD(rest_gyro_rad_s, 2u),
+        FIELD(rest_accel_m_s2, 3u),  FIELD(accel_reject_rad, 0u),  FIELD(mag_tol, 4u),
+        FIELD(max_gap_s, 5u),        FIELD(bias_tau_motion_s, 0u), FIELD(bias_limit_rad_s, 2u),
+        FIELD(rest_time_s, 0u),      FIELD(accel_recovery_s, 0u),  FIELD(mag_reject_max_s, 0u),
+        FIELD(gyro_range_rad_s, 2u), FIELD(mag_rate_hz, 0u)};
+#undef FIELD
     for (unsigned i = 0; i < 17u; i++) {
         float v;
-        memcpy(&v, (const unsigned char *)c + offset[i], sizeof v);
-        if (!(i < 10u ? v > 0.0f : v >= 0.0f) || !(v <= most[i])) {
+        memcpy(&v, (const unsigned char *)c + 4u * (field[i] & 31u), sizeof v);
+        if (!(i < 10u ? v > 0.0f : v >= 0.0f) || !(v <= bound[field[i] >> 5])) {
             return 0;
         }
     }
@@ -139,12 +121,12 @@ int qimu_cf_gains_at_rate_f32(const qimu_cf_config_f32 *c, qimu_cf_gains_f32 *ou
      * 1 / tau_accel and its integral 1 / (tau_accel tau_bias) (the proportional and integral
      * gains of Mahony et al. 2008's explicit complementary filter), the tilt error
      * obeys s^2 + s / tau_accel + 1 / (tau_accel tau_bias) = 0, damped by
-     * sqrt(tau_bias / tau_accel) / 2: tau_bias >= tau_accel keeps that at 0.5 or more (below,
-     * the tilt rings, and the two arithmetics' roundings are amplified apart). */
+     * sqrt(tau_bias / tau_accel) / 2: tau_bias >= tau_accel (k.bias tau_accel <= 2, with a
+     * rounding's margin) keeps that at 0.5 or more (below, the tilt rings, and the two
+     * arithmetics' roundings are amplified apart). */
     if (!(k.accel <= GAIN_MAX && k.mag <= 0.5f * GAIN_MAX && k.fast <= GAIN_MAX && k.rest <= 1.0f &&
           (STARTUP_TAUS / c->startup_s) * mag_dt_s <= GAIN_MAX &&
-          0.5f * k.bias * k.accel <= GAIN_MAX &&
-          (!(c->bias_tau_motion_s > 0.0f) || c->bias_tau_motion_s >= c->tau_accel_s))) {
+          0.5f * k.bias * k.accel <= GAIN_MAX && k.bias * c->tau_accel_s <= 2.000001f)) {
         return QIMU_CF_BAD_CONFIG;
     }
     *out = k;

@@ -296,20 +296,22 @@ COLD static void hold_rotation(qimu_cf_f32 *cf, float hdt)
     cf->q = qimu_quat_mul_f32(cf->q, e); /* both unit: the update's Newton step keeps |q| */
 }
 
-/* Skip the whole sample, which spans dt_s: b holds DT_INVALID, BAD_GYRO or GAP (docs/filter.md,
- * "Start-up, gaps, over-range, bad input"). The rotation over a skipped sample is not measured;
- * left to the slow tilt correction, the tilt it loses would be learned as gyro bias (1/100 of
- * the lost angle per second with the default bias_tau_motion_s). So the estimate is carried
- * over the sample at the rest detector's gyro low-pass less the bias, the best estimate of the
- * rate there is (time constant rest_tau_s / 4: it carries a smooth motion, at rest it is the
- * bias), and skipped samples in a row are a gap once they span more than max_gap_s. While the
- * filter runs (not INITIALIZING) t_startup is free and times the run; every way into the
- * start-up phase sets it to zero. */
+/* Skip the whole sample: b holds DT_INVALID, BAD_GYRO or GAP (docs/filter.md, "Start-up, gaps,
+ * over-range, bad input"). A sample skipped for a bad gyro reading spans dt_s, and the rotation
+ * over it is not measured; left to the slow tilt correction, the tilt it loses would be learned
+ * as gyro bias (1/100 of the lost angle per second with the default bias_tau_motion_s). So the
+ * estimate is carried over it at the rest detector's gyro low-pass less the bias, the best
+ * estimate of the rate there is (time constant rest_tau_s / 4: it carries a smooth motion, at
+ * rest it is the bias), and such samples in a row are a gap once they span more than max_gap_s.
+ * A sample skipped for a bad time step spans no time: the caller's next time step covers what
+ * elapsed (a coarse clock gives 0 and then twice the period). While the filter runs (not
+ * INITIALIZING) t_startup is free and times a run; every way into the start-up phase sets it
+ * to zero. */
 COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
 {
     cf->skipped.samples = sat_inc(cf->skipped.samples);
-    if (!(b & QIMU_CF_FLAG_GAP) && !(cf->bits & QIMU_CF_FLAG_INITIALIZING)) {
-        int in_run = (cf->bits & (QIMU_CF_FLAG_BAD_GYRO | QIMU_CF_FLAG_DT_INVALID)) != 0;
+    if ((b & QIMU_CF_FLAG_BAD_GYRO) && !(cf->bits & QIMU_CF_FLAG_INITIALIZING)) {
+        int in_run = (cf->bits & QIMU_CF_FLAG_BAD_GYRO) != 0;
         float t = (in_run ? cf->t_startup : 0.0f) + dt_s;
         cf->t_startup = t;
         if (t > cf->max_gap_s) {
@@ -838,21 +840,18 @@ void qimu_cf_update_dt_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
                            const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut, float dt)
 {
     if (!(dt >= QIMU_CF_DT_MIN_S && dt <= cf->max_gap_s)) {
-        /* In the documented order: a bad dt, then a bad gyro, then a gap. A bad dt spans an
-         * unknown time: the configured step is counted towards a run of skipped samples. */
+        /* In the documented order: a bad dt, then a bad gyro, then a gap. */
         const qimu_vec3_f32 *g = gyro_rad_s;
         uint16_t b = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
                                             QIMU_CF_FLAG_BIAS_VALID));
-        float span = dt;
         if (!(dt >= QIMU_CF_DT_MIN_S) || !isfinite(dt)) {
             b |= QIMU_CF_FLAG_DT_INVALID;
-            span = cf->gain.half_dt_s + cf->gain.half_dt_s;
         } else if (!isfinite(g->x + g->y + g->z)) {
             b |= QIMU_CF_FLAG_BAD_GYRO;
         } else {
             b |= QIMU_CF_FLAG_GAP;
         }
-        skip_sample(cf, b, span);
+        skip_sample(cf, b, dt);
         return;
     }
     qimu_cf_gains_f32 k;

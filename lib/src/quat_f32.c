@@ -521,21 +521,22 @@ qimu_quat_f32 qimu_quat_exp_f32(qimu_vec3_f32 rotvec_rad)
     if (!vec_finite(rotvec_rad)) {
         return qimu_quat_identity_f32();
     }
-    h2 = 0.25f * qimu_vec3_dot_f32(rotvec_rad, rotvec_rad);
+    /* r / 2 once (exact: a power of two), so that |r / 2| never overflows, even for components
+     * near FLT_MAX where |r| would (h2 may still be Inf: then the norm is scaled). */
+    qimu_vec3_f32 half = qimu_vec3_scale_f32(rotvec_rad, 0.5f);
+    h2 = qimu_vec3_dot_f32(half, half);
     if (h2 < EXP_SERIES_H_SQ_MAX) {
         c = 1.0f - h2 * (0.5f - h2 * (1.0f / 24.0f));
         sc = 1.0f - h2 * ((1.0f / 6.0f) - h2 * (1.0f / 120.0f));
     } else {
-        /* |r| / 2 as the norm of r / 2: |r| itself overflows for components near FLT_MAX
-         * (|r| <= sqrt(3) FLT_MAX), half of it never does (h2 above may be Inf here). */
-        float h = qimu_vec3_norm_f32(qimu_vec3_scale_f32(rotvec_rad, 0.5f));
+        float h = qimu_vec3_norm_f32(half);
         c = cosf(h);
         sc = sinf(h) / h;
     }
     q.w = c;
-    q.x = 0.5f * sc * rotvec_rad.x;
-    q.y = 0.5f * sc * rotvec_rad.y;
-    q.z = 0.5f * sc * rotvec_rad.z;
+    q.x = sc * half.x;
+    q.y = sc * half.y;
+    q.z = sc * half.z;
     return q;
 }
 

@@ -25,20 +25,6 @@
 /* One test body, registered as cf_f32/name and cf_q30/name; k is the arithmetic. */
 #define CF_BOTH(name) CFA_TEST_BOTH(cf_f32, cf_q30, name)
 
-/* The same for a behaviour the fixed-point filter does not have yet: cf_q30/name is registered
- * disabled (--verbose lists it as skipped), the comment on the body says how q30 differs. */
-#define CF_F32_AHEAD(name)                                                                         \
-    static void name##_on(cfa_kind k);                                                             \
-    Test(cf_f32, name)                                                                             \
-    {                                                                                              \
-        name##_on(CFA_F32);                                                                        \
-    }                                                                                              \
-    Test(cf_q30, name, .disabled = true)                                                           \
-    {                                                                                              \
-        name##_on(CFA_Q30);                                                                        \
-    }                                                                                              \
-    static void name##_on(cfa_kind k)
-
 /* ---- tolerances, per arithmetic ---- */
 
 /* Orientation error after an exact initialization [deg]: float rounding only (f32), Q2.30 and
@@ -131,22 +117,6 @@
 #define CF_SKIP_RECOVER_TOL_Q30_DEG 1.0
 #define CF_SKIP_RECOVER_TOL_DEG(k)                                                                 \
     CFA_PICK(k, CF_SKIP_RECOVER_TOL_F32_DEG, CF_SKIP_RECOVER_TOL_Q30_DEG)
-/* A skipped sample (zero time step) on the float filter rotates the state by the rest
- * detector's gyro low-pass less the bias over the configured step, to within this [rad] (float
- * rounding of one product); the fixed-point filter leaves the state as it was. */
-#define CF_SKIP_HOLD_TOL_F32_RAD 1e-6
-/* A burst of zero time steps during a tumbling motion: longer than max_gap_s (0.5 s) it is a
- * gap; CF_BURST_AFTER_S after any burst the inclination is within CF_BURST_TOL [deg] and the
- * learned bias within CF_BURST_BIAS_TOL [deg/s] (the motion has none). The float filter's
- * bounds are those of cf_hostile/bursts_of_skipped_samples. */
-#define CF_BURST_AFTER_S            30.0
-#define CF_BURST_TOL_F32_DEG        1.0
-#define CF_BURST_TOL_Q30_DEG        1.0
-#define CF_BURST_TOL_DEG(k)         CFA_PICK(k, CF_BURST_TOL_F32_DEG, CF_BURST_TOL_Q30_DEG)
-#define CF_BURST_BIAS_TOL_F32_DEG_S 0.1
-#define CF_BURST_BIAS_TOL_Q30_DEG_S 0.1
-#define CF_BURST_BIAS_TOL_DEG_S(k)                                                                 \
-    CFA_PICK(k, CF_BURST_BIAS_TOL_F32_DEG_S, CF_BURST_BIAS_TOL_Q30_DEG_S)
 /* After a gap the first sample re-initializes the estimate to within this [deg]. */
 #define CF_GAP_INIT_TOL_F32_DEG 0.01
 #define CF_GAP_INIT_TOL_Q30_DEG 0.01
@@ -652,27 +622,14 @@ CF_BOTH(overrange_gap_and_bad_inputs_are_flagged_and_skipped)
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_SKIP_RECOVER_TOL_DEG(k), "%g deg",
                  cfa_err_deg(&cf, t.q));
 
-    /* A zero time step is skipped and leaves the state as it was. */
+    /* A zero time step is skipped and leaves the state as it was: it spans no time. */
     qref_quat q0 = cfa_state_quat(&cf);
     qimu_vec3_f32 zero = {0.0f, 0.0f, 0.0f};
     cft_sense(&t, &g, &a, &m);
     cfa_update_dt(&cf, &g, &a, &m, 0.0f);
     cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_DT_INVALID);
     qref_quat q1 = cfa_state_quat(&cf);
-    if (k == CFA_Q30) {
-        cr_assert(memcmp(&q0, &q1, sizeof q0) == 0);
-    } else {
-        /* The float filter carries the estimate over a skipped sample at the rest detector's
-         * gyro low-pass less the bias, for the configured step (the fixed-point one does not:
-         * see CF_SKIP_HOLD_TOL_F32_RAD). */
-        qref_vec lp = qref_vec_from_f32(cf.f.gyro_lp), b = qref_vec_from_f32(cf.f.bias);
-        qref_vec r = {(lp.x - b.x) * CF_DT, (lp.y - b.y) * CF_DT, (lp.z - b.z) * CF_DT};
-        double held = qref_angle_between(q0, q1),
-               d = qref_angle_between(qref_mul(q0, qref_exp(r)), q1);
-        cr_log_info("f32: skipped sample carried by %.3g deg", held / DEG);
-        cr_assert_lt(d, CF_SKIP_HOLD_TOL_F32_RAD, "%.3g rad from the held rotation (%.3g rad)", d,
-                     held);
-    }
+    cr_assert(memcmp(&q0, &q1, sizeof q0) == 0);
     cfa_update(&cf, &g, &zero, &zero);
     f = cfa_flags(&cf);
     cr_assert(f & QIMU_CF_FLAG_BAD_ACCEL);
@@ -708,37 +665,29 @@ static void cf_tumble(cfa_filter *cf, cft_truth *t, double *time_s, double secon
     }
 }
 
-/* The fixed-point filter differs (measured on this test): a zero dt leaves its state as it
- * was, so the rotation over the burst is lost (inclination error at the end of a 0.05 s burst
- * 2.5 deg, f32 0.19; of a 0.49 s burst 24 deg, f32 4.1), and a run of zero dt is never a gap
- * (no GAP for 0.6, 2 and 20 s, f32 flags all three), so the slow tilt correction teaches the
- * lost rotation to the in-motion bias: 0.19, 0.23, 0.40, 0.61 deg/s after the 0.49, 0.6, 2 and
- * 20 s bursts against CF_BURST_BIAS_TOL_Q30 0.1 (f32 at most 0.018); 30 s later the inclination
- * is within 0.72 deg (f32 0.027). */
-CF_F32_AHEAD(burst_of_zero_time_steps_is_carried_then_a_gap)
+/* A run of zero time steps spans no time, however long: nothing is carried, the state stays
+ * as it was, and it is not a gap (the caller's next time step covers what elapsed). */
+CF_BOTH(zero_time_steps_take_no_time)
 {
-    const double bursts_s[] = {0.05, 0.3, 0.49, 0.6, 2.0, 20.0};
-    for (unsigned b = 0; b < sizeof bursts_s / sizeof bursts_s[0]; b++) {
-        cfa_filter cf;
-        cfa_make(&cf, k, NULL);
-        cft_truth t = cft_at(0.0, 0.2, 0.1);
-        double time_s = 0.0;
-        cf_tumble(&cf, &t, &time_s, 20.0, (float)CF_DT);
-        int gap = 0;
-        for (int i = 0; i < (int)(bursts_s[b] * CFT_RATE_HZ + 0.5); i++) {
-            cf_tumble(&cf, &t, &time_s, CF_DT, 0.0f);
-            gap |= (cfa_flags(&cf) & QIMU_CF_FLAG_GAP) != 0;
-        }
-        cr_expect_eq(gap, bursts_s[b] > 0.5 + 1e-9, "%.2f s burst: gap flagged %d", bursts_s[b],
-                     gap);
-        cf_tumble(&cf, &t, &time_s, CF_BURST_AFTER_S, (float)CF_DT);
-        double e = cfa_incl_deg(&cf, t.q), bias = qref_vnorm(cfa_bias(&cf)) / DEG;
-        cr_log_info("%s, %.2f s burst: inclination %.3f deg, bias %.4f deg/s %.0f s later",
-                    cfa_name(k), bursts_s[b], e, bias, CF_BURST_AFTER_S);
-        cr_expect_leq(e, CF_BURST_TOL_DEG(k), "%.2f s burst: %.3f deg", bursts_s[b], e);
-        cr_expect_leq(bias, CF_BURST_BIAS_TOL_DEG_S(k), "%.2f s burst: bias %.4f deg/s",
-                      bursts_s[b], bias);
+    cfa_filter cf;
+    cft_truth t = cft_at(0.0, 0.2, 0.1);
+    double time_s = 0.0;
+    cfa_make(&cf, k, NULL);
+    cf_tumble(&cf, &t, &time_s, 20.0, (float)CF_DT);
+    qref_quat q0 = cfa_state_quat(&cf);
+    qref_vec b0 = cfa_bias(&cf);
+    qimu_vec3_f32 g, a, m;
+    cft_sense(&t, &g, &a, &m);
+    for (int i = 0; i < 2000; i++) { /* 20 s worth of samples */
+        cfa_update_dt(&cf, &g, &a, NULL, 0.0f);
+        cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_DT_INVALID);
+        cr_assert_eq(cfa_flags(&cf) & (QIMU_CF_FLAG_GAP | QIMU_CF_FLAG_INITIALIZING), 0);
     }
+    qref_quat q1 = cfa_state_quat(&cf);
+    qref_vec b1 = cfa_bias(&cf);
+    cr_assert(memcmp(&q0, &q1, sizeof q0) == 0);
+    cr_assert(memcmp(&b0, &b1, sizeof b0) == 0);
+    cr_assert_eq(cfa_skipped(&cf).samples, 2000);
 }
 
 CF_BOTH(gap_restarts_startup_and_is_flagged)

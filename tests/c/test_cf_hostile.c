@@ -345,7 +345,7 @@ Test(cf_hostile, set_quat_of_any_finite_norm)
 /* A burst of skipped (NaN) gyro samples during motion, of each length: longer than max_gap_s
  * it is a gap (GAP, start-up re-entered); HOST_BURST_AFTER_S after any burst the inclination is
  * within HOST_BURST_DEG and the learned bias within HOST_BURST_BIAS_DEG_S (the motion has none).
- * Both entry points: NaN gyro samples at the fixed rate, and NaN time steps with update_dt. */
+ * Both entry points: NaN gyro samples at the fixed rate and with update_dt (a good dt). */
 Test(cf_hostile, bursts_of_skipped_samples, .timeout = 60.0)
 {
     const double bursts_s[] = {0.05, 0.3, 0.49, 0.6, 2.0, 20.0};
@@ -362,7 +362,7 @@ Test(cf_hostile, bursts_of_skipped_samples, .timeout = 60.0)
                 host_rates(&t, time_s);
                 cft_sense(&t, &g, &a, &m);
                 if (via_dt) {
-                    qimu_cf_update_dt_f32(&cf, &g, &a, NULL, NAN);
+                    qimu_cf_update_dt_f32(&cf, &nan_g, &a, NULL, (float)CFT_DT);
                 } else {
                     qimu_cf_update_f32(&cf, &nan_g, &a, NULL);
                 }
@@ -376,7 +376,7 @@ Test(cf_hostile, bursts_of_skipped_samples, .timeout = 60.0)
             host_run(&cf, &t, &time_s, HOST_BURST_AFTER_S, 0);
             double e = host_incl_deg(&cf, t.q), bias = host_bias_deg_s(&cf);
             cr_log_info("%.2f s burst (%s): inclination %.3f deg, bias %.4f deg/s %.0f s later",
-                        bursts_s[b], via_dt ? "dt NaN" : "gyro NaN", e, bias, HOST_BURST_AFTER_S);
+                        bursts_s[b], via_dt ? "update_dt" : "update", e, bias, HOST_BURST_AFTER_S);
             cr_expect_leq(e, HOST_BURST_DEG, "%.2f s burst: %.3f deg", bursts_s[b], e);
             cr_expect_leq(bias, HOST_BURST_BIAS_DEG_S, "%.2f s burst: bias %.4f deg/s", bursts_s[b],
                           bias);

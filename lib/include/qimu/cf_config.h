@@ -16,11 +16,12 @@
  *     98 % of gyro_range_rad_s), saturated at QIMU_CF_GYRO_LIMIT_RAD_S, and the start-up
  *     gains re-converge the estimate afterwards;
  *   - time step: below QIMU_CF_DT_MIN_S the sample is skipped (DT_INVALID);
- *   - skipped samples (bad gyro or bad dt): the estimate is carried over each at the rest
- *     detector's gyro low-pass less the bias; skipped samples in a row that span more than
- *     max_gap_s are a gap (flag GAP), and the start-up phase re-converges the estimate instead
- *     of the in-motion bias estimate absorbing the lost rotation (float filter; the
- *     fixed-point filter skips only dt = 0 and does neither).
+ *   - samples skipped for a bad gyro reading (float filter; the fixed-point filter's integer
+ *     input cannot be bad): the estimate is carried over each at the rest detector's gyro
+ *     low-pass less the bias, and such samples in a row spanning more than max_gap_s are a
+ *     gap (flag GAP): the start-up phase re-converges the estimate instead of the in-motion
+ *     bias estimate absorbing the lost rotation. A sample skipped for a bad time step spans
+ *     no time (the caller's next time step covers what elapsed), in both filters.
  */
 #ifndef QIMU_CF_CONFIG_H
 #define QIMU_CF_CONFIG_H
