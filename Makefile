@@ -76,32 +76,43 @@ $(OUT)/lib $(OUT)/tests:
 
 # ---------------------------------------------------------------------------------------------
 # Host tools (ports/host): qimu-replay runs the filter over a trace (built by `make`).
+# The rest of ports/host (trace reader and writer, wire stream, serial output, the command-line
+# and filter pieces) is host-OS code shared by qimu-replay, qimud and the C tests: built once per
+# variant as $(LIBQIMU_HOST), with the strict warnings of every program that links it.
 # ---------------------------------------------------------------------------------------------
-HOST_BIN  := $(OUT)/bin
-REPLAY    := $(HOST_BIN)/qimu-replay
-HOST_WARN := -std=c99 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror -Wconversion -Wshadow
+HOST_BIN     := $(OUT)/bin
+REPLAY       := $(HOST_BIN)/qimu-replay
+HOST_WARN    := -std=c99 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror -Wconversion -Wshadow \
+                -Wstrict-prototypes -Wmissing-prototypes
+HOST_LIB_SRC := $(filter-out ports/host/replay.c,$(wildcard ports/host/*.c))
+HOST_LIB_OBJ := $(patsubst ports/host/%.c,$(OUT)/ports/host/%.o,$(HOST_LIB_SRC))
+LIBQIMU_HOST := $(OUT)/libqimu_host.a
 
 all lib: $(REPLAY)
 
-REPLAY_SRC := ports/host/replay.c ports/host/trace_csv.c ports/host/serial_out.c \
-              ports/host/cli_common.c ports/host/filter_run.c ports/host/stream_frames.c
-
-$(REPLAY): $(REPLAY_SRC) $(wildcard ports/host/*.h) $(LIBQIMU)
+$(OUT)/ports/host/%.o: ports/host/%.c $(wildcard ports/host/*.h lib/include/qimu/*.h)
 	@mkdir -p $(@D)
-	$(CC) $(HOST_WARN) $(OPT) -Ilib/include -Iports/host $(REPLAY_SRC) $(LIBQIMU) -lm -o $@
+	$(CC) $(HOST_WARN) $(OPT) -Ilib/include -Iports/host -c $< -o $@
+
+$(LIBQIMU_HOST): $(HOST_LIB_OBJ)
+	$(AR) rcs $@ $^
+
+$(REPLAY): ports/host/replay.c $(wildcard ports/host/*.h) $(LIBQIMU_HOST) $(LIBQIMU)
+	@mkdir -p $(@D)
+	$(CC) $(HOST_WARN) $(OPT) -Ilib/include -Iports/host $< $(LIBQIMU_HOST) $(LIBQIMU) -lm -o $@
 
 # ---------------------------------------------------------------------------------------------
-# C tests: all of tests/c/*.c is one Criterion binary per variant, linked against libqimu.a.
-# ports/host/*.c is host-OS code (stdio) shared by the host tools and the tests (the trace
-# reader); it is compiled into the test binary with the tests' warnings-as-errors.
+# C tests: all of tests/c/*.c is one Criterion binary per variant, linked against libqimu.a and
+# $(LIBQIMU_HOST) (the trace reader and the stream frames it tests). TEST_LINK: more sources
+# and libraries of the binary (sensors.mk adds the drivers and the emulated parts).
 # ---------------------------------------------------------------------------------------------
-TEST_SRC      := $(wildcard tests/c/*.c)
-HOST_PORT_SRC := $(filter-out ports/host/replay.c,$(wildcard ports/host/*.c))
-TEST_BIN      := $(OUT)/tests/qimu_tests
+TEST_SRC  := $(wildcard tests/c/*.c)
+TEST_LINK :=
+TEST_BIN  := $(OUT)/tests/qimu_tests
 
-$(TEST_BIN): $(TEST_SRC) $(HOST_PORT_SRC) $(wildcard tests/c/*.h ports/host/*.h) $(LIBQIMU) | $(OUT)/tests
-	$(CC) $(TEST_WARN) $(OPT) -Ilib/include -Iports/host -Itests/c $(TEST_SRC) $(HOST_PORT_SRC) \
-	    $(LIBQIMU) -lcriterion -lm -o $@
+$(TEST_BIN): $(TEST_SRC) $(wildcard tests/c/*.h ports/host/*.h) $(LIBQIMU_HOST) $(LIBQIMU) | $(OUT)/tests
+	$(CC) $(TEST_WARN) $(OPT) -Ilib/include -Iports/host -Itests/c $(TEST_SRC) $(TEST_LINK) \
+	    $(LIBQIMU_HOST) $(LIBQIMU) -lcriterion -lm -o $@
 
 # Skip with a message naming the Debian package when a tool is missing; under CI=true a skip
 # fails. Use as the first command of a recipe line: $(call require,COMMAND,PACKAGE); ...
@@ -280,9 +291,8 @@ PORT_WARN   := -std=gnu11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wm
 WIRE_EMIT   := $(OUT)/qimu-wire-emit
 WIRE_DECODE := $(OUT)/qimu-wire-decode
 
-$(WIRE_EMIT): tests/tools/wire_emit.c ports/host/serial_out.c ports/host/serial_out.h $(LIBQIMU)
-	$(CC) $(PORT_WARN) $(OPT) -Ilib/include -Iports/host tests/tools/wire_emit.c \
-	    ports/host/serial_out.c $(LIBQIMU) -lm -o $@
+$(WIRE_EMIT): tests/tools/wire_emit.c ports/host/serial_out.h $(LIBQIMU_HOST) $(LIBQIMU)
+	$(CC) $(PORT_WARN) $(OPT) -Ilib/include -Iports/host $< $(LIBQIMU_HOST) $(LIBQIMU) -lm -o $@
 
 $(WIRE_DECODE): tests/tools/wire_decode.c $(LIBQIMU)
 	$(CC) $(PORT_WARN) $(OPT) -Ilib/include $< $(LIBQIMU) -o $@

@@ -21,6 +21,12 @@ int qimu_filter_run_init(qimu_filter_run *f, const qimu_cf_config_f32 *cfg, int 
     return 0;
 }
 
+int qimu_filter_run_check(const qimu_cf_config_f32 *cfg, int use_q30)
+{
+    static qimu_filter_run scratch;
+    return qimu_filter_run_init(&scratch, cfg, use_q30);
+}
+
 static int finite3(const qimu_vec3_f32 *v)
 {
     return isfinite(v->x) && isfinite(v->y) && isfinite(v->z);

@@ -34,6 +34,13 @@ typedef struct {
 int qimu_filter_run_init(qimu_filter_run *f, const qimu_cf_config_f32 *cfg, int use_q30);
 
 /**
+ * @brief Whether qimu_filter_run_init() would accept cfg (it is tried on a filter of its own),
+ *        for a program that checks its options before it opens anything.
+ * @return 0, or -1 when the config is out of range
+ */
+int qimu_filter_run_check(const qimu_cf_config_f32 *cfg, int use_q30);
+
+/**
  * @brief One sample. mag_ut may be NULL (6D). With fixed_rate the config's sample rate is the
  *        step, otherwise dt_s. For q30 the samples go to the documented Q formats (cf_q30.h); a
  *        non-finite vector becomes zero, which the filter flags as a bad sample.

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
-/* Reader of qimu traces: docs/trace-format.md. The rules and their order within a row are those
- * of host_tools/src/qimu/trace.py, so both readers name the same line for a bad file. */
+/* Reader and writer of qimu traces: docs/trace-format.md. The reader's rules and their order
+ * within a row are those of host_tools/src/qimu/trace.py, so both readers name the same line for
+ * a bad file. */
 #include "trace_csv.h"
 
 #include <ctype.h>
@@ -278,22 +279,10 @@ static int check_row(qimu_trace_reader *r, const qimu_trace_row *w)
     return 0;
 }
 
-int qimu_trace_next(qimu_trace_reader *r, qimu_trace_row *row)
+/* Cuts r->buf at its commas into field; the number of fields (more than QIMU_TRACE_COLUMNS
+ * are counted, not kept). */
+static int split_fields(qimu_trace_reader *r, char *field[QIMU_TRACE_COLUMNS])
 {
-    if (r->failed)
-        return -1;
-    if (r->at_end)
-        return 0;
-    int rc = read_line(r);
-    if (rc < 0)
-        return -1;
-    if (rc == 0) {
-        if (r->rows == 0)
-            return fail(r, r->line + 1, "no data rows");
-        r->at_end = 1;
-        return 0;
-    }
-    char *field[QIMU_TRACE_COLUMNS];
     int n = 0;
     for (char *p = r->buf;; p++) {
         if (n < QIMU_TRACE_COLUMNS)
@@ -304,8 +293,13 @@ int qimu_trace_next(qimu_trace_reader *r, qimu_trace_row *row)
             break;
         *p = '\0';
     }
-    if (n != QIMU_TRACE_COLUMNS)
-        return fail(r, r->line, "%d fields, expected %d", n, QIMU_TRACE_COLUMNS);
+    return n;
+}
+
+/* The numbers (an empty field is NaN) and the flags of a row of fields, into w. */
+static int parse_fields(qimu_trace_reader *r, char *const field[QIMU_TRACE_COLUMNS],
+                        qimu_trace_row *w)
+{
     double num[N_NUMBERS];
     for (int i = 0; i < N_NUMBERS; i++) {
         if (field[i][0] == '\0') {
@@ -327,18 +321,41 @@ int qimu_trace_next(qimu_trace_reader *r, qimu_trace_row *row)
             return fail(r, r->line, "flag %s is '%s', expected 0 or 1", COLUMN[N_NUMBERS + i], s);
         flag[i] = s[0] == '1';
     }
+    w->t_s = num[0];
+    memcpy(w->gyr_rad_s, num + 1, sizeof w->gyr_rad_s);
+    memcpy(w->acc_m_s2, num + 4, sizeof w->acc_m_s2);
+    memcpy(w->mag_ut, num + 7, sizeof w->mag_ut);
+    memcpy(w->quat, num + 10, sizeof w->quat);
+    w->has_mag = all_finite(w->mag_ut, 3);
+    w->has_quat = all_finite(w->quat, 4);
+    w->truth = flag[0];
+    w->eval = flag[1];
+    w->rest = flag[2];
+    return 0;
+}
+
+int qimu_trace_next(qimu_trace_reader *r, qimu_trace_row *row)
+{
+    if (r->failed)
+        return -1;
+    if (r->at_end)
+        return 0;
+    int rc = read_line(r);
+    if (rc < 0)
+        return -1;
+    if (rc == 0) {
+        if (r->rows == 0)
+            return fail(r, r->line + 1, "no data rows");
+        r->at_end = 1;
+        return 0;
+    }
+    char *field[QIMU_TRACE_COLUMNS];
+    int n = split_fields(r, field);
+    if (n != QIMU_TRACE_COLUMNS)
+        return fail(r, r->line, "%d fields, expected %d", n, QIMU_TRACE_COLUMNS);
     qimu_trace_row w;
-    w.t_s = num[0];
-    memcpy(w.gyr_rad_s, num + 1, sizeof w.gyr_rad_s);
-    memcpy(w.acc_m_s2, num + 4, sizeof w.acc_m_s2);
-    memcpy(w.mag_ut, num + 7, sizeof w.mag_ut);
-    memcpy(w.quat, num + 10, sizeof w.quat);
-    w.has_mag = all_finite(w.mag_ut, 3);
-    w.has_quat = all_finite(w.quat, 4);
-    w.truth = flag[0];
-    w.eval = flag[1];
-    w.rest = flag[2];
-    if (check_row(r, &w) != 0)
+    memset(&w, 0, sizeof w); /* all set by parse_fields(); zeroed for the compiler's sake */
+    if (parse_fields(r, field, &w) != 0 || check_row(r, &w) != 0)
         return -1;
     r->last_t = w.t_s;
     r->rows++;
@@ -357,4 +374,58 @@ const char *qimu_trace_meta(const qimu_trace_reader *r, const char *key)
 const char *qimu_trace_error(const qimu_trace_reader *r)
 {
     return r->error;
+}
+
+/* ---- writer ------------------------------------------------------------------------------- */
+
+static int written(FILE *f)
+{
+    return ferror(f) ? -1 : 0;
+}
+
+int qimu_trace_write_start(FILE *f)
+{
+    fprintf(f, "%s %d\n%s\n", MAGIC, QIMU_TRACE_VERSION, UNITS_LINE);
+    return written(f);
+}
+
+int qimu_trace_write_meta(FILE *f, const char *key, const char *fmt, ...)
+{
+    if (!is_key(key))
+        return -1;
+    fprintf(f, "# %s: ", key);
+    va_list ap;
+    va_start(ap, fmt);
+    vfprintf(f, fmt, ap);
+    va_end(ap);
+    fputc('\n', f);
+    return written(f);
+}
+
+int qimu_trace_write_columns(FILE *f)
+{
+    fprintf(f, "%s\n", COLUMN_LINE);
+    return written(f);
+}
+
+/* ",v" for each of the n values with %.9g, or n empty fields. */
+static void write_values(FILE *f, const double *v, int n, int present)
+{
+    for (int i = 0; i < n; i++) {
+        if (present)
+            fprintf(f, ",%.9g", v[i]);
+        else
+            fputc(',', f);
+    }
+}
+
+int qimu_trace_write_row(FILE *f, const qimu_trace_row *row)
+{
+    fprintf(f, "%.9f", row->t_s);
+    write_values(f, row->gyr_rad_s, 3, 1);
+    write_values(f, row->acc_m_s2, 3, 1);
+    write_values(f, row->mag_ut, 3, row->has_mag);
+    write_values(f, row->quat, 4, row->has_quat);
+    fprintf(f, ",%d,%d,%d\n", row->truth != 0, row->eval != 0, row->rest != 0);
+    return written(f);
 }

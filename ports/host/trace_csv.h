@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /**
  * @file trace_csv.h
- * @brief Reader of qimu traces (docs/trace-format.md, version 1) from a stdio stream.
+ * @brief Reader and writer of qimu traces (docs/trace-format.md, version 1) on stdio streams:
+ *        the one place in C that knows the format's lines.
  *
  * Host code (stdio, not for lib/). Reads plain CSV only: give it a compressed trace through a
  * pipe (`popen("gzip -dc FILE", "r")`) or decompress it first. One row at a time, with the same
@@ -80,5 +81,36 @@ const char *qimu_trace_meta(const qimu_trace_reader *r, const char *key);
 
 /** @brief The last error message `NAME:LINE: problem`, or "" when there was none. */
 const char *qimu_trace_error(const qimu_trace_reader *r);
+
+/*
+ * Writer. The header comes first: qimu_trace_write_start() (version and units lines), one
+ * qimu_trace_write_meta() per key, qimu_trace_write_columns(); then one qimu_trace_write_row()
+ * per sample. Every call returns 0, or -1 when the stream has an error (ferror(f): the caller
+ * reports errno) or, for a key, when it is not [a-z0-9_]+ (nothing is written then).
+ *
+ *     qimu_trace_write_start(f);
+ *     qimu_trace_write_meta(f, "earth_frame", "%s", "ENU");
+ *     qimu_trace_write_meta(f, "rate_hz", "%.6g", 100.0);
+ *     qimu_trace_write_meta(f, "source", "%s", "recorded");
+ *     qimu_trace_write_columns(f);
+ *     qimu_trace_write_row(f, &row);
+ */
+
+/** @brief The first two lines: `# qimu-trace 1` and the units line. */
+int qimu_trace_write_start(FILE *f);
+
+/** @brief One header line `# key: value`, the value formatted by printf's fmt. */
+int qimu_trace_write_meta(FILE *f, const char *key, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+/** @brief The column-name line that ends the header. */
+int qimu_trace_write_columns(FILE *f);
+
+/**
+ * @brief One row: t with 9 decimals, every other number with %.9g (9 significant digits: a
+ *        float written and read back is the same float), mag and quat empty unless
+ *        has_mag / has_quat, then the flags truth, eval, rest as 0 or 1.
+ */
+int qimu_trace_write_row(FILE *f, const qimu_trace_row *row);
 
 #endif /* QIMU_TRACE_CSV_H */

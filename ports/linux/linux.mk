@@ -17,11 +17,13 @@ QIMUD_GPIOD2  := $(LINUX_BIN)/qimud-gpiod2
 LINUX_WARN    := -std=gnu11 -Wall -Wextra -Werror -Wshadow -Wconversion -Wstrict-prototypes \
                  -Wmissing-prototypes
 LINUX_INC     := -Ilib/include -Iports/host -Iports/sensors -Iports/linux
-LINUX_SRC     := ports/linux/qimud.c ports/linux/i2c_dev.c \
-                 ports/host/cli_common.c ports/host/filter_run.c ports/host/stream_frames.c \
-                 ports/host/serial_out.c
-LINUX_DEPS    := $(LINUX_SRC) ports/linux/drdy.c $(wildcard ports/linux/*.h ports/host/*.h \
-                 ports/sensors/*.h) $(LIBSENSORS) $(LIBQIMU)
+# The daemon: options, sensor loop and start-up in ports/linux; the trace writer, the wire
+# stream and the command-line pieces come from $(LIBQIMU_HOST) (the top-level Makefile).
+LINUX_SRC     := ports/linux/qimud.c ports/linux/qimud_options.c ports/linux/qimud_loop.c \
+                 ports/linux/i2c_dev.c ports/linux/drdy.c
+LINUX_LIBS    := $(LIBSENSORS) $(LIBQIMU_HOST) $(LIBQIMU)
+LINUX_DEPS    := $(LINUX_SRC) $(wildcard ports/linux/*.h ports/host/*.h ports/sensors/*.h) \
+                 $(LINUX_LIBS)
 
 # libgpiod 2.x from the gpiod source distribution: its include/ and lib/ hold the C library.
 GPIOD2_VERSION := 2.2.1
@@ -75,13 +77,13 @@ $(GPIOD2_LIB): $(GPIOD2_TAR)
 
 $(QIMUD): $(LINUX_DEPS) $(QIMUD_PRE)
 	@mkdir -p $(@D)
-	$(CC) $(LINUX_WARN) $(OPT) $(LINUX_INC) $(QIMUD_GPIOD) $(LINUX_SRC) ports/linux/drdy.c \
-	    $(LIBSENSORS) $(LIBQIMU) $(QIMUD_LIBS) -lm -o $@
+	$(CC) $(LINUX_WARN) $(OPT) $(LINUX_INC) $(QIMUD_GPIOD) $(LINUX_SRC) $(LINUX_LIBS) \
+	    $(QIMUD_LIBS) -lm -o $@
 
 $(QIMUD_GPIOD2): $(LINUX_DEPS) $(GPIOD2_LIB)
 	@mkdir -p $(@D)
-	$(CC) $(LINUX_WARN) $(OPT) $(LINUX_INC) $(GPIOD2_FLAGS) \
-	    $(LINUX_SRC) ports/linux/drdy.c $(LIBSENSORS) $(LIBQIMU) $(GPIOD2_LIB) -lm -o $@
+	$(CC) $(LINUX_WARN) $(OPT) $(LINUX_INC) $(GPIOD2_FLAGS) $(LINUX_SRC) $(LINUX_LIBS) \
+	    $(GPIOD2_LIB) -lm -o $@
 
 # The daemon's tests (tests/linux): both builds, against the preloaded i2c-dev emulator of
 # tests/emu ($(I2CEMU_SO) of sensors.mk), with qimu-replay and the Python stream decoder as

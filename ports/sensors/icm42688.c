@@ -30,8 +30,8 @@ static const uint8_t odr_code[12] = {1, 2, 3, 4, 5, 6, 15, 7, 8, 9, 10, 11};
 
 static int icm_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
 {
-    int gfs = qimu_sensor_fs_index_(gyro_fs_dps, 8, cfg->gyro_fs_dps);
-    int afs = qimu_sensor_fs_index_(accel_fs_g, 4, cfg->accel_fs_g);
+    int gfs = qimu_sensor_fs_index_(gyro_fs_dps, 8, cfg->gyro_range_dps);
+    int afs = qimu_sensor_fs_index_(accel_fs_g, 4, cfg->accel_range_g);
     int odr = qimu_sensor_pick_rate_(odr_hz_table, 12, cfg->odr_hz);
     uint8_t id;
     int rc;
@@ -210,8 +210,8 @@ static int icm_self_test(qimu_sensor *dev, qimu_sensor_selftest *r)
     int rc;
 
     st.odr_hz = 1000.0f;
-    st.gyro_fs_dps = 250.0f;
-    st.accel_fs_g = 4.0f;
+    st.gyro_range_dps = 250.0f;
+    st.accel_range_g = 4.0f;
     st.drdy_int = 0;
     st.fifo = 0;
     rc = icm_configure(dev, &st);

@@ -82,9 +82,9 @@ static int mag_configure(qimu_sensor *dev, int fs_12_gauss)
 
 static int lsm_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
 {
-    int gfs = qimu_sensor_fs_index_(gyro_fs_dps, 4, cfg->gyro_fs_dps);
-    int afs = qimu_sensor_fs_index_(accel_fs_g, 4, cfg->accel_fs_g);
-    int g125 = cfg->gyro_fs_dps > 124.999f && cfg->gyro_fs_dps < 125.001f;
+    int gfs = qimu_sensor_fs_index_(gyro_fs_dps, 4, cfg->gyro_range_dps);
+    int afs = qimu_sensor_fs_index_(accel_fs_g, 4, cfg->accel_range_g);
+    int g125 = cfg->gyro_range_dps > 124.999f && cfg->gyro_range_dps < 125.001f;
     int odr = qimu_sensor_pick_rate_(odr_hz_table, 10, cfg->odr_hz);
     uint8_t id, odr_bits;
     int rc;

@@ -43,8 +43,8 @@ static int mpu_plan_config(const qimu_sensor *dev, const qimu_sensor_config *cfg
     float div_f;
     unsigned div, i;
 
-    p->gfs = qimu_sensor_fs_index_(gyro_fs_dps, 4, cfg->gyro_fs_dps);
-    p->afs = qimu_sensor_fs_index_(accel_fs_g, 4, cfg->accel_fs_g);
+    p->gfs = qimu_sensor_fs_index_(gyro_fs_dps, 4, cfg->gyro_range_dps);
+    p->afs = qimu_sensor_fs_index_(accel_fs_g, 4, cfg->accel_range_g);
     if (p->gfs < 0 || p->afs < 0 || !(cfg->odr_hz > 0.0f) || cfg->odr_hz > 1050.0f) {
         return QIMU_SENSOR_ERR_CONFIG;
     }
@@ -283,8 +283,8 @@ static int mpu_self_test(qimu_sensor *dev, qimu_sensor_selftest *r)
     int m6500 = is_6500(dev);
 
     st.odr_hz = 1000.0f;
-    st.gyro_fs_dps = 250.0f;
-    st.accel_fs_g = m6500 ? 2.0f : 8.0f;
+    st.gyro_range_dps = 250.0f;
+    st.accel_range_g = m6500 ? 2.0f : 8.0f;
     st.drdy_int = 0;
     st.fifo = 0;
     rc = mpu_configure(dev, &st);

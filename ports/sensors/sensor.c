@@ -43,8 +43,8 @@ const qimu_sensor_driver *qimu_sensor_driver_find(const char *name)
 void qimu_sensor_config_default(qimu_sensor_config *cfg)
 {
     cfg->odr_hz = 100.0f;
-    cfg->gyro_fs_dps = 2000.0f;
-    cfg->accel_fs_g = 16.0f;
+    cfg->gyro_range_dps = 2000.0f;
+    cfg->accel_range_g = 16.0f;
     cfg->drdy_int = 1;
     cfg->fifo = 0;
 }

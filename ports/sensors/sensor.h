@@ -94,9 +94,9 @@ typedef struct {
     float odr_hz;
     /** Gyro full scale [deg/s], one the part has exactly (250, 500, 1000, 2000; ICM-42688-P
      *  also 15.625 ... 125, LSM6DSOX also 125). Default: 2000. */
-    float gyro_fs_dps;
+    float gyro_range_dps;
     /** Accelerometer full scale [g]: 2, 4, 8 or 16. Default: 16. */
-    float accel_fs_g;
+    float accel_range_g;
     /** 1: each new sample pulses the INT (INT1) pin, active high, push-pull; 0: data-ready is
      *  not routed to the pin and the program polls qimu_sensor_data_ready(). The MPU parts set
      *  their status bit only for an enabled interrupt, which also drives the pin: with 0 it is

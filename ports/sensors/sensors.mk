@@ -30,7 +30,7 @@ $(LIBSENSORS): $(SENSORS_OBJ)
 # The Criterion binary also holds the sensor tests: the driver library, the register models and
 # their include paths are added to its recipe (target-specific, so nothing else changes).
 $(TEST_BIN): $(LIBSENSORS) $(EMU_SRC) $(EMU_HDR) $(SENSORS_HDR)
-$(TEST_BIN): private HOST_PORT_SRC += $(EMU_SRC) $(LIBSENSORS)
+$(TEST_BIN): private TEST_LINK += $(EMU_SRC) $(LIBSENSORS)
 $(TEST_BIN): private OPT += -Iports/sensors -Itests/emu
 
 # Cross builds of the drivers with the library's warnings; no heap or stdio on either target.

@@ -86,8 +86,8 @@ static void sensor_rig_up(sensor_rig *r, float odr, float gfs, float afs, int fi
     qimu_sensor_config c;
     qimu_sensor_config_default(&c);
     c.odr_hz = odr;
-    c.gyro_fs_dps = gfs;
-    c.accel_fs_g = afs;
+    c.gyro_range_dps = gfs;
+    c.accel_range_g = afs;
     c.fifo = fifo;
     cr_assert_eq(qimu_sensor_probe(&r->dev), QIMU_SENSOR_OK);
     cr_assert_eq(qimu_sensor_configure(&r->dev, &c), QIMU_SENSOR_OK);
@@ -237,8 +237,8 @@ Test(sensor_configure, unsupported_values_write_nothing)
             cr_assert_eq(qimu_sensor_probe(&r.dev), QIMU_SENSOR_OK);
             qimu_sensor_config_default(&c);
             c.odr_hz = bad[i][0];
-            c.gyro_fs_dps = bad[i][1];
-            c.accel_fs_g = bad[i][2];
+            c.gyro_range_dps = bad[i][1];
+            c.accel_range_g = bad[i][2];
             /* 2 kHz and 150 Hz are ICM-42688-P rates within 5 %? 2 kHz is; 150 Hz is not. */
             if (sensor_parts[p].part == EMU_PART_ICM42688P && i == 2) {
                 want = QIMU_SENSOR_OK;
@@ -778,7 +778,7 @@ static int sensor_run_self_test(emu_part part, const char *name, double gscale, 
     /* The configuration is back afterwards. */
     cr_assert_eq(r.dev.configured, 1);
     cr_assert_float_eq(r.dev.config.odr_hz, part == EMU_PART_LSM6DSOX ? 208.0f : 200.0f, 1e-3f);
-    cr_assert_float_eq(r.dev.config.gyro_fs_dps, 2000.0f, 1e-3f);
+    cr_assert_float_eq(r.dev.config.gyro_range_dps, 2000.0f, 1e-3f);
     cr_assert_float_eq(emu_imu_odr_hz(&r.m), r.dev.config.odr_hz, 1e-3);
     return rc;
 }
@@ -927,8 +927,8 @@ Test(sensor_bus, vanish_then_return_in_reset_state)
     cr_assert_eq(r.m.regs[0][MPU_PWR_MGMT_1], MPU_PWR1_RESET_VALUE);
     cr_assert_eq(r.m.regs[0][MPU_GYRO_CONFIG], 0);
     qimu_sensor_config_default(&c);
-    c.gyro_fs_dps = 500.0f;
-    c.accel_fs_g = 4.0f;
+    c.gyro_range_dps = 500.0f;
+    c.accel_range_g = 4.0f;
     cr_assert_eq(qimu_sensor_configure(&r.dev, &c), QIMU_SENSOR_OK);
     cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK);
     cr_assert_eq(r.b.n.vanish_episodes, 1);
