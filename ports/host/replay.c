@@ -130,11 +130,163 @@ static void trace_failed(FILE *in, int piped, const char *trace, const char *msg
     die("%s", msg);
 }
 
+/* What the command line asked for. */
+typedef struct {
+    const char *trace, *out_path, *stream_port;
+    double pace;
+    unsigned baud;
+    int wait_stdin;
+    float rate_hz; /* --rate: fixed sample rate [Hz]; 0: dt from column t */
+    qimu_cf_config_f32 cfg;
+    qimu_cli_filter fopt;
+} replay_options;
+
+/* The options that take a value, for the message about one given without it. */
+static const char *const VALUED[] = {"--filter", "--mode",   "--frame", "--set",
+                                     "--rate",   "--stream", "--baud",  "--pace",
+                                     "-o",       "--output", NULL};
+
+/* One option with its value v (NULL when it is the last argument): 1 when consumed (with its
+ * value), 0 when a is not one of these. */
+static int valued_option(replay_options *o, const char *a, const char *v)
+{
+    if (v == NULL) {
+        return 0;
+    } else if (strcmp(a, "--rate") == 0) {
+        o->rate_hz = parse_float(v, "--rate");
+        if (!(o->rate_hz > 0.0f)) {
+            die("--rate must be positive, got '%s'", v);
+        }
+    } else if (strcmp(a, "--stream") == 0) {
+        o->stream_port = v;
+    } else if (strcmp(a, "--baud") == 0) {
+        char *end;
+        unsigned long b = strtoul(v, &end, 10);
+        if (*end != '\0' || b == 0 || b > 4000000) {
+            die("--baud must be a baud rate, got '%s'", v);
+        }
+        o->baud = (unsigned)b;
+    } else if (strcmp(a, "--pace") == 0) {
+        o->pace = parse_float(v, "--pace");
+        if (!(o->pace >= 0.0) || o->pace > 1000.0) {
+            die("--pace must be between 0 (as fast as possible) and 1000, got '%s'", v);
+        }
+    } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
+        o->out_path = v;
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+/* --help and --version: print and exit. */
+static void help_or_version(const char *a)
+{
+    if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+        usage(stdout);
+    } else if (strcmp(a, "--version") == 0) {
+        printf("qimu-replay %s\n", QIMU_VERSION_STRING);
+    } else {
+        return;
+    }
+    qimu_cli_check_stdout();
+    exit(0);
+}
+
+static void parse_options(replay_options *o, int argc, char **argv)
+{
+    memset(o, 0, sizeof *o);
+    o->pace = 1.0;
+    o->baud = 921600;
+    qimu_cf_config_default_f32(&o->cfg);
+    qimu_cli_filter_init(&o->fopt);
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        help_or_version(a);
+        if (qimu_cli_filter_option(&o->fopt, &o->cfg, argc, argv, &i)) {
+            continue;
+        } else if (valued_option(o, a, v)) {
+            i++;
+        } else if (strcmp(a, "--wait-stdin") == 0) {
+            o->wait_stdin = 1;
+        } else if (a[0] == '-' && a[1] != '\0') {
+            qimu_cli_bad_option(a, v != NULL, VALUED);
+        } else if (o->trace == NULL) {
+            o->trace = a;
+        } else {
+            die("more than one trace given: '%s'", a);
+        }
+    }
+    if (o->trace == NULL) {
+        die("%s", "no trace given (see --help)");
+    }
+}
+
+/* The filter configuration: the options on what the trace header says (earth frame, gyro
+ * range, magnetometer rate, sample rate), where the options did not say it themselves. */
+static void config_from_header(const replay_options *o, const qimu_trace_reader *rd,
+                               qimu_cf_config_f32 *cfg)
+{
+    *cfg = o->cfg;
+    const char *frame = qimu_trace_meta(rd, "earth_frame");
+    if (!o->fopt.frame_given && frame != NULL) {
+        cfg->earth_frame = strcmp(frame, "NED") == 0   ? QIMU_EARTH_NED
+                           : strcmp(frame, "NWU") == 0 ? QIMU_EARTH_NWU
+                                                       : QIMU_EARTH_ENU;
+    }
+    const char *range = qimu_trace_meta(rd, "gyr_range_rad_s");
+    if (!o->fopt.range_given && range != NULL) {
+        cfg->gyro_range_rad_s = parse_float(range, "header gyr_range_rad_s");
+    }
+    const char *mag_rate = qimu_trace_meta(rd, "mag_rate_hz");
+    if (!o->fopt.mag_rate_given && mag_rate != NULL) {
+        cfg->mag_rate_hz = parse_float(mag_rate, "header mag_rate_hz");
+    }
+    const char *rate_hz = qimu_trace_meta(rd, "rate_hz");
+    if (o->rate_hz > 0.0f) {
+        cfg->sample_rate_hz = o->rate_hz;
+    } else if (rate_hz != NULL) {
+        cfg->sample_rate_hz = parse_float(rate_hz, "header rate_hz");
+    }
+}
+
+/* The CSV output (NULL: none) with its header line; *name is what a write error names. */
+static FILE *open_csv(const replay_options *o, const char **name)
+{
+    const char *path = o->out_path;
+    *name = "stdout";
+    if (path != NULL && strcmp(path, "-") == 0) {
+        path = NULL; /* -o -: stdout */
+    } else if (path == NULL && o->stream_port != NULL) {
+        *name = NULL; /* --stream alone: no CSV */
+    }
+    if (*name != NULL && path == NULL && o->stream_port != NULL &&
+        strcmp(o->stream_port, "-") == 0) {
+        die("%s", "--stream - and the CSV both want stdout: give -o FILE for the CSV");
+    }
+    FILE *out = *name != NULL ? stdout : NULL;
+    if (path != NULL) {
+        *name = path;
+        if ((out = fopen(path, "w")) == NULL) {
+            char msg[160];
+            snprintf(msg, sizeof msg, "cannot write '%%s': %s", strerror(errno));
+            die(msg, path);
+        }
+    }
+    if (out != NULL) {
+        fprintf(out, "t,qw,qx,qy,qz,flags,bias_x,bias_y,bias_z\n");
+    }
+    return out;
+}
+
 /* The wire stream of a replay: frames go to a serial device or a pty. */
 typedef struct {
     qimu_stream s;
     qimu_pacer pacer;
-    double pace, gyro_scale, accel_scale, mag_scale;
+    double pace;
+    /* LSB of the raw frames: of a 16-bit sensor at the trace's full scale */
+    double gyro_rad_s_per_lsb, accel_m_s2_per_lsb, mag_ut_per_lsb;
     uint32_t accel_rejected, mag_rejected;
     double t_status;
 } replay_stream;
@@ -153,6 +305,43 @@ static void stream_check(int rc)
     }
 }
 
+/* A header full scale over the 16-bit counts of a raw frame, or fallback without the key. */
+static double lsb_of(const qimu_trace_reader *rd, const char *key, float fallback)
+{
+    char what[48];
+    snprintf(what, sizeof what, "header %s", key);
+    const char *v = qimu_trace_meta(rd, key);
+    return (v != NULL ? parse_float(v, what) : fallback) / 32768.0;
+}
+
+/* --stream: open the port, wait for the start line, send the device info. */
+static void open_stream(replay_stream *st, const replay_options *o, const qimu_trace_reader *rd,
+                        const qimu_cf_config_f32 *cfg)
+{
+    char err[256];
+    if (qimu_stream_open(&st->s, o->stream_port, o->baud, 0, err, sizeof err) != 0) {
+        die("%s", err);
+    }
+    /* Without a full scale in the header, one that keeps +-2000 deg/s, +-16 g and +-1600 uT. */
+    st->gyro_rad_s_per_lsb = lsb_of(rd, "gyr_range_rad_s", 34.9066f);
+    st->accel_m_s2_per_lsb = lsb_of(rd, "acc_range_m_s2", 156.9064f);
+    st->mag_ut_per_lsb = lsb_of(rd, "mag_range_ut", 1600.0f);
+    st->pace = o->pace;
+    if (o->wait_stdin) {
+        char line[16];
+        if (fgets(line, sizeof line, stdin) == NULL) {
+            die("%s", "--wait-stdin: stdin closed before the start line");
+        }
+    }
+    const char *preset = qimu_trace_meta(rd, "preset");
+    stream_check(qimu_stream_device_info(&st->s, 0, (double)cfg->sample_rate_hz, cfg->earth_frame,
+                                         o->fopt.use_q30 ? QIMU_WIRE_CORE_Q30 : QIMU_WIRE_CORE_F32,
+                                         preset != NULL ? preset : "replay"));
+    if (o->pace > 0.0) {
+        qimu_pacer_init(&st->pacer, (double)cfg->sample_rate_hz * o->pace);
+    }
+}
+
 static void stream_sample(replay_stream *st, const qimu_filter_out *fo, const qimu_trace_row *row,
                           int use_mag)
 {
@@ -163,14 +352,14 @@ static void stream_sample(replay_stream *st, const qimu_filter_out *fo, const qi
     qimu_wire_raw raw;
     memset(&raw, 0, sizeof raw);
     for (int i = 0; i < 3; i++) {
-        raw.gyro[i] = qimu_stream_to_lsb(row->gyr_rad_s[i], st->gyro_scale);
-        raw.accel[i] = qimu_stream_to_lsb(row->acc_m_s2[i], st->accel_scale);
+        raw.gyro[i] = qimu_stream_to_lsb(row->gyr_rad_s[i], st->gyro_rad_s_per_lsb);
+        raw.accel[i] = qimu_stream_to_lsb(row->acc_m_s2[i], st->accel_m_s2_per_lsb);
         raw.mag[i] =
-            use_mag && row->has_mag ? qimu_stream_to_lsb(row->mag_ut[i], st->mag_scale) : 0;
+            use_mag && row->has_mag ? qimu_stream_to_lsb(row->mag_ut[i], st->mag_ut_per_lsb) : 0;
     }
-    raw.gyro_scale_rad_s = (float)st->gyro_scale;
-    raw.accel_scale_m_s2 = (float)st->accel_scale;
-    raw.mag_scale_ut = (float)st->mag_scale;
+    raw.gyro_scale_rad_s = (float)st->gyro_rad_s_per_lsb;
+    raw.accel_scale_m_s2 = (float)st->accel_m_s2_per_lsb;
+    raw.mag_scale_ut = (float)st->mag_ut_per_lsb;
     raw.flags = use_mag && row->has_mag ? QIMU_WIRE_RFLAG_MAG_VALID : 0u;
     stream_check(qimu_stream_raw(&st->s, t_us, &raw));
     stream_check(qimu_stream_orientation(&st->s, t_us, fo->q, fo->flags, use_mag && row->has_mag));
@@ -188,176 +377,24 @@ static void stream_sample(replay_stream *st, const qimu_filter_out *fo, const qi
     }
 }
 
-/* The options that take a value, for the message about one given without it. */
-static const char *const VALUED[] = {"--filter", "--mode",   "--frame", "--set",
-                                     "--rate",   "--stream", "--baud",  "--pace",
-                                     "-o",       "--output", NULL};
-
-int main(int argc, char **argv)
+/* Every row through the filter, to the CSV (out, may be NULL) and the stream (st, may be NULL);
+ * the reader's last return (0 at the end, -1 on an error). */
+static int replay_rows(qimu_trace_reader *rd, qimu_filter_run *filt, const replay_options *o,
+                       FILE *out, const char *out_name, replay_stream *st)
 {
-    const char *trace = NULL, *out_path = NULL, *out_name = "stdout";
-    const char *stream_port = NULL;
-    double pace = 1.0;
-    unsigned baud = 921600;
-    int wait_stdin = 0;
-    float rate = 0.0f;
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_default_f32(&cfg);
-    qimu_cli_filter fopt;
-    qimu_cli_filter_init(&fopt);
-    qimu_cli_set_prog("qimu-replay");
-
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int has_val = i + 1 < argc;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            usage(stdout);
-            qimu_cli_check_stdout();
-            return 0;
-        } else if (strcmp(a, "--version") == 0) {
-            printf("qimu-replay %s\n", QIMU_VERSION_STRING);
-            qimu_cli_check_stdout();
-            return 0;
-        } else if (qimu_cli_filter_option(&fopt, &cfg, argc, argv, &i)) {
-            continue;
-        } else if (strcmp(a, "--rate") == 0 && has_val) {
-            rate = parse_float(argv[++i], "--rate");
-            if (!(rate > 0.0f)) {
-                die("--rate must be positive, got '%s'", argv[i]);
-            }
-        } else if (strcmp(a, "--stream") == 0 && has_val) {
-            stream_port = argv[++i];
-        } else if (strcmp(a, "--baud") == 0 && has_val) {
-            char *end;
-            unsigned long b = strtoul(argv[++i], &end, 10);
-            if (*end != '\0' || b == 0 || b > 4000000) {
-                die("--baud must be a baud rate, got '%s'", argv[i]);
-            }
-            baud = (unsigned)b;
-        } else if (strcmp(a, "--pace") == 0 && has_val) {
-            pace = parse_float(argv[++i], "--pace");
-            if (!(pace >= 0.0) || pace > 1000.0) {
-                die("--pace must be between 0 (as fast as possible) and 1000, got '%s'", argv[i]);
-            }
-        } else if (strcmp(a, "--wait-stdin") == 0) {
-            wait_stdin = 1;
-        } else if ((strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) && has_val) {
-            out_path = argv[++i];
-        } else if (a[0] == '-' && a[1] != '\0') {
-            qimu_cli_bad_option(a, has_val, VALUED);
-        } else if (trace == NULL) {
-            trace = a;
-        } else {
-            die("more than one trace given: '%s'", a);
-        }
-    }
-    if (trace == NULL) {
-        die("%s", "no trace given (see --help)");
-    }
-    int piped;
-    FILE *in = open_trace(trace, &piped);
-    if (in == NULL) {
-        char msg[160];
-        snprintf(msg, sizeof msg, "cannot open trace '%%s': %s", strerror(errno));
-        die(msg, trace);
-    }
-    static qimu_trace_reader rd;
-    if (qimu_trace_open(&rd, in, trace) != 0) {
-        trace_failed(in, piped, trace, qimu_trace_error(&rd));
-    }
-    const char *frame = qimu_trace_meta(&rd, "earth_frame");
-    if (!fopt.frame_given && frame != NULL) {
-        cfg.earth_frame = strcmp(frame, "NED") == 0   ? QIMU_EARTH_NED
-                          : strcmp(frame, "NWU") == 0 ? QIMU_EARTH_NWU
-                                                      : QIMU_EARTH_ENU;
-    }
-    const char *range = qimu_trace_meta(&rd, "gyr_range_rad_s");
-    if (!fopt.range_given && range != NULL) {
-        cfg.gyro_range_rad_s = parse_float(range, "header gyr_range_rad_s");
-    }
-    const char *mag_rate = qimu_trace_meta(&rd, "mag_rate_hz");
-    if (!fopt.mag_rate_given && mag_rate != NULL) {
-        cfg.mag_rate_hz = parse_float(mag_rate, "header mag_rate_hz");
-    }
-    const char *rate_hz = qimu_trace_meta(&rd, "rate_hz");
-    if (rate > 0.0f) {
-        cfg.sample_rate_hz = rate;
-    } else if (rate_hz != NULL) {
-        cfg.sample_rate_hz = parse_float(rate_hz, "header rate_hz");
-    }
-    int use_mag = fopt.use_mag;
-
-    static qimu_filter_run filt;
-    if (qimu_filter_run_init(&filt, &cfg, fopt.use_q30) != 0) {
-        die("%s", fopt.use_q30 ? "the configuration is out of range for the fixed-point filter "
-                                 "(see qimu/cf_q30.h)"
-                               : "the configuration is out of range (see qimu/cf_f32.h)");
-    }
-
-    if (out_path != NULL && strcmp(out_path, "-") == 0) {
-        out_path = NULL; /* -o -: stdout */
-    } else if (out_path == NULL && stream_port != NULL) {
-        out_name = NULL; /* --stream alone: no CSV */
-    }
-    if (out_name != NULL && out_path == NULL && stream_port != NULL &&
-        strcmp(stream_port, "-") == 0) {
-        die("%s", "--stream - and the CSV both want stdout: give -o FILE for the CSV");
-    }
-    FILE *out = out_name != NULL ? stdout : NULL;
-    if (out_path != NULL) {
-        out_name = out_path;
-        if ((out = fopen(out_path, "w")) == NULL) {
-            char msg[160];
-            snprintf(msg, sizeof msg, "cannot write '%%s': %s", strerror(errno));
-            die(msg, out_path);
-        }
-    }
-    if (out != NULL) {
-        fprintf(out, "t,qw,qx,qy,qz,flags,bias_x,bias_y,bias_z\n");
-    }
-    static replay_stream st;
-    if (stream_port != NULL) {
-        char err[256];
-        if (qimu_stream_open(&st.s, stream_port, baud, 0, err, sizeof err) != 0) {
-            die("%s", err);
-        }
-        const char *g = qimu_trace_meta(&rd, "gyr_range_rad_s");
-        const char *acc = qimu_trace_meta(&rd, "acc_range_m_s2");
-        const char *mag = qimu_trace_meta(&rd, "mag_range_ut");
-        /* LSB of a 16-bit sensor at the trace's full scale; without one, a scale that keeps
-         * +-2000 deg/s, +-16 g and +-1600 uT. */
-        st.gyro_scale = (g != NULL ? parse_float(g, "header gyr_range_rad_s") : 34.9066f) / 32768.0;
-        st.accel_scale =
-            (acc != NULL ? parse_float(acc, "header acc_range_m_s2") : 156.9064f) / 32768.0;
-        st.mag_scale = (mag != NULL ? parse_float(mag, "header mag_range_ut") : 1600.0f) / 32768.0;
-        st.pace = pace;
-        if (wait_stdin) {
-            char line[16];
-            if (fgets(line, sizeof line, stdin) == NULL) {
-                die("%s", "--wait-stdin: stdin closed before the start line");
-            }
-        }
-        const char *preset = qimu_trace_meta(&rd, "preset");
-        stream_check(qimu_stream_device_info(&st.s, 0, (double)cfg.sample_rate_hz, cfg.earth_frame,
-                                             fopt.use_q30 ? QIMU_WIRE_CORE_Q30 : QIMU_WIRE_CORE_F32,
-                                             preset != NULL ? preset : "replay"));
-        if (pace > 0.0) {
-            qimu_pacer_init(&st.pacer, (double)cfg.sample_rate_hz * pace);
-        }
-    }
     qimu_trace_row row;
     double t_prev = 0.0;
     long n = 0;
     int rc;
-    while ((rc = qimu_trace_next(&rd, &row)) == 1) {
+    while ((rc = qimu_trace_next(rd, &row)) == 1) {
         qimu_vec3_f32 g = {(float)row.gyr_rad_s[0], (float)row.gyr_rad_s[1],
                            (float)row.gyr_rad_s[2]};
         qimu_vec3_f32 a = {(float)row.acc_m_s2[0], (float)row.acc_m_s2[1], (float)row.acc_m_s2[2]};
         qimu_vec3_f32 m = {(float)row.mag_ut[0], (float)row.mag_ut[1], (float)row.mag_ut[2]};
-        const qimu_vec3_f32 *mp = use_mag && row.has_mag ? &m : NULL;
-        int fixed_rate = rate > 0.0f || n == 0;
+        const qimu_vec3_f32 *mp = o->fopt.use_mag && row.has_mag ? &m : NULL;
+        int fixed_rate = o->rate_hz > 0.0f || n == 0;
         qimu_filter_out fo;
-        qimu_filter_run_update(&filt, &g, &a, mp, fixed_rate, (float)(row.t_s - t_prev), &fo);
+        qimu_filter_run_update(filt, &g, &a, mp, fixed_rate, (float)(row.t_s - t_prev), &fo);
         t_prev = row.t_s;
         n++;
         if (out != NULL) {
@@ -368,22 +405,55 @@ int main(int argc, char **argv)
                 write_failed(out_name);
             }
         }
-        if (stream_port != NULL) {
-            stream_sample(&st, &fo, &row, use_mag);
+        if (st != NULL) {
+            stream_sample(st, &fo, &row, o->fopt.use_mag);
         }
     }
-    if (rc < 0) {
-        trace_failed(in, piped, trace, qimu_trace_error(&rd));
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    static replay_options o;
+    qimu_cli_set_prog("qimu-replay");
+    parse_options(&o, argc, argv);
+    int piped;
+    FILE *in = open_trace(o.trace, &piped);
+    if (in == NULL) {
+        char msg[160];
+        snprintf(msg, sizeof msg, "cannot open trace '%%s': %s", strerror(errno));
+        die(msg, o.trace);
+    }
+    static qimu_trace_reader rd;
+    if (qimu_trace_open(&rd, in, o.trace) != 0) {
+        trace_failed(in, piped, o.trace, qimu_trace_error(&rd));
+    }
+    qimu_cf_config_f32 cfg;
+    config_from_header(&o, &rd, &cfg);
+    static qimu_filter_run filt;
+    if (qimu_filter_run_init(&filt, &cfg, o.fopt.use_q30) != 0) {
+        die("%s", o.fopt.use_q30 ? "the configuration is out of range for the fixed-point filter "
+                                   "(see qimu/cf_q30.h)"
+                                 : "the configuration is out of range (see qimu/cf_f32.h)");
+    }
+    const char *out_name;
+    FILE *out = open_csv(&o, &out_name);
+    static replay_stream st;
+    if (o.stream_port != NULL) {
+        open_stream(&st, &o, &rd, &cfg);
+    }
+    if (replay_rows(&rd, &filt, &o, out, out_name, o.stream_port != NULL ? &st : NULL) < 0) {
+        trace_failed(in, piped, o.trace, qimu_trace_error(&rd));
     }
     if (piped ? pclose(in) != 0 : in != stdin && fclose(in) != 0) {
-        die("cannot read trace '%s': gzip -dc failed (a corrupt or cut-off .gz?)", trace);
+        die("cannot read trace '%s': gzip -dc failed (a corrupt or cut-off .gz?)", o.trace);
     }
     if (out == stdout) {
         qimu_cli_check_stdout();
     } else if (out != NULL && (ferror(out) || fclose(out) != 0)) {
         write_failed(out_name);
     }
-    if (stream_port != NULL) {
+    if (o.stream_port != NULL) {
         qimu_stream_close(&st.s, 5000); /* a pty reader gets every byte before the "unplug" */
     }
     return 0;
