@@ -6,6 +6,7 @@
 #include <glob.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "trace_csv.h"
@@ -225,5 +226,78 @@ Test(trace_csv, a_read_error_says_why)
     qimu_trace_reader r;
     cr_assert_eq(qimu_trace_open(&r, f, "tests/data"), -1);
     cr_assert_str_eq(qimu_trace_error(&r), "tests/data:1: read error: Is a directory");
+    fclose(f);
+}
+
+/* The writer (trace_csv.h): the exact bytes of a header and two rows, read back by the reader
+ * with every float as it was written. */
+Test(trace_csv, the_writer_writes_what_the_reader_reads)
+{
+    char *text = NULL;
+    size_t size = 0;
+    FILE *f = open_memstream(&text, &size);
+    cr_assert_not_null(f);
+    cr_assert_eq(qimu_trace_write_start(f), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "earth_frame", "%s", "NED"), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "rate_hz", "%.6g", 104.0), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "source", "%s", "recorded"), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "Bad Key", "%s", "x"), -1);
+    cr_assert_eq(qimu_trace_write_columns(f), 0);
+    const float g[3] = {0.1f, -1.0f / 3.0f, 1e-7f}, a[3] = {0.0f, -9.80665f, 1e4f};
+    const float m[3] = {21.3f, -0.5f, 40.0f}, q[4] = {0.5f, -0.5f, 0.5f, 0.5f};
+    qimu_trace_row w[2];
+    memset(w, 0, sizeof w);
+    for (int r = 0; r < 2; r++) {
+        w[r].t_s = r * 0.0096153846;
+        for (int i = 0; i < 3; i++) {
+            w[r].gyr_rad_s[i] = (double)g[i];
+            w[r].acc_m_s2[i] = (double)a[i];
+            w[r].mag_ut[i] = (double)m[i];
+        }
+        for (int i = 0; i < 4; i++)
+            w[r].quat[i] = (double)q[i];
+    }
+    w[0].has_mag = w[0].has_quat = w[0].truth = w[0].eval = w[0].rest = 1;
+    for (int r = 0; r < 2; r++)
+        cr_assert_eq(qimu_trace_write_row(f, &w[r]), 0);
+    cr_assert_eq(fclose(f), 0);
+    cr_assert_str_eq(text, "# qimu-trace 1\n"
+                           "# units: t s; gyr rad/s; acc m/s^2; mag uT; quat wxyz sensor->earth\n"
+                           "# earth_frame: NED\n"
+                           "# rate_hz: 104\n"
+                           "# source: recorded\n"
+                           "t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz,truth,eval,rest\n"
+                           "0.000000000,0.100000001,-0.333333343,1.00000001e-07,0,-9.80665016,"
+                           "10000,21.2999992,-0.5,40,0.5,-0.5,0.5,0.5,1,1,1\n"
+                           "0.009615385,0.100000001,-0.333333343,1.00000001e-07,0,-9.80665016,"
+                           "10000,,,,,,,,0,0,0\n");
+
+    qimu_trace_reader rd;
+    qimu_trace_row row;
+    f = trace_csv_mem(text);
+    cr_assert_eq(qimu_trace_open(&rd, f, "written.csv"), 0, "%s", qimu_trace_error(&rd));
+    cr_assert_str_eq(qimu_trace_meta(&rd, "earth_frame"), "NED");
+    for (int r = 0; r < 2; r++) {
+        cr_assert_eq(qimu_trace_next(&rd, &row), 1, "%s", qimu_trace_error(&rd));
+        for (int i = 0; i < 3; i++) {
+            cr_assert((float)row.gyr_rad_s[i] == g[i] && (float)row.acc_m_s2[i] == a[i]);
+            cr_assert(r == 1 ? isnan(row.mag_ut[i]) : (float)row.mag_ut[i] == m[i]);
+        }
+        cr_assert(r == 1 ? !row.has_quat : (float)row.quat[1] == q[1]);
+        cr_assert(row.truth == w[r].truth && row.eval == w[r].eval && row.rest == w[r].rest);
+    }
+    cr_assert_eq(qimu_trace_next(&rd, &row), 0, "%s", qimu_trace_error(&rd));
+    fclose(f);
+    free(text);
+}
+
+Test(trace_csv, the_writer_reports_a_stream_error)
+{
+    FILE *f = fopen("/dev/null", "r"); /* read-only: every write fails */
+    cr_assert_not_null(f);
+    qimu_trace_row row;
+    memset(&row, 0, sizeof row);
+    cr_assert_eq(qimu_trace_write_start(f), -1);
+    cr_assert_eq(qimu_trace_write_row(f, &row), -1);
     fclose(f);
 }
