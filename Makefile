@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 # qimu: one Makefile, read top to bottom.
 #
-#   make / make lib     build/host/libqimu.a and build/host/bin/qimu-replay
+#   make / make lib     build/host/libqimu.a and build/host/bin/qimu-replay (with
+#                       build/host/libqimu_host.a, the ports/host code it shares)
 #   make demo           the main job: a recorded trace fed to an emulated IMU that qimud reads,
 #                       streamed over a pty, recorded, plotted and checked against the truth
 #                       (build/demo/)
