@@ -95,7 +95,7 @@ void qimu_cli_filter_init(qimu_cli_filter *f)
     f->use_q30 = 0;
     f->use_mag = 1;
     f->frame_given = 0;
-    f->range_given = 0;
+    f->gyro_range_given = 0;
     f->mag_rate_given = 0;
 }
 
@@ -130,7 +130,7 @@ int qimu_cli_filter_option(qimu_cli_filter *f, qimu_cf_config_f32 *cfg, int argc
         }
     } else if (strcmp(a, "--set") == 0) {
         qimu_cli_set_field(cfg, v);
-        f->range_given |= strncmp(v, "gyro_range_rad_s=", 17) == 0;
+        f->gyro_range_given |= strncmp(v, "gyro_range_rad_s=", 17) == 0;
         f->mag_rate_given |= strncmp(v, "mag_rate_hz=", 12) == 0;
     } else {
         return 0;
@@ -140,7 +140,7 @@ int qimu_cli_filter_option(qimu_cli_filter *f, qimu_cf_config_f32 *cfg, int argc
 }
 
 void qimu_cli_filter_help(FILE *f, const char *source, const char *frame_default,
-                          const char *range_default)
+                          const char *gyro_range_default)
 {
     fprintf(f,
             "  --filter f32|q30     implementation (default: f32)\n"
@@ -150,7 +150,7 @@ void qimu_cli_filter_help(FILE *f, const char *source, const char *frame_default
             "  --set NAME=VALUE     set a float field of qimu_cf_config_f32 (repeatable),\n"
             "                       e.g. --set tau_accel_s=3 (gyro_range_rad_s default:\n"
             "                       %s)\n",
-            source, frame_default, range_default);
+            source, frame_default, gyro_range_default);
 }
 
 void qimu_cli_bad_option(const char *a, int has_val, const char *const *valued)

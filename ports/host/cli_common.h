@@ -34,11 +34,11 @@ void qimu_cli_set_field(qimu_cf_config_f32 *cfg, const char *arg);
 
 /** What the filter options chose (on top of the config). */
 typedef struct {
-    int use_q30;        /**< --filter q30 */
-    int use_mag;        /**< --mode 9d (the default) */
-    int frame_given;    /**< --frame was given */
-    int range_given;    /**< --set gyro_range_rad_s=... was given */
-    int mag_rate_given; /**< --set mag_rate_hz=... was given */
+    int use_q30;          /**< --filter q30 */
+    int use_mag;          /**< --mode 9d (the default) */
+    int frame_given;      /**< --frame was given */
+    int gyro_range_given; /**< --set gyro_range_rad_s=... was given */
+    int mag_rate_given;   /**< --set mag_rate_hz=... was given */
 } qimu_cli_filter;
 
 /** @brief Defaults: float filter, 9D, nothing given. */
@@ -56,10 +56,10 @@ int qimu_cli_filter_option(qimu_cli_filter *f, qimu_cf_config_f32 *cfg, int argc
  * @brief The help lines of those options.
  * @param source        where the samples come from, e.g. "trace"
  * @param frame_default how the default earth frame is described, e.g. "the trace's"
- * @param range_default how the default gyro_range_rad_s is described
+ * @param gyro_range_default how the default gyro_range_rad_s is described
  */
 void qimu_cli_filter_help(FILE *f, const char *source, const char *frame_default,
-                          const char *range_default);
+                          const char *gyro_range_default);
 
 /**
  * @brief Die with "unknown option" or "option needs a value" for an option left unhandled.

@@ -236,7 +236,7 @@ static void config_from_header(const replay_options *o, const qimu_trace_reader 
                                                        : QIMU_EARTH_ENU;
     }
     const char *range = qimu_trace_meta(rd, "gyr_range_rad_s");
-    if (!o->fopt.range_given && range != NULL) {
+    if (!o->fopt.gyro_range_given && range != NULL) {
         cfg->gyro_range_rad_s = parse_float(range, "header gyr_range_rad_s");
     }
     const char *mag_rate = qimu_trace_meta(rd, "mag_rate_hz");

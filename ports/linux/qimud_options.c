@@ -253,7 +253,7 @@ void qimud_filter_config(const qimud_options *o, float odr_hz, float gyro_range_
 {
     *cfg = o->cfg;
     cfg->sample_rate_hz = odr_hz;
-    if (!o->fopt.range_given) {
+    if (!o->fopt.gyro_range_given) {
         cfg->gyro_range_rad_s = gyro_range_dps * QIMUD_RAD_PER_DEG;
     }
     if (!o->fopt.mag_rate_given) {
