@@ -454,3 +454,26 @@ def test_fixed_dt_matches_qimu_replay_on_what_the_part_served(daemon, tmp_path, 
     print(f"{Path(daemon).name} {filt} --fixed-dt: max |q_qimud - q_replay(served)| = "
           f"{diff:.3g}")
     assert diff <= QUAT_TOL
+
+
+def test_the_filter_starts_at_the_rate_the_part_runs_at(daemon, tmp_path):
+    """--rate 105 runs the MPU-6050 at 1 kHz / (1 + 9) = 100 Hz (within its 5 %): the filter is
+    started once the part is configured, so with --fixed-dt it steps by 1/100 s, not by the
+    1/105 s asked for, and the raw trace, the device info frame and the start line say 100."""
+    served = tmp_path / "served.csv"
+    raw_trace = tmp_path / "raw.csv"
+    r, st, emu = run_qimud(daemon, tmp_path, "--rate", "105", "--fixed-dt", "--raw-trace",
+                           raw_trace, samples=N_E2E, QIMU_I2CEMU_SERVED=str(served))
+    assert "MPU-6050" in r.stderr and ", 100 Hz, gyro 2000 deg/s, accel 16 g," in r.stderr
+    assert trace.read(raw_trace).meta["rate_hz"] == "100"
+    frames, _ = decode(tmp_path / "out.qwire")
+    info = wire.parse(frames[0])
+    assert frames[0].type == wire.TYPE_DEVICE_INFO and info.sample_rate_mhz == 100000
+    q_stream = np.array([wire.parse(f).q for f in frames if f.type == wire.TYPE_ORIENTATION])
+    assert len(q_stream) == N_E2E
+    diffs = {}
+    for rate in ("100", "105"):
+        _, q_replay = replay_quats(served, tmp_path, "--rate", rate, "--mode", "6d")
+        diffs[rate] = np.abs(q_stream - q_replay).max()
+    assert diffs["100"] <= QUAT_TOL
+    assert diffs["105"] > 1000 * QUAT_TOL  # the two rates are told apart
