@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from qimu import broad, estimators, inputs, metrics, trace
+from qimu import broad, estimators, inputs, metrics, quaternion, trace
 from qimu.cli import main
-from qimu.recording import Recording
+from qimu.imu_data import Recording
 
 REPO = Path(__file__).resolve().parents[2]
 BROAD_DIR = REPO.parent / "shared" / "datasets" / "broad"
@@ -34,11 +34,11 @@ def synthetic(seconds=30.0, rate=100.0, name="synthetic", mag_every=1):
     """Noise-free constant-rate rotation from a tilted, turned start; truth sensor->ENU."""
     n = int(seconds * rate)
     t = np.arange(n) / rate
-    q0 = metrics.quat_normalize(np.array([0.8, 0.2, -0.3, 0.45]))
+    q0 = quaternion.quat_normalize(np.array([0.8, 0.2, -0.3, 0.45]))
     w = np.array([0.3, -0.2, 0.5])
-    q = metrics.quat_mul(q0, metrics.quat_from_axis_angle(w, np.linalg.norm(w) * t))
-    acc = metrics.quat_rotate(metrics.quat_conj(q), np.array([0.0, 0.0, G_M_S2]))
-    mag = metrics.quat_rotate(metrics.quat_conj(q), MAG_ENU_UT)
+    q = quaternion.quat_mul(q0, quaternion.quat_from_axis_angle(w, np.linalg.norm(w) * t))
+    acc = quaternion.quat_rotate(quaternion.quat_conj(q), np.array([0.0, 0.0, G_M_S2]))
+    mag = quaternion.quat_rotate(quaternion.quat_conj(q), MAG_ENU_UT)
     mag[np.arange(n) % mag_every != 0] = np.nan
     ev = t >= seconds - 5.0
     return Recording(name, t, np.tile(w, (n, 1)), acc, mag, q, ev, np.zeros(n, bool), rate_hz=rate)
@@ -66,10 +66,10 @@ def test_slow_magnetometer_is_held_between_samples():
 
 
 def test_frames_conversion_round_trip():
-    q = metrics.quat_normalize(np.random.default_rng(0).normal(size=(5, 4)))
+    q = quaternion.quat_normalize(np.random.default_rng(0).normal(size=(5, 4)))
     np.testing.assert_allclose(estimators.enu_to_nwu(estimators.nwu_to_enu(q)), q, atol=1e-15)
     # north is ENU y and NWU x
-    north_nwu = metrics.quat_rotate(metrics.quat_conj(estimators.Q_ENU_NWU), [0.0, 1.0, 0.0])
+    north_nwu = quaternion.quat_rotate(quaternion.quat_conj(estimators.Q_ENU_NWU), [0.0, 1.0, 0.0])
     np.testing.assert_allclose(north_nwu, [1.0, 0.0, 0.0], atol=1e-15)
 
 
@@ -81,7 +81,7 @@ def test_initial_orientation_from_accel_and_mag():
     q0 = estimators.initial_enu(rec.acc[0])
     assert metrics.evaluate(q0[None], rec.quat[:1], [True], six_d=True).total_deg < 1e-9
     upside_down = estimators.initial_enu([0.0, 0.0, -G_M_S2])
-    np.testing.assert_allclose(metrics.quat_rotate(upside_down, [0, 0, -1.0]), [0, 0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(quaternion.quat_rotate(upside_down, [0, 0, -1.0]), [0, 0, 1.0], atol=1e-12)
 
 
 def test_9d_without_magnetometer_is_an_error():
@@ -146,8 +146,8 @@ def trace_files(tmp_path_factory):
     a = synthetic(12.0, name="a")
     b = synthetic(12.0, name="b")
     b.mag = None
-    inputs.write_trace(a, d / "a.csv", {"source": "sim", "scenario": "spin"})
-    inputs.write_trace(b, d / "b.csv.gz", {"source": "sim", "scenario": "spin-6d"})
+    trace.write_recording(a, d / "a.csv", {"source": "sim", "scenario": "spin"})
+    trace.write_recording(b, d / "b.csv.gz", {"source": "sim", "scenario": "spin-6d"})
     return d
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from qimu import estimators, inputs, metrics, targets
+from qimu import estimators, inputs, metrics, quaternion, targets
 from qimu.eval import figures
 
 REPO = Path(__file__).resolve().parents[2]
@@ -112,7 +112,7 @@ def test_named_csv_takes_columns_by_name():
 # Metrics: after convergence, bias after rests
 # ---------------------------------------------------------------------------------------------
 def _about_z(deg):
-    return metrics.quat_from_axis_angle([1.0, 0.0, 0.0], np.radians(deg))
+    return quaternion.quat_from_axis_angle([1.0, 0.0, 0.0], np.radians(deg))
 
 
 def test_error_after_convergence_starts_at_the_convergence_time():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from qimu import metrics as M
+from qimu import quaternion as Q
 
 ANGLE_TOL_DEG = 1e-9  # float64 round-off on angles built from known rotations
 Z = [0.0, 0.0, 1.0]
@@ -22,25 +23,25 @@ def horizontal_axes(n, seed=2):
 
 
 def rotations(axes, angles_rad):
-    return np.stack([M.quat_from_axis_angle(a, t) for a, t in zip(axes, angles_rad)])
+    return np.stack([Q.quat_from_axis_angle(a, t) for a, t in zip(axes, angles_rad)])
 
 
 def with_error(q_ref, heading_rad, incl_rad, incl_axes):
     """q_est whose earth-frame error is q_z(heading) * q_incl: q_est = q_e * q_ref."""
-    qe = M.quat_mul(rotations([Z] * len(q_ref), heading_rad), rotations(incl_axes, incl_rad))
-    return M.quat_mul(qe, q_ref)
+    qe = Q.quat_mul(rotations([Z] * len(q_ref), heading_rad), rotations(incl_axes, incl_rad))
+    return Q.quat_mul(qe, q_ref)
 
 
 def test_quat_mul_is_hamilton():
     i, j, k = np.eye(4)[1], np.eye(4)[2], np.eye(4)[3]
-    np.testing.assert_allclose(M.quat_mul(i, j), k)
-    np.testing.assert_allclose(M.quat_mul(j, i), -k)
-    np.testing.assert_allclose(M.quat_mul(M.quat_mul(i, j), k), [-1, 0, 0, 0])
+    np.testing.assert_allclose(Q.quat_mul(i, j), k)
+    np.testing.assert_allclose(Q.quat_mul(j, i), -k)
+    np.testing.assert_allclose(Q.quat_mul(Q.quat_mul(i, j), k), [-1, 0, 0, 0])
 
 
 def test_quat_rotate_maps_sensor_to_earth():
-    q = M.quat_from_axis_angle(Z, math.pi / 2)  # sensor x points to earth y
-    np.testing.assert_allclose(M.quat_rotate(q, [1.0, 0, 0]), [0, 1.0, 0], atol=1e-15)
+    q = Q.quat_from_axis_angle(Z, math.pi / 2)  # sensor x points to earth y
+    np.testing.assert_allclose(Q.quat_rotate(q, [1.0, 0, 0]), [0, 1.0, 0], atol=1e-15)
 
 
 def test_known_heading_and_inclination_errors():

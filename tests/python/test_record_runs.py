@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from qimu import record, trace, wire
+from qimu import stream_record, trace, wire
 
 QIMU = [sys.executable, "-m", "qimu"]
 SCALES = (0.001, 0.01, 0.1)
@@ -35,7 +35,7 @@ def frames_of(data):
 
 
 def test_two_runs_are_two_runs_not_mixed_rows():
-    rec = record.Recording()
+    rec = stream_record.StreamRecorder()
     why = rec.add(frames_of(run_bytes(1) + run_bytes(2, yaw_sign=-1.0)))
     assert len(why) == 1 and "went back from 0.099000 s to 0.000000 s" in why[0]
     traces = rec.to_traces("test", None)
@@ -50,13 +50,13 @@ def test_two_runs_are_two_runs_not_mixed_rows():
 
 def test_the_wrap_is_not_a_restart_but_a_long_run_ending_is():
     near_end = (1 << 32) - 50_000  # 50 ms before the wrap
-    rec = record.Recording()
+    rec = stream_record.StreamRecorder()
     assert rec.add(frames_of(run_bytes(1, t0_us=near_end))) == []
     tr, = rec.to_traces("test", None)
     assert len(tr) == N and np.allclose(np.diff(tr.t), 1e-3)
     # A device that ran 40 min (more than 2^31 us) and restarts: a step back of more than 2^31
     # us that is not the wrap, since the time across it would be 31.6 min.
-    rec = record.Recording()
+    rec = stream_record.StreamRecorder()
     assert len(rec.add(frames_of(run_bytes(1, t0_us=2_400_000_000) + run_bytes(2)))) == 1
     assert [len(tr) for tr in rec.to_traces("test", None)] == [N, N]
 
@@ -71,7 +71,7 @@ def test_a_changed_device_info_starts_a_run_and_the_periodic_one_does_not():
         if k == N:
             data += enc.encode(wire.DeviceInfo(0x000100, 500000, 1, wire.CORE_F32, "emu"), 0)
         data += enc.encode(wire.Raw((k, 0, 0), (0, 0, 981), (0, 0, 0), *SCALES), 1000 * k)
-    rec = record.Recording()
+    rec = stream_record.StreamRecorder()
     rec.add(frames_of(enc.encode(info, 0) + data))
     assert len(rec.restarts) == 1 and "device info changed" in rec.restarts[0]
     first, second = rec.to_traces("test", None)
@@ -80,9 +80,9 @@ def test_a_changed_device_info_starts_a_run_and_the_periodic_one_does_not():
 
 
 def test_run_paths():
-    assert record.run_path("a/walk.csv.gz", 1) == "a/walk.csv.gz"
-    assert record.run_path("a/walk.csv.gz", 2) == "a/walk.2.csv.gz"
-    assert record.run_path("walk.csv", 3) == "walk.3.csv"
+    assert stream_record.run_path("a/walk.csv.gz", 1) == "a/walk.csv.gz"
+    assert stream_record.run_path("a/walk.csv.gz", 2) == "a/walk.2.csv.gz"
+    assert stream_record.run_path("walk.csv", 3) == "walk.3.csv"
 
 
 def serve_once(data):

@@ -8,7 +8,8 @@ import pytest
 
 from qimu import trace
 from qimu.sim import scenarios, sensors, simulate
-from qimu.sim.motion import GRAVITY_M_S2, Motion, Sine, Spin, Step, qconj, qmul, qrot
+from qimu.quaternion import quat_conj as qconj, quat_mul as qmul, quat_rotate as qrot
+from qimu.sim.motion import GRAVITY_M_S2, Motion, Sine, Spin, Step
 
 GYRO_INTEGRATION_TOL_RAD = 1e-6   # the brief: whole-scenario error of the integrated ideal gyro
 SPECIFIC_FORCE_TOL_M_S2 = 1e-6    # finite-difference truth vs the ideal accelerometer

@@ -9,13 +9,17 @@ NaN where occluded), movement (evaluate here) and gt_valid; a trials.json beside
 each trial's groups. In the trace format the BROAD rest phases (movement false) are flagged
 `rest`: the IMU lies still there.
 """
+import argparse
 import json
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from qimu.recording import Recording
+from qimu import trace
+from qimu.errors import CliError
+from qimu.imu_data import Recording
+from qimu.outputs import check_output_file, check_output_folder
 
 ATTRIBUTION = (
     "BROAD: D. Laidig, M. Caruso, A. Cereatti, T. Seel, \"BROAD - A Benchmark for Robust "
@@ -112,8 +116,6 @@ def _outputs(files, out):
     """(input, output) pairs. out: a file name (one input, ending .csv or .csv.gz) or a folder."""
     if out is not None and str(out).endswith((".csv", ".csv.gz")):
         if len(files) != 1:
-            from qimu.cli import CliError
-
             raise CliError(f"-o {out} is a file name but there are {len(files)} trials: give a folder")
         return [(files[0], Path(out))]
     folder = Path(out) if out is not None else Path(".")
@@ -121,9 +123,6 @@ def _outputs(files, out):
 
 
 def _run_import(args):
-    from qimu import inputs
-    from qimu.cli import CliError, check_output_file, check_output_folder
-
     files = []
     for p in map(Path, args.trials):
         if p.is_dir():
@@ -138,8 +137,8 @@ def _run_import(args):
         else:
             raise CliError(f"{p}: no such file or folder")
     pairs = _outputs(files, args.output)
-    if args.output is not None and str(args.output).endswith(inputs.TRACE_SUFFIXES):
-        check_output_file(args.output, inputs.TRACE_SUFFIXES)
+    if args.output is not None and str(args.output).endswith(trace.SUFFIXES):
+        check_output_file(args.output, trace.SUFFIXES)
     elif args.output is not None:
         check_output_folder(args.output, "-o")
         try:
@@ -152,7 +151,7 @@ def _run_import(args):
         except BroadError as e:
             raise CliError(str(e)) from None
         try:
-            inputs.write_trace(rec, dst, trace_meta(rec, src))
+            trace.write_recording(rec, dst, trace_meta(rec, src))
         except OSError as e:
             raise CliError(f"{dst}: {e.strerror or e}") from None
         if not args.quiet:
@@ -161,8 +160,6 @@ def _run_import(args):
 
 
 def add_parser(sub):
-    import argparse
-
     p = sub.add_parser(
         "import-broad",
         help="convert BROAD trials (.npz) to trace files",

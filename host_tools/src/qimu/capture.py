@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from qimu import cli, sensors, trace
-from qimu.cli import CliError
+from qimu import outputs, sensors, trace
+from qimu.errors import CliError
 
 MAX_RATE_HZ = 1000.0       # polled from Python, one sample per data-ready keeps up to about this
 DEFAULT_BUS = 1            # a Raspberry Pi's pins 3 and 5
@@ -612,7 +612,7 @@ def run(args):
     if args.rate > MAX_RATE_HZ * (1 + sensors.RATE_TOLERANCE):
         raise CliError(f"--rate {args.rate:g}: capture keeps up to {MAX_RATE_HZ:g} Hz "
                        "(one transfer per sample from Python)")
-    cli.check_output_file(args.output, trace.SUFFIXES)
+    outputs.check_output_file(args.output, trace.SUFFIXES)
     if args.gpio_line is not None:
         GpioWaiter.load()
     stop = StopFlag()

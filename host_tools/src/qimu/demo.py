@@ -26,8 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from qimu import record, stream, trace, wire
-from qimu.cli import CliError, check_output_folder
+from qimu import plot, stream, stream_record, trace, wire
+from qimu.errors import CliError, run_command
+from qimu.outputs import check_output_folder
 
 DEFAULT_TRACE = "tests/data/rotations-rests.csv.gz"
 DEFAULT_REPLAY = "build/host/bin/qimu-replay"
@@ -203,7 +204,7 @@ def _receive(args, proc, link, truth, out, how, served):
                 "rtscts": False, "xonxoff": False}
     capture = open(out / "stream.qwire", "wb")  # the bytes as received: flags and status too
     reader = stream.Reader(link, settings, reopen=False, tap=capture.write)
-    rec = record.Recording()
+    rec = stream_record.StreamRecorder()
     print(f"qimu demo: {args.trace} ({len(truth)} samples at {truth.meta.get('rate_hz')} Hz) "
           f"-> {how}", flush=True)
     proc.stdin.write("go\n")
@@ -241,13 +242,19 @@ def _receive(args, proc, link, truth, out, how, served):
     recording = out / "recording.csv.gz"
     trace.write(tr, recording)
     png = out / "orientation.png"
-    from qimu import cli
-    cli.main(["plot", str(out / "stream.qwire"), "-o", str(png), "--title",
-              f"qimu demo: {args.trace}"])
+    _plot([str(out / "stream.qwire"), "-o", str(png), "--title", f"qimu demo: {args.trace}"])
 
     if served is None:
         return _compare_replay(args, c, tr, truth, recording, out, png)
     return _compare_daemon(c, tr, truth, recording, out, png, served, err_text)
+
+
+def _plot(argv):
+    """`qimu plot ARGV`, its errors reported as the command line reports them."""
+    sub = argparse.ArgumentParser(prog="qimu").add_subparsers(dest="command")
+    plot.add_parser(sub)
+    plot_args = sub.choices["plot"].parse_args(argv)
+    run_command("plot", plot_args.func, plot_args)
 
 
 def _last_line(text):

@@ -40,7 +40,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from qimu.metrics import quat_from_axis_angle, quat_mul, quat_conj, quat_normalize
+from qimu import trace
+from qimu.quaternion import quat_conj, quat_from_axis_angle, quat_from_matrix, quat_mul, quat_normalize
 
 MODES = ("6d", "9d")
 STANDARD_GRAVITY_M_S2 = 9.80665
@@ -101,28 +102,6 @@ def nwu_to_enu(q_nwu):
 
 def enu_to_nwu(q_enu):
     return quat_mul(quat_conj(Q_ENU_NWU), q_enu)
-
-
-def quat_from_matrix(r):
-    """Unit quaternion (w >= 0) of a rotation matrix (Shepperd's method, largest pivot)."""
-    r = np.asarray(r, dtype=float)
-    tr = np.trace(r)
-    cand = [tr, r[0, 0], r[1, 1], r[2, 2]]
-    k = int(np.argmax(cand))
-    if k == 0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-    elif k == 1:
-        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q = [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
-    elif k == 2:
-        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q = [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
 
 
 def initial_enu(acc, mag=None):
@@ -200,7 +179,9 @@ def _run_fusion(rec, mode, tuned):
     if tuned:
         # README "Algorithm settings": values "appropriate for most applications".
         settings.gain = 0.5
-        settings.gyroscope_range = float(getattr(rec, "gyro_range_dps", None) or FUSION_DEFAULT_GYRO_RANGE_DPS)
+        # Fusion takes the range in deg/s.
+        rng = rec.gyro_range_rad_s
+        settings.gyroscope_range = float(math.degrees(rng) if rng else FUSION_DEFAULT_GYRO_RANGE_DPS)
         settings.acceleration_rejection = 10.0
         settings.magnetic_rejection = 10.0
         settings.rejection_timeout = 5.0  # seconds at settings.sample_rate
@@ -369,15 +350,13 @@ def external(name, description, argv, params="", origin="", timeout_s=600, quat_
         with tempfile.TemporaryDirectory() as tmp:
             path = rec.source
             if not (path and (path.endswith(".csv") or path.endswith(".csv.gz"))):
-                from qimu import inputs
-
                 path = os.path.join(tmp, "trace.csv")
                 meta = {}
-                if rec.gyro_range_dps:
-                    meta["gyr_range_rad_s"] = f"{math.radians(rec.gyro_range_dps):.6f}"
+                if rec.gyro_range_rad_s:
+                    meta["gyr_range_rad_s"] = f"{rec.gyro_range_rad_s:.6f}"
                 if rec.meta.get("mag_rate_hz"):  # the filters' magnetometer interval
                     meta["mag_rate_hz"] = rec.meta["mag_rate_hz"]
-                inputs.write_trace(rec, path, meta)
+                trace.write_recording(rec, path, meta)
             cmd = [prog] + [a.replace("{trace}", path).replace("{mode}", mode) for a in argv[1:]]
             try:
                 res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, check=False)

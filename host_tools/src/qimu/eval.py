@@ -22,7 +22,8 @@ from importlib import metadata
 import numpy as np
 
 from qimu import estimators, inputs, metrics, targets
-from qimu.cli import CliError, check_output_file, check_output_folder
+from qimu.errors import CliError
+from qimu.outputs import check_output_file, check_output_folder
 
 PEER_PACKAGES = ("vqf", "imufusion", "ahrs")
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from qimu import broad, trace
-from qimu.metrics import quat_from_axis_angle, quat_mul
-from qimu.recording import Recording
+from qimu.quaternion import quat_from_axis_angle, quat_mul
+from qimu.imu_data import Recording
 
 TRACE_SUFFIXES = trace.SUFFIXES
 
@@ -90,30 +90,9 @@ def from_trace(tr, path):
         rate_hz=tr.rate_hz,
         source=str(path),
         dataset=dataset,
-        gyro_range_dps=math.degrees(rng) if rng else None,
+        gyro_range_rad_s=rng if rng else None,
         meta=meta,
     )
-
-
-def to_trace(rec, meta=None):
-    """A qimu.trace.Trace from a Recording (truth in ENU)."""
-    n = len(rec)
-    nan3 = np.full((n, 3), np.nan)
-    quat = rec.quat if rec.quat is not None else np.full((n, 4), np.nan)
-    valid = rec.truth_valid
-    evaluate = rec.eval_mask
-    at_rest = rec.at_rest if rec.at_rest is not None else np.zeros(n, dtype=bool)
-    m = {"earth_frame": "ENU", "rate_hz": repr(float(rec.rate_hz)), "source": "recorded"}
-    m.update(meta or {})
-    return trace.Trace(
-        t=rec.t, gyr=rec.gyr, acc=rec.acc, mag=rec.mag if rec.mag is not None else nan3,
-        quat=np.where(valid[:, None], quat, np.nan), truth_valid=valid, evaluate=evaluate,
-        at_rest=at_rest, meta=m,
-    )
-
-
-def write_trace(rec, path, meta=None):
-    trace.write(to_trace(rec, meta), path)
 
 
 def load(path):

@@ -25,6 +25,8 @@ from typing import Optional
 
 import numpy as np
 
+from qimu.quaternion import quat_conj, quat_from_axis_angle, quat_mul, quat_normalize
+
 # Default threshold and hold time of the convergence time metric.
 CONVERGE_DEG = 5.0
 CONVERGE_HOLD_S = 1.0
@@ -32,51 +34,6 @@ CONVERGE_HOLD_S = 1.0
 # traces last 2 s or more (flagged from t of the first to t of the last rest sample: 2 s at
 # 25 Hz is 1.96 s); shorter pauses, such as between taps, do not count.
 REST_MIN_S = 1.9
-
-
-def quat_normalize(q):
-    """Unit quaternions (N x 4); rows of zero norm or NaN become NaN."""
-    q = np.asarray(q, dtype=float)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, q / n, np.nan)
-
-
-def quat_mul(p, q):
-    """Hamilton product p * q of broadcastable arrays of w x y z quaternions."""
-    p = np.asarray(p, dtype=float)
-    q = np.asarray(q, dtype=float)
-    pw, px, py, pz = np.moveaxis(p, -1, 0)
-    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ],
-        axis=-1,
-    )
-
-
-def quat_conj(q):
-    """Conjugate (the inverse of a unit quaternion)."""
-    return np.asarray(q, dtype=float) * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def quat_from_axis_angle(axis, angle_rad):
-    """Unit quaternion(s) rotating by angle_rad about axis (broadcast over angle_rad)."""
-    axis = np.asarray(axis, dtype=float)
-    axis = axis / np.linalg.norm(axis)
-    half = 0.5 * np.asarray(angle_rad, dtype=float)[..., None]
-    return np.concatenate([np.cos(half), np.sin(half) * axis], axis=-1)
-
-
-def quat_rotate(q, v):
-    """v' = q v q* for unit quaternions q (N x 4 or 4) and vectors v (N x 3 or 3)."""
-    v = np.asarray(v, dtype=float)
-    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], axis=-1)
-    return quat_mul(quat_mul(q, qv), quat_conj(q))[..., 1:]
 
 
 def error_quat(q_est, q_ref):

@@ -10,8 +10,9 @@ import sys
 
 import numpy as np
 
-from qimu import record, trace, wire
-from qimu.cli import CliError, check_output_file
+from qimu import stream_record, trace, wire
+from qimu.errors import CliError
+from qimu.outputs import check_output_file
 
 FORMATS = (".png", ".svg", ".pdf")  # what the output name may end in: the figure's format
 FIRST_FRAME_WITHIN = 1 << 20  # bytes of a stream capture in which a good frame must come
@@ -73,7 +74,7 @@ def load_capture(path):
     # Unwrap 2^32 us; a step back that is not the wrap is a restart of the device (as qimu
     # record tells them apart): its next run is drawn after the last, one sample period later.
     d = np.diff(t)
-    wrap = (d < -(1 << 31)) & (d + (1 << 32) <= record.WRAP_GAP_MAX_US)
+    wrap = (d < -(1 << 31)) & (d + (1 << 32) <= stream_record.WRAP_GAP_MAX_US)
     restart = (d < 0) & ~wrap
     period = int(np.median(d[d > 0])) if np.any(d > 0) else 1
     shift = np.where(wrap, 1 << 32, 0) + np.where(restart, period - d, 0)

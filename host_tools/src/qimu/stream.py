@@ -9,7 +9,7 @@ import time
 import serial
 
 from qimu import wire
-from qimu.cli import CliError
+from qimu.errors import CliError
 
 PARITIES = {"N": serial.PARITY_NONE, "E": serial.PARITY_EVEN, "O": serial.PARITY_ODD,
             "M": serial.PARITY_MARK, "S": serial.PARITY_SPACE}

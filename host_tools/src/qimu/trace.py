@@ -12,10 +12,17 @@ import gzip
 import math
 import re
 import zlib
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Mapping, Optional, Union
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from qimu.imu_data import Recording
+
+PathLike = Union[str, "os.PathLike[str]"]
 
 VERSION = 1
 SUFFIXES = (".csv", ".csv.gz")  # the names of trace files: plain, gzip compressed
@@ -400,3 +407,30 @@ def write(tr, path):
             f.write(data)
     else:
         path.write_bytes(data)
+
+
+# ---------------------------------------------------------------------------------------------
+# A Recording (qimu.imu_data) as a trace: the one writer of the format is format_text / write.
+# ---------------------------------------------------------------------------------------------
+def from_recording(rec: "Recording", meta: Optional[Mapping[str, str]] = None) -> Trace:
+    """The Trace of a Recording (truth in ENU): header keys earth_frame ENU, the rate and
+    source recorded, then those of meta."""
+    n = len(rec)
+    nan3 = np.full((n, 3), np.nan)
+    quat = rec.quat if rec.quat is not None else np.full((n, 4), np.nan)
+    valid = rec.truth_valid
+    evaluate = rec.eval_mask
+    at_rest = rec.at_rest if rec.at_rest is not None else np.zeros(n, dtype=bool)
+    m = {"earth_frame": "ENU", "rate_hz": repr(float(rec.rate_hz)), "source": "recorded"}
+    m.update(meta or {})
+    return Trace(
+        t=rec.t, gyr=rec.gyr, acc=rec.acc, mag=rec.mag if rec.mag is not None else nan3,
+        quat=np.where(valid[:, None], quat, np.nan), truth_valid=valid, evaluate=evaluate,
+        at_rest=at_rest, meta=m,
+    )
+
+
+def write_recording(rec: "Recording", path: PathLike,
+                    meta: Optional[Mapping[str, str]] = None) -> None:
+    """Writes a Recording as a trace file (from_recording, then write)."""
+    write(from_recording(rec, meta), path)

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from qimu.sim import scenarios, sensors
-from qimu.sim.motion import qconj, qrot
+from qimu.quaternion import quat_conj, quat_rotate
 from qimu.trace import Trace
 
 REST_TOL = 1e-12  # |omega| [rad/s] and |a| [m/s^2] below which the truth is at rest
@@ -83,7 +83,7 @@ def simulate(name, preset=None, seed=0, duration_s=None, rate_hz=None, mag_rate_
         elif pre.quantize:
             kw = {"soft_tol": pre.mag.scale_tol}
         magnetometer = sensors.Triad(pre.mag, rng, quantize, **kw)
-        b_body = qrot(qconj(q[rows]), m.field(t[rows]))
+        b_body = quat_rotate(quat_conj(q[rows]), m.field(t[rows]))
         mag[rows], sat_m = magnetometer.measure(b_body, t[rows], mag_rate_hz, rng)
 
     rest = (np.linalg.norm(omega, axis=1) < REST_TOL) & (np.linalg.norm(lin, axis=1) < REST_TOL)
@@ -159,7 +159,8 @@ def add_parser(sub):
 
 def _check_args(a):
     from qimu import trace
-    from qimu.cli import CliError, check_output_file
+    from qimu.errors import CliError
+    from qimu.outputs import check_output_file
     if a.scenario is None:
         raise CliError("give a SCENARIO (see qimu sim --list)")
     if a.scenario not in scenarios.SCENARIOS:
@@ -187,7 +188,7 @@ def _check_args(a):
 
 
 def run(a):
-    from qimu.cli import CliError
+    from qimu.errors import CliError
     from qimu import trace
     if a.list:
         print("scenarios:")

@@ -18,39 +18,10 @@ Quaternions are w x y z, Hamilton, sensor -> earth; the earth frame is ENU.
 """
 import numpy as np
 
+from qimu.quaternion import quat_conj, quat_from_unit_axis_angle, quat_mul, quat_rotate
+
 GRAVITY_M_S2 = 9.80665
 MU0_OVER_4PI = 1e-7  # T m / A
-
-
-# ------------------------------------------------------------------------------------------
-# Quaternion helpers (arrays of shape (n, 4), w x y z)
-# ------------------------------------------------------------------------------------------
-def qmul(a, b):
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def qconj(q):
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def qrot(q, v):
-    """Rotates vectors v (n, 3) by q (n, 4): q v q*."""
-    w = q[..., :1]
-    u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
-def qaxis(axis, angle):
-    """exp(axis angle / 2) for a unit axis (3,) and angles (n,)."""
-    half = 0.5 * np.asarray(angle, float)
-    return np.concatenate([np.cos(half)[:, None], np.sin(half)[:, None] * np.asarray(axis)],
-                          axis=1)
 
 
 # ------------------------------------------------------------------------------------------
@@ -244,8 +215,8 @@ class Motion:
         # Walk the chain from the last rotation: q_later = R_{i+1} ... R_k accumulates.
         for axis, prof in reversed(self.chain):
             a, a1, _ = prof.eval(t)
-            omega += qrot(qconj(q), np.outer(a1, axis))
-            q = qmul(qaxis(axis, a), q)
+            omega += quat_rotate(quat_conj(q), np.outer(a1, axis))
+            q = quat_mul(quat_from_unit_axis_angle(axis, a), q)
         return q, omega
 
     def heading(self, t):
@@ -276,7 +247,7 @@ class Motion:
         if q is None:
             q = self.orientation(t)[0]
         f_earth = self.linear_acceleration(t) + np.array([0.0, 0.0, GRAVITY_M_S2])
-        return qrot(qconj(q), f_earth)
+        return quat_rotate(quat_conj(q), f_earth)
 
     def field(self, t):
         """Earth-frame magnetic field at the sensor [uT]."""

@@ -9,7 +9,9 @@ BROAD trial). Every array has one row per sample; frames and units are fixed:
 - quat: truth, w x y z, orientation of the sensor frame relative to the ENU earth frame
   (v_earth = q v_sensor q*), NaN rows where the truth is invalid (None when there is no truth),
 - evaluate: the samples where errors are measured; at_rest: samples known to be at rest,
-- gyro_bias: true gyroscope bias [rad/s] per sample when the source knows it (else None).
+- gyro_bias: true gyroscope bias [rad/s] per sample when the source knows it (else None),
+- gyro_range_rad_s: the gyroscope's full scale [rad/s] when known (the trace key
+  gyr_range_rad_s); deg/s only where a peer's API takes it so.
 """
 from dataclasses import dataclass, field
 from typing import Optional
@@ -32,7 +34,7 @@ class Recording:
     rate_hz: Optional[float] = None
     source: str = ""  # the file it was read from
     dataset: str = ""  # the collection it belongs to (a data set name, "simulated", ...)
-    gyro_range_dps: Optional[float] = None  # gyroscope full scale, when known
+    gyro_range_rad_s: Optional[float] = None  # gyroscope full scale [rad/s], when known
     meta: dict = field(default_factory=dict)  # header keys of a trace file
 
     def __post_init__(self):
@@ -115,7 +117,7 @@ class Recording:
             a = getattr(self, key)
             kw[key] = a[keep] if a is not None else None
         return Recording(name=self.name, groups=list(self.groups), rate_hz=self.rate_hz,
-                         source="", dataset=self.dataset, gyro_range_dps=self.gyro_range_dps,
+                         source="", dataset=self.dataset, gyro_range_rad_s=self.gyro_range_rad_s,
                          meta=dict(self.meta), **kw)
 
 

@@ -18,7 +18,8 @@ import time
 import numpy as np
 
 from qimu import stream, trace, wire
-from qimu.cli import CliError, check_output_file
+from qimu.errors import CliError
+from qimu.outputs import check_output_file
 
 
 def add_parser(subparsers):
@@ -105,7 +106,7 @@ class Run:
                 self.quat[t_us] = q / n
 
 
-class Recording:
+class StreamRecorder:
     """Collects rows from frames as they arrive, one Run per run of the device.
 
     A device that restarts begins its sensor time again, so rows of two runs would share
@@ -235,7 +236,7 @@ def run(args):
         raise CliError(f"cannot write {args.wire}: {e.strerror}") from None
     reader = stream.Reader(args.port, settings, line=args.line, reopen=not args.no_reopen,
                            tap=None if wire_out is None else wire_out.write)
-    rec = Recording()
+    rec = StreamRecorder()
     next_line = time.monotonic() + 1.0
     progress = False
     try:
