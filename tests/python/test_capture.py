@@ -8,7 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from qimu import capture, sensors, trace
+from qimu import sensors, trace
+from qimu.capture import bus as capture_bus, output as capture_output
 from qimu.sensors import icm42688, mpu6050
 from wire_model import REPO
 
@@ -222,17 +223,17 @@ class FakeBus:
 
 def test_samples_become_a_trace_that_reads_back(tmp_path):
     cfg = ICM.config(200, 500, 4)
-    s = capture.Samples()
+    s = capture_output.Samples()
     t0 = 123_456_789_000
     # The third sample comes 0.4 us after the second: rounded to the same microsecond it is
     # pushed 1 us on, so t stays strictly increasing in the file.
     for i, dt in enumerate([0, 5_000_000, 5_000_400, 15_000_000]):
         s.add(t0 + dt, ((655 * i, -655, 0), (8192, 0, -8192 * i), 1325))
-    counters = capture.Counters()
+    counters = capture_bus.Counters()
     counters.errors["io"] = 2
-    meta = capture.trace_meta(cfg, FakeBus(), "polling register 0x2d", s, counters)
+    meta = capture_output.trace_meta(cfg, FakeBus(), "polling register 0x2d", s, counters)
     out = tmp_path / "c.csv.gz"
-    trace.write(capture.to_trace(s, cfg, meta), out)
+    trace.write(capture_output.to_trace(s, cfg, meta), out)
     tr = trace.read(out)
     assert tr.meta["source"] == "recorded" and tr.meta["rate_hz"] == "200"
     assert tr.meta["sensor"] == "ICM-42688-P"
@@ -255,16 +256,16 @@ def test_header_values_fit_the_c_reader():
     limit = int(re.search(r"#define QIMU_TRACE_MAX_VALUE\s+(\d+)",
                           (REPO / "ports/host/trace_csv.h").read_text()).group(1))
     cfg = sensors.PARTS["lsm6dsox+lis3mdl"].config(104, 125, 16)
-    s = capture.Samples()
+    s = capture_output.Samples()
     s.add(1, ((1, 2, 3), (4, 5, 6), 7), (8, 9, 10))
-    counters = capture.Counters(errors={k: 123456 for k in capture.COUNTER_ORDER})
+    counters = capture_bus.Counters(errors={k: 123456 for k in capture_bus.COUNTER_ORDER})
     counters.retries = counters.reconfigures = 123456
 
     class Bus:
         path = "/dev/i2c-255"
         address = 0x6B
 
-    meta = capture.trace_meta(cfg, Bus(), "GPIO line 1023 of /dev/gpiochip12", s, counters,
+    meta = capture_output.trace_meta(cfg, Bus(), "GPIO line 1023 of /dev/gpiochip12", s, counters,
                               "NWU")
     assert max(len(v) for v in meta.values()) < limit, max(meta.values(), key=len)
     assert len(meta) + 3 <= 32   # QIMU_TRACE_MAX_META, with room for a few more
