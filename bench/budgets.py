@@ -1,0 +1,26 @@
+# SPDX-License-Identifier: MIT
+"""The budget check of `make test-budgets`: our deterministic figures against
+bench/budgets.json."""
+import json
+
+
+def check_budgets(path, records):
+    with open(path) as fh:
+        spec = json.load(fh)
+    index = {(r["impl"], r["target"], r["mode"], r["metric"]): r["value"] for r in records}
+    bad, lines = [], []
+    for b in spec["budgets"]:
+        key = (b["impl"], b["target"], b["mode"], b["metric"])
+        name = " ".join(key)
+        if "pending" in b:
+            lines.append(f"pending  {name} <= {b['max']}: {b['pending']}")
+            continue
+        if key not in index:
+            bad.append(f"{name}: not measured (budget {b['max']})")
+            continue
+        v = index[key]
+        if v > b["max"]:
+            bad.append(f"{name}: {v:g} exceeds the budget {b['max']}")
+        else:
+            lines.append(f"ok       {name} = {v:g} <= {b['max']}")
+    return bad, lines
