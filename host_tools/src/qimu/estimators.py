@@ -40,7 +40,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from qimu import trace
+from qimu import repo, trace
 from qimu.quaternion import quat_conj, quat_from_axis_angle, quat_from_matrix, quat_mul, quat_normalize
 
 MODES = ("6d", "9d")
@@ -344,7 +344,10 @@ def external(name, description, argv, params="", origin="", timeout_s=600, quat_
 
     def run(rec, mode):
         _need_mag(rec, mode)
-        prog = argv[0]() if callable(argv[0]) else argv[0]
+        try:
+            prog = argv[0]() if callable(argv[0]) else argv[0]
+        except EstimatorError as e:
+            raise EstimatorError(f"{name}: {e}") from None
         if not os.path.exists(prog):
             raise EstimatorError(f"{name}: {prog} not found ({missing_hint})")
         with tempfile.TemporaryDirectory() as tmp:
@@ -375,15 +378,22 @@ def external(name, description, argv, params="", origin="", timeout_s=600, quat_
 # ---------------------------------------------------------------------------------------------
 # qimu's own filters, through the C replay tool (ports/host/replay.c, built by `make`)
 # ---------------------------------------------------------------------------------------------
-REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 REPLAY_REL = os.path.join("build", "host", "bin", "qimu-replay")
 REPLAY_ENV = "QIMU_REPLAY"
 
 
-def replay_path():
+def replay_path() -> str:
     """The qimu-replay program: $QIMU_REPLAY if set, else build/host/bin/qimu-replay of the
-    source tree this package was installed from (`make` builds it there)."""
-    return os.environ.get(REPLAY_ENV) or os.path.join(REPO_ROOT, REPLAY_REL)
+    qimu source tree (qimu.repo.find: $QIMU_REPO, the tree this package is imported from, or
+    the one the current folder is in; `make` builds it there). Raises EstimatorError when
+    there is neither."""
+    prog = os.environ.get(REPLAY_ENV)
+    if prog:
+        return prog
+    try:
+        return os.path.join(repo.find(), REPLAY_REL)
+    except repo.RepoNotFound as e:
+        raise EstimatorError(f"qimu-replay: {e}; or set {REPLAY_ENV} to the program") from None
 
 
 def _replay(filt, what):
