@@ -13,11 +13,13 @@ import argparse
 import json
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from qimu import trace
 from qimu.errors import CliError
+from qimu.hints import PathLike, SubParsers
 from qimu.imu_data import Recording
 from qimu.outputs import check_output_file, check_output_folder
 
@@ -34,7 +36,7 @@ class BroadError(ValueError):
     """A BROAD file is missing or malformed (one-line message)."""
 
 
-def trial_info(path):
+def trial_info(path: PathLike) -> "dict[str, Any]":
     """The trials.json entry of a trial file ({} when there is no trials.json or no entry)."""
     path = Path(path)
     meta = path.parent / "trials.json"
@@ -47,7 +49,7 @@ def trial_info(path):
     return trials.get(path.stem, {})
 
 
-def load(path):
+def load(path: PathLike) -> Recording:
     """A BROAD trial as a Recording (truth normalized; eval = movement and valid truth)."""
     path = Path(path)
     try:
@@ -97,7 +99,7 @@ def load(path):
 # ---------------------------------------------------------------------------------------------
 # qimu import-broad
 # ---------------------------------------------------------------------------------------------
-def trace_meta(rec, path):
+def trace_meta(rec: Recording, path: PathLike) -> "dict[str, str]":
     """Header keys of the trace converted from a BROAD trial."""
     meta = {
         "sensor_frame": "myon aktos-t IMU axes (BROAD)",
@@ -159,7 +161,7 @@ def _run_import(args):
     return 0
 
 
-def add_parser(sub):
+def add_parser(sub: SubParsers) -> None:
     p = sub.add_parser(
         "import-broad",
         help="convert BROAD trials (.npz) to trace files",

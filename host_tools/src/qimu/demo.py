@@ -28,6 +28,7 @@ import numpy as np
 
 from qimu import plot, stream, stream_record, trace, wire
 from qimu.errors import CliError, run_command
+from qimu.hints import Array, SubParsers
 from qimu.outputs import check_output_folder
 
 DEFAULT_TRACE = "tests/data/rotations-rests.csv.gz"
@@ -42,7 +43,7 @@ RANGE_MARGIN = 1.5  # the smallest full scale that holds 1.5 x the trace's peak
 STANDARD_G = 9.80665
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: SubParsers) -> None:
     p = subparsers.add_parser(
         "demo", help="run a trace through qimud on an emulated IMU over a pty and check what "
                      "arrives",
@@ -81,7 +82,7 @@ def add_parser(subparsers):
     p.set_defaults(func=run)
 
 
-def total_error_deg(q_est, q_ref):
+def total_error_deg(q_est: Array, q_ref: Array) -> Array:
     """Angle of q_est * conj(q_ref) [deg], per row (both w x y z, normalized here)."""
     a = q_est / np.linalg.norm(q_est, axis=1, keepdims=True)
     b = q_ref / np.linalg.norm(q_ref, axis=1, keepdims=True)
@@ -89,10 +90,10 @@ def total_error_deg(q_est, q_ref):
     return np.degrees(2 * np.arccos(np.clip(w, 0.0, 1.0)))
 
 
-def tilt_error_deg(q_est, q_ref):
+def tilt_error_deg(q_est: Array, q_ref: Array) -> Array:
     """Angle between the earth's up axis seen in the sensor frame by q_est and by q_ref [deg],
     per row (w x y z, sensor -> earth): the error a 6D filter can be held to."""
-    def up_in_sensor(q):
+    def up_in_sensor(q: Array) -> Array:
         q = q / np.linalg.norm(q, axis=1, keepdims=True)
         w, x, y, z = q.T
         # The third row of the rotation matrix R(q) (sensor -> earth) is earth z in the sensor
@@ -118,7 +119,7 @@ def _full_scale(peak, choices):
     return choices[-1]
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     try:
         truth = trace.read(args.trace)
     except trace.TraceError as e:

@@ -36,11 +36,13 @@ import os
 import subprocess
 import tempfile
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
 from qimu import repo, trace
+from qimu.hints import Array, ArrayLike
+from qimu.imu_data import Recording
 from qimu.quaternion import quat_conj, quat_from_axis_angle, quat_from_matrix, quat_mul, quat_normalize
 
 MODES = ("6d", "9d")
@@ -65,21 +67,21 @@ class Estimator:
     description: str
     params: str  # parameter values as shown in the table
     origin: str  # where the parameters come from: "defaults", "BROAD paper", ...
-    run: Callable  # run(recording, mode) -> Estimate
-    modes: tuple = MODES
+    run: Callable[[Recording, str], Estimate]  # run(recording, mode) -> Estimate
+    modes: "tuple[str, ...]" = MODES
 
 
-ESTIMATORS = {}
+ESTIMATORS: "dict[str, Estimator]" = {}
 
 
-def register(est):
+def register(est: Estimator) -> Estimator:
     if est.name in ESTIMATORS:
         raise ValueError(f"estimator {est.name!r} registered twice")
     ESTIMATORS[est.name] = est
     return est
 
 
-def get(name):
+def get(name: str) -> Estimator:
     try:
         return ESTIMATORS[name]
     except KeyError:
@@ -95,16 +97,16 @@ def get(name):
 Q_ENU_NWU = quat_from_axis_angle([0.0, 0.0, 1.0], math.pi / 2)
 
 
-def nwu_to_enu(q_nwu):
+def nwu_to_enu(q_nwu: ArrayLike) -> Array:
     """Sensor->NWU quaternion(s) to sensor->ENU: q_ENU_s = q_ENU_NWU * q_NWU_s."""
     return quat_mul(Q_ENU_NWU, q_nwu)
 
 
-def enu_to_nwu(q_enu):
+def enu_to_nwu(q_enu: ArrayLike) -> Array:
     return quat_mul(quat_conj(Q_ENU_NWU), q_enu)
 
 
-def initial_enu(acc, mag=None):
+def initial_enu(acc: ArrayLike, mag: Optional[Array] = None) -> Array:
     """Sensor->ENU orientation from one accelerometer (and magnetometer) sample.
 
     The accelerometer at rest reads +g along earth up. With a magnetometer, east = m x up and
@@ -283,10 +285,10 @@ register(Estimator("mahony-broad", "Mahony (ahrs)", "Kp=0.74, Ki=0.0012", "BROAD
 # ---------------------------------------------------------------------------------------------
 # External programs
 # ---------------------------------------------------------------------------------------------
-def parse_quaternion_csv(text, n, what):
+def parse_quaternion_csv(text: str, n: int, what: str) -> Array:
     """Quaternions from CSV text: one row per sample, the last four columns w x y z. Lines that
     are empty, start with '#', or do not parse as numbers (a header) are skipped."""
-    rows = []
+    rows: "list[list[float]]" = []
     for line in text.splitlines():
         line = line.strip()
         if not line or line.startswith("#"):
@@ -305,7 +307,8 @@ def parse_quaternion_csv(text, n, what):
     return np.array(rows, dtype=float)
 
 
-def parse_named_csv(text, n, what, quat_columns, bias_columns=None):
+def parse_named_csv(text: str, n: int, what: str, quat_columns: Sequence[str],
+                    bias_columns: Optional[Sequence[str]] = None) -> Estimate:
     """An Estimate from CSV text with a header line naming its columns: the quaternion from the
     four quat_columns (w x y z), the gyro bias [rad/s] from the three bias_columns if given."""
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
@@ -330,8 +333,11 @@ def parse_named_csv(text, n, what, quat_columns, bias_columns=None):
     return Estimate(quat=quat, gyro_bias=bias)
 
 
-def external(name, description, argv, params="", origin="", timeout_s=600, quat_columns=None,
-             bias_columns=None, missing_hint="build it first"):
+def external(name: str, description: str, argv: "Sequence[Any]",
+             params: str = "", origin: str = "", timeout_s: float = 600,
+             quat_columns: Optional[Sequence[str]] = None,
+             bias_columns: Optional[Sequence[str]] = None,
+             missing_hint: str = "build it first") -> Estimator:
     """An estimator that runs a program on the trace file and reads its quaternions.
 
     argv is a list; in each item `{trace}` becomes the trace file, `{mode}` `6d` or `9d`. The
@@ -342,7 +348,7 @@ def external(name, description, argv, params="", origin="", timeout_s=600, quat_
     taken from the working directory. A recording that was not read from a trace file is written
     to a temporary one first (needs the trace writer)."""
 
-    def run(rec, mode):
+    def run(rec: Recording, mode: str) -> Estimate:
         _need_mag(rec, mode)
         try:
             prog = argv[0]() if callable(argv[0]) else argv[0]

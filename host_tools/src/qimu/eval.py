@@ -18,12 +18,19 @@ from collections import OrderedDict
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from importlib import metadata
+from typing import TYPE_CHECKING, Any, Optional, Sequence, cast
 
 import numpy as np
 
 from qimu import estimators, inputs, metrics, targets
 from qimu.errors import CliError
+from qimu.hints import Array, SubParsers
+from qimu.imu_data import Recording
 from qimu.outputs import check_output_file, check_output_folder
+from qimu.targets import Records
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 PEER_PACKAGES = ("vqf", "imufusion", "ahrs")
 
@@ -60,7 +67,7 @@ def _positive_float(text):
     return v
 
 
-def add_parser(sub):
+def add_parser(sub: SubParsers) -> None:
     p = sub.add_parser(
         "eval",
         help="run orientation estimators over traces and measure their errors",
@@ -130,14 +137,17 @@ def _load(path, crop):
     return rec
 
 
-def figures(rec, out, mode, converge_deg=metrics.CONVERGE_DEG):
+def figures(rec: Recording, out: estimators.Estimate, mode: str,
+            converge_deg: float = metrics.CONVERGE_DEG
+            ) -> "tuple[dict[str, Any], metrics.ErrorResult]":
     """The figures of one estimate (an estimators.Estimate) of a recording in one mode, as the
     JSON record keys of docs/evaluation.md, and the metrics.ErrorResult they come from."""
-    res = metrics.evaluate(out.quat, rec.quat, rec.eval_mask, mode == "6d", rec.t, converge_deg)
-    bias = None
+    truth = cast(Array, rec.quat)  # the recordings evaluated have truth
+    res = metrics.evaluate(out.quat, truth, rec.eval_mask, mode == "6d", rec.t, converge_deg)
+    bias: Optional[float] = None
     if rec.gyro_bias is not None and out.gyro_bias is not None:
         bias = metrics.bias_error(out.gyro_bias, rec.gyro_bias, rec.eval_mask)
-    rest_bias = []
+    rest_bias: "list[float]" = []
     if out.gyro_bias is not None and rec.at_rest is not None:
         rest_bias = metrics.rest_bias_errors(out.gyro_bias, rec.gyr, rec.t, rec.at_rest)
     fig = {
@@ -250,10 +260,10 @@ def _execute(jobs, n_jobs, quiet):
 FIGURES = ("total_deg", "heading_deg", "inclination_deg")
 
 
-def group_figures(runs):
+def group_figures(runs: Records) -> Records:
     """Plain means of trace RMSEs per (dataset, estimator, mode, group); group "all" is every
     trace of the dataset. Returns a list of dicts in first-seen order."""
-    acc = OrderedDict()
+    acc: "OrderedDict[tuple[str, ...], Records]" = OrderedDict()
     for r in runs:
         for group in ["all"] + list(r["groups"]):
             key = (r["dataset"], r["estimator"], r["mode"], group)
@@ -283,7 +293,8 @@ def _index(groups):
     return {(g["dataset"], g["estimator"], g["mode"], g["group"]): g for g in groups}
 
 
-def print_tables(runs, groups, names, per_trace, console):
+def print_tables(runs: Records, groups: Records, names: Sequence[str], per_trace: bool,
+                 console: "Console") -> None:
     from rich.markup import escape
     from rich.table import Table
 
@@ -348,7 +359,7 @@ def _md_table(header, rows):
     return "\n".join(lines)
 
 
-def markdown(runs, groups, names, command):
+def markdown(runs: Records, groups: Records, names: Sequence[str], command: str) -> str:
     from qimu import broad
 
     gi = _index(groups)
@@ -456,7 +467,8 @@ def _safe(name):
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
 
 
-def plot(runs, series, groups, names, outdir):
+def plot(runs: Records, series: "Sequence[Optional[tuple[Array, Array, Array]]]", groups: Records,
+         names: Sequence[str], outdir: str) -> "list[str]":
     import matplotlib
 
     matplotlib.use("Agg")
@@ -465,7 +477,7 @@ def plot(runs, series, groups, names, outdir):
     if not os.path.isdir(outdir):
         os.mkdir(outdir)  # the folder only: its parent must exist
     written = []
-    by_trace = OrderedDict()
+    by_trace: "OrderedDict[str, list[tuple[dict[str, Any], Any]]]" = OrderedDict()
     for r, s in zip(runs, series):
         by_trace.setdefault(r["trace"], []).append((r, s))
     for trace, items in by_trace.items():
@@ -519,7 +531,7 @@ def plot(runs, series, groups, names, outdir):
 
 
 # ---------------------------------------------------------------------------------------------
-def command_line(args):
+def command_line(args: argparse.Namespace) -> str:
     """The command, rebuilt from the parsed arguments (options that change the output only)."""
     words = ["qimu", "eval"]
     for item in args.estimator or []:
@@ -541,7 +553,7 @@ def command_line(args):
     return shlex.join(words + list(args.traces))
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     if args.list:

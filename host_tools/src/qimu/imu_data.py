@@ -14,9 +14,11 @@ BROAD trial). Every array has one row per sample; frames and units are fixed:
   gyr_range_rad_s); deg/s only where a peer's API takes it so.
 """
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Optional, cast
 
 import numpy as np
+
+from qimu.hints import Array
 
 
 @dataclass
@@ -63,32 +65,32 @@ class Recording:
         return len(self.t)
 
     @property
-    def has_mag(self):
+    def has_mag(self) -> bool:
         return self.mag is not None
 
     @property
-    def has_truth(self):
-        return self.quat is not None and np.isfinite(self.quat).all(axis=1).any()
+    def has_truth(self) -> bool:
+        return self.quat is not None and bool(np.isfinite(self.quat).all(axis=1).any())
 
     @property
-    def truth_valid(self):
+    def truth_valid(self) -> Array:
         if self.quat is None:
             return np.zeros(len(self), dtype=bool)
         return np.isfinite(self.quat).all(axis=1)
 
     @property
-    def eval_mask(self):
+    def eval_mask(self) -> Array:
         """Samples where errors are measured: flagged for evaluation and with valid truth."""
         m = self.truth_valid
         return m & self.evaluate if self.evaluate is not None else m
 
     @property
-    def dt(self):
+    def dt(self) -> Array:
         """Sample period per sample [s]: the time to the previous sample (nominal for the first)."""
-        nominal = 1.0 / self.rate_hz
+        nominal = 1.0 / cast(float, self.rate_hz)
         return np.diff(self.t, prepend=self.t[0] - nominal)
 
-    def mag_held(self):
+    def mag_held(self) -> Optional[Array]:
         """Magnetometer with each missing row holding the last sample (zero-order hold); rows
         before the first sample are zero. None without a magnetometer."""
         if self.mag is None:
@@ -101,7 +103,7 @@ class Recording:
         out[have] = self.mag[idx[have]]
         return out
 
-    def crop(self, start_s=None, stop_s=None):
+    def crop(self, start_s: Optional[float] = None, stop_s: Optional[float] = None) -> "Recording":
         """The samples with start_s <= t - t[0] < stop_s (either bound may be None)."""
         rel = self.t - self.t[0]
         keep = np.ones(len(self), dtype=bool)
@@ -112,7 +114,7 @@ class Recording:
         if keep.sum() < 2:
             raise ValueError(f"{self.name}: fewer than 2 samples {crop_range(start_s, stop_s)} "
                              f"(the recording lasts {rel[-1]:g} s)")
-        kw = {}
+        kw: "dict[str, Any]" = {}
         for key in ("t", "gyr", "acc", "mag", "quat", "evaluate", "at_rest", "gyro_bias"):
             a = getattr(self, key)
             kw[key] = a[keep] if a is not None else None
@@ -121,7 +123,7 @@ class Recording:
                          meta=dict(self.meta), **kw)
 
 
-def crop_range(start_s, stop_s):
+def crop_range(start_s: Optional[float], stop_s: Optional[float]) -> str:
     """Words for the range of crop(start_s, stop_s): 'from 10 s to the end' and the like."""
     start = "from the start" if start_s is None else f"from {start_s:g} s"
     stop = "to the end" if stop_s is None else f"to {stop_s:g} s"

@@ -3,10 +3,12 @@
 (.npz, with trials.json beside them), or folders holding them (not recursive)."""
 import math
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 
 from qimu import broad, trace
+from qimu.hints import PathLike
 from qimu.quaternion import quat_from_axis_angle, quat_mul
 from qimu.imu_data import Recording
 
@@ -17,11 +19,11 @@ class InputError(ValueError):
     """An input file or folder cannot be used (one-line message)."""
 
 
-def is_trace(path):
+def is_trace(path: PathLike) -> bool:
     return str(path).endswith(TRACE_SUFFIXES)
 
 
-def expand(paths):
+def expand(paths: "Iterable[PathLike]") -> "list[Path]":
     """Files named by paths: a folder stands for its trace and .npz files, sorted by name."""
     out = []
     for p in map(Path, paths):
@@ -57,7 +59,7 @@ def _float_meta(meta, key):
         return None
 
 
-def from_trace(tr, path):
+def from_trace(tr: trace.Trace, path: PathLike) -> Recording:
     """A Recording from a qimu.trace.Trace; the truth is converted to ENU."""
     meta = dict(tr.meta)
     frame = meta.get("earth_frame", "ENU")
@@ -95,7 +97,7 @@ def from_trace(tr, path):
     )
 
 
-def load(path):
+def load(path: PathLike) -> Recording:
     """One file as a Recording. Raises InputError with a one-line message."""
     path = Path(path)
     if path.suffix == ".npz":

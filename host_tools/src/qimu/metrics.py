@@ -25,6 +25,7 @@ from typing import Optional
 
 import numpy as np
 
+from qimu.hints import Array, ArrayLike
 from qimu.quaternion import quat_conj, quat_from_axis_angle, quat_mul, quat_normalize
 
 # Default threshold and hold time of the convergence time metric.
@@ -36,25 +37,25 @@ CONVERGE_HOLD_S = 1.0
 REST_MIN_S = 1.9
 
 
-def error_quat(q_est, q_ref):
+def error_quat(q_est: ArrayLike, q_ref: ArrayLike) -> Array:
     """Earth-frame error q_e = q_est * conj(q_ref), normalized inputs, canonical sign w >= 0."""
     qe = quat_mul(quat_normalize(q_est), quat_conj(quat_normalize(q_ref)))
     return np.where(qe[..., :1] < 0, -qe, qe)
 
 
-def heading_signed(qe):
+def heading_signed(qe: Array) -> Array:
     """Signed heading part psi of error quaternions (w >= 0) in rad, in (-pi, pi]."""
     return 2.0 * np.arctan2(qe[..., 3], qe[..., 0])
 
 
-def remove_heading(qe, offset_rad):
+def remove_heading(qe: Array, offset_rad: ArrayLike) -> Array:
     """q_z(-offset) * q_e, canonical sign restored."""
     qz = quat_from_axis_angle([0.0, 0.0, 1.0], -np.asarray(offset_rad, dtype=float))
     out = quat_mul(qz, qe)
     return np.where(out[..., :1] < 0, -out, out)
 
 
-def circular_mean(angles_rad):
+def circular_mean(angles_rad: ArrayLike) -> float:
     """Circular mean of angles [rad]; NaN for an empty input."""
     a = np.asarray(angles_rad, dtype=float)
     if a.size == 0:
@@ -62,7 +63,7 @@ def circular_mean(angles_rad):
     return float(np.arctan2(np.mean(np.sin(a)), np.mean(np.cos(a))))
 
 
-def error_angles(qe):
+def error_angles(qe: Array) -> "tuple[Array, Array, Array]":
     """Total, heading and inclination error angles [rad] of error quaternions (N x 4, w >= 0)."""
     w = np.abs(qe[..., 0])
     z = np.abs(qe[..., 3])
@@ -72,7 +73,7 @@ def error_angles(qe):
     return total, heading, inclination
 
 
-def rms(x):
+def rms(x: ArrayLike) -> float:
     x = np.asarray(x, dtype=float)
     return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
 
@@ -104,7 +105,9 @@ class ErrorResult:
     series_inclination_deg: np.ndarray = field(repr=False)
 
 
-def convergence_time(t, err_deg, valid, threshold_deg=CONVERGE_DEG, hold_s=CONVERGE_HOLD_S):
+def convergence_time(t: ArrayLike, err_deg: ArrayLike, valid: ArrayLike,
+                     threshold_deg: float = CONVERGE_DEG,
+                     hold_s: float = CONVERGE_HOLD_S) -> Optional[float]:
     """First time [s, from t[0]] at which the error is <= threshold_deg and stays so on every
     valid sample of the following hold_s seconds (or up to the end). None if that never happens.
     Samples where valid is false (no truth) neither break nor start a settled stretch."""
@@ -122,7 +125,8 @@ def convergence_time(t, err_deg, valid, threshold_deg=CONVERGE_DEG, hold_s=CONVE
     return float(t[first[0]] - t[0]) if first.size else None
 
 
-def evaluate(q_est, q_ref, evaluate_mask, six_d, t=None, converge_deg=CONVERGE_DEG):
+def evaluate(q_est: ArrayLike, q_ref: ArrayLike, evaluate_mask: ArrayLike, six_d: bool,
+             t: Optional[ArrayLike] = None, converge_deg: float = CONVERGE_DEG) -> "ErrorResult":
     """Errors of q_est (N x 4) against q_ref (N x 4) over the samples in evaluate_mask where the
     truth is finite. six_d removes the constant heading offset first."""
     q_est = np.asarray(q_est, dtype=float)
@@ -142,7 +146,7 @@ def evaluate(q_est, q_ref, evaluate_mask, six_d, t=None, converge_deg=CONVERGE_D
     if t is None:
         t = np.arange(len(q_est), dtype=float)
     conv = convergence_time(t, total, valid, converge_deg) if valid.any() else None
-    after = mask & (np.asarray(t) - t[0] >= conv) if conv is not None else mask
+    after = mask & (np.asarray(t) - np.asarray(t)[0] >= conv) if conv is not None else mask
     return ErrorResult(
         total_deg=rms(total[mask]),
         heading_deg=rms(heading[mask]),
@@ -162,14 +166,15 @@ def evaluate(q_est, q_ref, evaluate_mask, six_d, t=None, converge_deg=CONVERGE_D
     )
 
 
-def bias_error(bias_est, bias_true, mask):
+def bias_error(bias_est: ArrayLike, bias_true: ArrayLike, mask: ArrayLike) -> float:
     """RMS [deg/s] of the norm of the gyro bias estimation error over mask, NaN when empty."""
     d = np.asarray(bias_est, dtype=float) - np.asarray(bias_true, dtype=float)
     m = np.asarray(mask, dtype=bool) & np.all(np.isfinite(d), axis=1)
     return rms(np.degrees(np.linalg.norm(d[m], axis=1)))
 
 
-def rest_segments(t, at_rest, min_s=REST_MIN_S):
+def rest_segments(t: ArrayLike, at_rest: ArrayLike,
+                  min_s: float = REST_MIN_S) -> "list[tuple[int, int]]":
     """(first, last) sample indices of each run of at_rest samples spanning at least min_s."""
     r = np.asarray(at_rest, dtype=bool).astype(np.int8)
     d = np.diff(np.concatenate([[0], r, [0]]))
@@ -178,7 +183,8 @@ def rest_segments(t, at_rest, min_s=REST_MIN_S):
     return [(int(a), int(b)) for a, b in zip(starts, stops) if t[b] - t[a] >= min_s]
 
 
-def rest_bias_errors(bias_est, gyr, t, at_rest, min_s=REST_MIN_S):
+def rest_bias_errors(bias_est: ArrayLike, gyr: ArrayLike, t: ArrayLike, at_rest: ArrayLike,
+                     min_s: float = REST_MIN_S) -> "list[float]":
     """Gyro bias error [deg/s] at the end of each rest (rest_segments), one value per rest.
 
     The true angular rate is zero at rest, so the mean gyroscope reading over the rest is the

@@ -10,14 +10,19 @@ import argparse
 import collections
 import sys
 import time
+from typing import TYPE_CHECKING, Iterable
 
 from qimu import stream, wire
+from qimu.hints import SubParsers
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 SUMMARY_FIELDS = ("frames", "lost", "crc_errors", "framing_errors", "oversize", "too_short",
                   "bad_version", "malformed", "unknown_type", "truncated")
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: SubParsers) -> None:
     p = subparsers.add_parser(
         "monitor", help="live view of the orientation stream on a serial port",
         description="Live view of the qimu orientation stream (docs/wire-protocol.md) on a serial "
@@ -49,7 +54,7 @@ class Stats:
         self.arrivals = collections.deque()
         self.started = time.monotonic()
 
-    def add(self, frames, now):
+    def add(self, frames: "Iterable[wire.Frame]", now: float) -> None:
         for f in frames:
             self.by_type[f.type] += 1
             self.arrivals.append(now)
@@ -67,12 +72,12 @@ class Stats:
         while self.arrivals and self.arrivals[0] < now - 1.0:
             self.arrivals.popleft()
 
-    def fps(self, now):
+    def fps(self, now: float) -> float:
         span = min(1.0, now - self.started)
         return len(self.arrivals) / span if span > 0.05 else 0.0
 
 
-def summary(reader, stats):
+def summary(reader: stream.Reader, stats: "Stats") -> str:
     c = reader.decoder.counters.as_dict()
     types = ", ".join(f"{wire.TYPE_NAMES.get(t, f'type 0x{t:02x}')} {n}"
                       for t, n in sorted(stats.by_type.items()))
@@ -81,7 +86,7 @@ def summary(reader, stats):
     return f"{head}, {rest}, reopened {reader.reopens}, bytes {reader.bytes}"
 
 
-def status_line(reader, stats, now):
+def status_line(reader: stream.Reader, stats: "Stats", now: float) -> str:
     c = reader.decoder.counters
     o = stats.orientation
     if o is None:
@@ -94,7 +99,7 @@ def status_line(reader, stats, now):
             f"crc {c.crc_errors} framing {c.framing_errors} | {where}")
 
 
-def render(reader, stats, now):
+def render(reader: stream.Reader, stats: "Stats", now: float) -> "Table":
     """The live view as a rich renderable."""
     from rich import box
     from rich.table import Table
@@ -142,7 +147,7 @@ def render(reader, stats, now):
     return t
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     limit = stream.RunLimit(args)
     settings = stream.port_settings(args)
     reader = stream.Reader(args.port, settings, line=args.line, reopen=not args.no_reopen)
@@ -164,7 +169,7 @@ def run(args):
     return 0
 
 
-def loop_plain(reader, stats, limit):
+def loop_plain(reader: stream.Reader, stats: "Stats", limit: stream.RunLimit) -> None:
     next_line = time.monotonic() + 1.0
     while True:
         frames = reader.poll()
@@ -177,7 +182,8 @@ def loop_plain(reader, stats, limit):
             next_line = now + 1.0
 
 
-def loop_live(reader, stats, limit, refresh):
+def loop_live(reader: stream.Reader, stats: "Stats", limit: stream.RunLimit,
+              refresh: float) -> None:
     from rich.live import Live
 
     period = 1.0 / max(refresh, 0.5)

@@ -7,11 +7,13 @@ a stream capture written by `qimu record --wire` (the orientation frames and the
 import argparse
 import math
 import sys
+from typing import Optional
 
 import numpy as np
 
 from qimu import stream_record, trace, wire
 from qimu.errors import CliError
+from qimu.hints import Array, PathLike, SubParsers
 from qimu.outputs import check_output_file
 
 FORMATS = (".png", ".svg", ".pdf")  # what the output name may end in: the figure's format
@@ -19,7 +21,7 @@ FIRST_FRAME_WITHIN = 1 << 20  # bytes of a stream capture in which a good frame 
 DPI_RANGE = (20, 600)  # 600 dpi is a 6000 x 4800 pixel figure, about 115 MB to draw
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: SubParsers) -> None:
     p = subparsers.add_parser(
         "plot", help="plot orientation, Euler angles and flags of a recording to PNG",
         description="Plot a trace or a stream capture: quaternion components, yaw/pitch/roll "
@@ -48,7 +50,7 @@ def _dpi(text):
     return v
 
 
-def load_capture(path):
+def load_capture(path: PathLike) -> "Optional[tuple[Array, Array, dict[str, Array], list[float]]]":
     """Orientation frames of a stream capture: (t [s], quaternions (n, 4), {flag: (n,) bool},
     times [s] where the device restarted), or None when it has none. A file with no good frame
     in its first FIRST_FRAME_WITHIN bytes is no capture (a stream has frames from its start):
@@ -85,7 +87,7 @@ def load_capture(path):
     return t_s, np.array(quats), named, list(t_s[1:][restart])
 
 
-def load(path):
+def load(path: PathLike) -> "tuple[Array, Array, dict[str, Array], list[float]]":
     try:
         with open(path, "rb") as f:
             head = f.read(2)
@@ -104,7 +106,7 @@ def load(path):
     return got
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     check_output_file(args.output, FORMATS)
     t, q, flags, restarts = load(args.file)
     import matplotlib

@@ -6,10 +6,8 @@ The one set of helpers the evaluation (metrics, estimators, inputs) and the simu
 import math
 
 import numpy as np
-import numpy.typing as npt
 
-ArrayLike = npt.ArrayLike
-Array = npt.NDArray[np.float64]
+from qimu.hints import Array, ArrayLike
 
 
 def quat_normalize(q: ArrayLike) -> Array:

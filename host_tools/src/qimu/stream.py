@@ -4,7 +4,9 @@
 Shared by `qimu monitor` and `qimu record`: the port options (as pyserial's miniterm has them)
 and a reader that reopens the port when the device vanishes and comes back.
 """
+import argparse
 import time
+from typing import Any, Callable, Optional
 
 import serial
 
@@ -17,7 +19,7 @@ STOPBITS = {"1": serial.STOPBITS_ONE, "1.5": serial.STOPBITS_ONE_POINT_FIVE,
             "2": serial.STOPBITS_TWO}
 
 
-def add_port_arguments(parser):
+def add_port_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """PORT and the serial line options, in their own argument group."""
     parser.add_argument("port", metavar="PORT",
                         help="serial device (/dev/ttyUSB0) or pyserial URL (loop://, "
@@ -42,7 +44,7 @@ def add_port_arguments(parser):
     return parser
 
 
-def add_run_arguments(parser):
+def add_run_arguments(parser: argparse.ArgumentParser) -> "argparse._ArgumentGroup":
     """--count and --duration, in a 'run' group (returned for more options)."""
     group = parser.add_argument_group("run")
     group.add_argument("-n", "--count", type=int, default=None,
@@ -55,7 +57,7 @@ def add_run_arguments(parser):
 class RunLimit:
     """When to stop: after --count good frames or --duration seconds (checked as given)."""
 
-    def __init__(self, args):
+    def __init__(self, args: argparse.Namespace) -> None:
         if args.count is not None and args.count <= 0:
             raise CliError("--count must be positive")
         if args.duration is not None and not args.duration > 0:
@@ -63,12 +65,12 @@ class RunLimit:
         self.count = args.count
         self.end = None if args.duration is None else time.monotonic() + args.duration
 
-    def reached(self, frames, now):
+    def reached(self, frames: int, now: float) -> bool:
         return (self.count is not None and frames >= self.count) or \
             (self.end is not None and now >= self.end)
 
 
-def port_settings(args):
+def port_settings(args: argparse.Namespace) -> "dict[str, Any]":
     if args.baud <= 0:
         raise CliError(f"baud rate must be positive, not {args.baud}")
     if args.xonxoff and not args.line:
@@ -86,10 +88,10 @@ class LineDecoder:
 
     pending = property(lambda self: len(self._partial))
 
-    def reset_sequence(self):
+    def reset_sequence(self) -> None:
         pass
 
-    def feed(self, data):
+    def feed(self, data: bytes) -> "list[wire.Frame]":
         lines = (self._partial + data).split(b"\n")
         self._partial = lines.pop()
         if len(self._partial) > 4 * wire.LINE_MAX:
@@ -106,7 +108,7 @@ class LineDecoder:
             frames.append(wire.Frame(wire.VERSION, wire.TYPE_ORIENTATION, 0, 0, m.pack()))
         return frames
 
-    def flush(self):
+    def flush(self) -> None:
         if self._partial:
             self.counters.truncated += 1
         self._partial = b""
@@ -119,8 +121,9 @@ class Reader:
     state is 'open' or 'waiting' (the port is gone, retrying every `retry_s`).
     """
 
-    def __init__(self, port, settings, line=False, reopen=True, timeout=0.05, retry_s=0.2,
-                 tap=None):
+    def __init__(self, port: str, settings: "dict[str, Any]", line: bool = False,
+                 reopen: bool = True, timeout: float = 0.05, retry_s: float = 0.2,
+                 tap: Optional[Callable[[bytes], Any]] = None) -> None:
         self.port = port
         self.tap = tap  # called with every chunk of bytes received
         self.settings = settings
@@ -131,12 +134,12 @@ class Reader:
         self.reopens = 0
         self.bytes = 0
         self.error = None
-        self._ser = None
+        self._ser: Any = None  # a serial.Serial while open
         self._next_try = 0.0
         self._open(first=True)
 
     @property
-    def state(self):
+    def state(self) -> str:
         return "open" if self._ser is not None else "waiting"
 
     def _open(self, first=False):
@@ -166,7 +169,7 @@ class Reader:
             raise EOFError(self.error)
         self._next_try = time.monotonic() + self.retry_s
 
-    def poll(self):
+    def poll(self) -> "list[wire.Frame]":
         if self._ser is None:
             delay = self._next_try - time.monotonic()
             if delay > 0:
@@ -184,11 +187,11 @@ class Reader:
             self.tap(data)
         return self.decoder.feed(data)
 
-    def close(self):
+    def close(self) -> None:
         if self._ser is not None:
             self._ser.close()
             self._ser = None
 
 
-def one_line(e):
+def one_line(e: BaseException) -> str:
     return " ".join(str(e).split()) or type(e).__name__

@@ -14,15 +14,17 @@ each run is a trace of its own (run_path: FILE, then NAME.2.csv.gz, ...), with a
 import argparse
 import sys
 import time
+from typing import Any, Iterable, Optional, cast
 
 import numpy as np
 
 from qimu import stream, trace, wire
 from qimu.errors import CliError
+from qimu.hints import SubParsers
 from qimu.outputs import check_output_file
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: SubParsers) -> None:
     p = subparsers.add_parser(
         "record", help="record the orientation stream to a trace file",
         description="Record the qimu stream from a serial device or pyserial URL into a trace\n"
@@ -72,7 +74,7 @@ class Run:
         self.last_us = None  # unwrapped sensor time of the last frame
         self._wraps = 0
 
-    def step(self, t):
+    def step(self, t: int) -> Optional[int]:
         """The unwrapped time of t in this run, or None when t cannot follow the last frame (the
         time went back: the device restarted)."""
         if self.last_us is None:
@@ -84,12 +86,13 @@ class Run:
             return t + ((self._wraps + 1) << 32)
         return None
 
-    def add(self, f, m, t_us):
+    def add(self, f: wire.Frame, m: Any, t_us: Optional[int]) -> None:
         """Adds a frame at unwrapped time t_us (device info: None, its time is not used)."""
         self.frames += 1
         if f.type == wire.TYPE_DEVICE_INFO:
             self.device = m
             return
+        assert t_us is not None  # every other frame has its time
         self._wraps = t_us >> 32
         self.last_us = t_us
         if f.type == wire.TYPE_RAW:
@@ -120,19 +123,19 @@ class StreamRecorder:
         self.restarts = []  # why each new run began, in order
 
     @property
-    def run(self):
+    def run(self) -> Run:
         """The run frames go to now."""
         return self.runs[-1]
 
     @property
-    def rows(self):
+    def rows(self) -> int:
         return sum(len(r.t_us) for r in self.runs)
 
     @property
-    def orientations(self):
+    def orientations(self) -> int:
         return sum(r.orientations for r in self.runs)
 
-    def add(self, frames):
+    def add(self, frames: "Iterable[wire.Frame]") -> "list[str]":
         """Adds frames; returns the reasons of the restarts they contained (usually none)."""
         new = []
         for f in frames:
@@ -164,16 +167,16 @@ class StreamRecorder:
             self.run.add(f, m, t_us)
         return new
 
-    def to_traces(self, port, earth_frame):
+    def to_traces(self, port: str, earth_frame: Optional[str]) -> "list[trace.Trace]":
         """The runs with rows, as traces (an empty list when no run has raw frames)."""
-        out = [to_trace(r, port, earth_frame) for r in self.runs if r.t_us]
+        out = [cast(trace.Trace, to_trace(r, port, earth_frame)) for r in self.runs if r.t_us]
         if len(out) > 1:
             for k, tr in enumerate(out, 1):
                 tr.meta["run"] = f"{k} of {len(out)} (the device restarted between runs)"
         return out
 
 
-def to_trace(run, port, earth_frame):
+def to_trace(run: Run, port: str, earth_frame: Optional[str]) -> Optional[trace.Trace]:
     """The trace of one Run (None without rows)."""
     if not run.t_us:
         return None
@@ -209,7 +212,7 @@ def to_trace(run, port, earth_frame):
                        evaluate=np.zeros(n, bool), at_rest=np.zeros(n, bool), meta=meta)
 
 
-def run_path(path, k):
+def run_path(path: str, k: int) -> str:
     """Where run k (1, 2, ...) of a recording to path goes: path itself for the first, then
     NAME.k.csv.gz beside it (NAME.k.csv for a .csv)."""
     if k == 1:
@@ -220,7 +223,7 @@ def run_path(path, k):
     raise ValueError(f"{path}: not a trace file name")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     limit = stream.RunLimit(args)
     settings = stream.port_settings(args)
     if args.line:

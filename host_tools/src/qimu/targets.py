@@ -19,6 +19,10 @@ A check is `met` when the value is within its bound; the margin is bound - value
 met with room to spare; negative: missed by that much), also in percent of the bound.
 """
 from collections import OrderedDict
+from typing import Any, Iterable, Optional, Sequence
+
+# JSON records of qimu eval (docs/evaluation.md): runs, groups, checks.
+Records = list[dict[str, Any]]
 
 OURS_PREFIX = "qimu-"
 REFERENCE_PEER = "vqf"
@@ -38,11 +42,11 @@ BROAD_DATASET = "BROAD"
 SIM_DATASET = "simulated"
 
 
-def ours(names):
+def ours(names: Iterable[str]) -> "list[str]":
     return [n for n in names if n.startswith(OURS_PREFIX)]
 
 
-def peers(names):
+def peers(names: Iterable[str]) -> "list[str]":
     return [n for n in names if not n.startswith(OURS_PREFIX)]
 
 
@@ -67,7 +71,7 @@ def _group(groups, dataset, est, mode, key):
     return None
 
 
-def broad_checks(groups, names):
+def broad_checks(groups: Records, names: Sequence[str]) -> Records:
     """Checks of the BROAD targets (empty when BROAD, VQF or our filters are not in the run)."""
     out = []
     others = [n for n in peers(names) if n.split("-")[0] in OTHER_PEER_FAMILIES]
@@ -91,7 +95,7 @@ def broad_checks(groups, names):
     return out
 
 
-def scenario_checks(runs, names):
+def scenario_checks(runs: Records, names: Sequence[str]) -> Records:
     """Per simulated trace and mode: each of our filters against the best peer of the run."""
     out = []
     sim = [r for r in runs if r["dataset"] == SIM_DATASET]
@@ -130,7 +134,8 @@ def _rule(scenario, mode):
     return f"<= best peer + {100 * SCENARIO_SLACK:g} %", 1.0 + SCENARIO_SLACK, False
 
 
-def draw_checks(runs, names, singles=None):
+def draw_checks(runs: Records, names: Sequence[str],
+                singles: Optional[Records] = None) -> Records:
     """Per simulated scenario with more than one trace (draws) and mode: each of our filters'
     mean total RMSE over the draws against the best peer's mean over the same draws, with the
     number of draws on which the single-trace check is met. A peer that misses a draw is left
@@ -181,7 +186,7 @@ def _verdict(c):
     return f"{word} by {abs(c['margin']):.2f} deg ({abs(c['margin_pct']):.0f} %)"
 
 
-def markdown(runs, groups, names):
+def markdown(runs: Records, groups: Records, names: Sequence[str]) -> "list[str]":
     """The targets section of docs/accuracy.md (a list of lines; empty without our filters)."""
     if not ours(names) or not peers(names):
         return []
@@ -212,7 +217,7 @@ def markdown(runs, groups, names):
         for est in ours(names):
             header += [f"`{est}`", f"`{est}` target"]
         rows = []
-        keyed = OrderedDict()
+        keyed: "OrderedDict[tuple[str, str], dict[str, Any]]" = OrderedDict()
         for c in sc:
             keyed.setdefault((c["trace"], c["mode"]), {})[c["estimator"]] = c
         for (tr, mode), cs in keyed.items():
@@ -222,8 +227,8 @@ def markdown(runs, groups, names):
             row = [tr, mode.upper()] + [f"{by[p]:.2f}" if p in by else "-" for p in pn]
             row.append(f"`{any_c['best_peer']}` {any_c['best_peer_deg']:.2f}")
             for est in ours(names):
-                c = cs.get(est)
-                row += [f"{c['value']:.2f}", _verdict(c)] if c else ["-", "-"]
+                got = cs.get(est)
+                row += [f"{got['value']:.2f}", _verdict(got)] if got else ["-", "-"]
             rows.append(row)
         lines += ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
         lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -256,6 +261,6 @@ def markdown(runs, groups, names):
     return lines
 
 
-def all_checks(runs, groups, names):
+def all_checks(runs: Records, groups: Records, names: Sequence[str]) -> Records:
     sc = scenario_checks(runs, names)
     return broad_checks(groups, names) + sc + draw_checks(runs, names, sc)

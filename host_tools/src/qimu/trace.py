@@ -12,17 +12,16 @@ import gzip
 import math
 import re
 import zlib
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping, Optional, Union
+from typing import TYPE_CHECKING, Mapping, NoReturn, Optional, cast
 
 import numpy as np
 
+from qimu.hints import PathLike
+
 if TYPE_CHECKING:
     from qimu.imu_data import Recording
-
-PathLike = Union[str, "os.PathLike[str]"]
 
 VERSION = 1
 SUFFIXES = (".csv", ".csv.gz")  # the names of trace files: plain, gzip compressed
@@ -72,19 +71,19 @@ class Trace:
         return len(self.t)
 
     @property
-    def earth_frame(self):
+    def earth_frame(self) -> str:
         return self.meta["earth_frame"]
 
     @property
-    def rate_hz(self):
+    def rate_hz(self) -> float:
         return float(self.meta["rate_hz"])
 
     @property
-    def has_mag(self):
+    def has_mag(self) -> bool:
         return bool(np.any(~np.isnan(self.mag[:, 0])))
 
     @property
-    def has_truth(self):
+    def has_truth(self) -> bool:
         return bool(np.any(self.truth_valid))
 
 
@@ -126,7 +125,7 @@ class _LineReader:
         self.lineno = 0  # the number of the line last returned
         self.partial = False
 
-    def next(self):
+    def next(self) -> Optional[str]:
         """The next line, or None at the end of the file."""
         if self.partial:
             return None
@@ -157,14 +156,14 @@ class _LineReader:
             raise TraceError(self.path, self.lineno, f"line longer than {MAX_LINE} characters")
         return line
 
-    def header_line(self):
+    def header_line(self) -> Optional[str]:
         """The next line of the header (None at the end); a cut-off line is an error here."""
         line = self.next()
         if line is not None and self.partial:
             self.last_line_error(line)
         return line
 
-    def last_line_error(self, line):
+    def last_line_error(self, line: str) -> NoReturn:
         """Raises the error of the partial last line."""
         if len(line) > MAX_LINE:
             raise TraceError(self.path, self.lineno, f"line longer than {MAX_LINE} characters")
@@ -230,7 +229,7 @@ def _parse_header(path, lines):
     return meta, at + 1
 
 
-def _diagnose_row(path, lineno, line):
+def _diagnose_row(path: PathLike, lineno: int, line: str) -> NoReturn:
     """The precise problem of a row that failed the row pattern."""
     _check_text(path, lineno, line)
     fields = line.split(",")
@@ -300,7 +299,7 @@ def _validate(path, tr, first_line):
 CHUNK_ROWS = 4096  # rows parsed into one block of the arrays
 
 
-def read(path):
+def read(path: PathLike) -> Trace:
     """Reads a trace file (plain or gzip CSV). Raises TraceError on any problem, OSError when
     the file cannot be opened. Reads as it goes: memory is the arrays of the rows read so far
     and one line."""
@@ -308,16 +307,16 @@ def read(path):
     with _opener(path) as f:
         lines = _LineReader(path, f)
         meta, first = _parse_header(path, lines)
-        blocks = []  # (num, flags) of full blocks
+        blocks: "list[tuple[np.ndarray, np.ndarray]]" = []  # (num, flags) of full blocks
         num = np.empty((CHUNK_ROWS, 14))
         flags = np.empty((CHUNK_ROWS, 3), dtype=bool)
         k = 0  # rows in the current block
 
-        def so_far():
+        def so_far() -> Trace:
             return _rows(np.concatenate([b[0] for b in blocks] + [num[:k]]),
                          np.concatenate([b[1] for b in blocks] + [flags[:k]]), meta)
 
-        def all_rows():
+        def all_rows() -> Trace:
             all_num = np.concatenate([b[0] for b in blocks] + [num[:k]])
             all_flags = np.concatenate([b[1] for b in blocks] + [flags[:k]])
             blocks.clear()  # the blocks go before the columns are copied out of all_num
@@ -367,7 +366,7 @@ def _column_text(values, decimals):
     return out
 
 
-def format_text(tr, name="<trace>"):
+def format_text(tr: Trace, name: str = "<trace>") -> str:
     """The file content of a trace, as a str (validated first)."""
     for key in REQUIRED_KEYS:
         if key not in tr.meta:
@@ -396,7 +395,7 @@ def format_text(tr, name="<trace>"):
     return "\n".join(head + body) + "\n"
 
 
-def write(tr, path):
+def write(tr: Trace, path: PathLike) -> None:
     """Validates and writes a trace; a name ending in .gz is gzip compressed (deterministic:
     mtime 0, no file name stored)."""
     path = Path(path)
@@ -421,7 +420,8 @@ def from_recording(rec: "Recording", meta: Optional[Mapping[str, str]] = None) -
     valid = rec.truth_valid
     evaluate = rec.eval_mask
     at_rest = rec.at_rest if rec.at_rest is not None else np.zeros(n, dtype=bool)
-    m = {"earth_frame": "ENU", "rate_hz": repr(float(rec.rate_hz)), "source": "recorded"}
+    m = {"earth_frame": "ENU", "rate_hz": repr(float(cast(float, rec.rate_hz))),
+         "source": "recorded"}
     m.update(meta or {})
     return Trace(
         t=rec.t, gyr=rec.gyr, acc=rec.acc, mag=rec.mag if rec.mag is not None else nan3,

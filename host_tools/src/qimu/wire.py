@@ -8,6 +8,7 @@ A frame on the wire is COBS(header | body | CRC-32C) + b"\\x00", little-endian f
 import math
 import struct
 from dataclasses import dataclass, fields
+from typing import Any, Optional, Sequence, Union
 
 # --- Protocol constants (the same names as in wire.h, without the QIMU_WIRE_ prefix) ---------
 VERSION = 1
@@ -67,7 +68,7 @@ CORES = {CORE_NONE: "none", CORE_F32: "f32", CORE_Q30: "q30"}
 Q30_ONE = 1 << 30
 
 
-def frame_size(body_size):
+def frame_size(body_size: int) -> int:
     """Bytes on the wire of a frame with a body of body_size bytes (COBS byte and delimiter)."""
     return body_size + HEADER_SIZE + CRC_SIZE + 2
 
@@ -86,7 +87,7 @@ def _crc_table():
 _CRC_TABLE = _crc_table()
 
 
-def crc32c(data, crc=0):
+def crc32c(data: bytes, crc: int = 0) -> int:
     """CRC-32C (Castagnoli) of data; pass a previous result as crc to continue."""
     c = crc ^ CRC_XOROUT
     table = _CRC_TABLE
@@ -96,7 +97,7 @@ def crc32c(data, crc=0):
 
 
 # --- COBS (Cheshire and Baker, IEEE/ACM Trans. Networking 7(2), 1999) ---------------------------
-def cobs_encode(data):
+def cobs_encode(data: bytes) -> bytes:
     """COBS of data, without the delimiter. Blocks of at most 254 non-zero bytes."""
     out = bytearray()
     for i, run in enumerate(bytes(data).split(b"\x00")):
@@ -110,7 +111,7 @@ def cobs_encode(data):
     return bytes(out)
 
 
-def cobs_decode(data):
+def cobs_decode(data: bytes) -> Optional[bytes]:
     """Inverse of cobs_encode; None when data is not valid COBS (truncated or zero inside)."""
     out = bytearray()
     i = 0
@@ -145,24 +146,24 @@ class Frame:
 class Orientation:
     """Orientation: q_raw (w, x, y, z) Q2.30 maps the sensor frame to the earth frame."""
 
-    q_raw: tuple
+    q_raw: "tuple[int, ...]"
     flags: int = 0
     TYPE = TYPE_ORIENTATION
 
     @property
-    def q(self):
+    def q(self) -> "tuple[float, ...]":
         return tuple(v / Q30_ONE for v in self.q_raw)
 
-    def pack(self):
+    def pack(self) -> bytes:
         return struct.pack("<4iH", *self.q_raw, self.flags)
 
     @classmethod
-    def unpack(cls, body):
+    def unpack(cls, body: bytes) -> "Orientation":
         v = struct.unpack_from("<4iH", body)
         return cls(v[:4], v[4])
 
     @classmethod
-    def from_float(cls, q, flags=0):
+    def from_float(cls, q: "Sequence[float]", flags: int = 0) -> "Orientation":
         """From float components, rounded to nearest and saturated to the Q2.30 range."""
         lo, hi = -(1 << 31), (1 << 31) - 1
         return cls(tuple(min(hi, max(lo, round(c * Q30_ONE))) for c in q), flags)
@@ -181,14 +182,14 @@ class Raw:
     flags: int = 0
     TYPE = TYPE_RAW
 
-    def pack(self):
+    def pack(self) -> bytes:
         return struct.pack(
             "<9h3fH", *self.gyro, *self.accel, *self.mag, self.gyro_scale_rad_s,
             self.accel_scale_m_s2, self.mag_scale_ut, self.flags,
         )
 
     @classmethod
-    def unpack(cls, body):
+    def unpack(cls, body: bytes) -> "Raw":
         v = struct.unpack_from("<9h3fH", body)
         return cls(v[0:3], v[3:6], v[6:9], v[9], v[10], v[11], v[12])
 
@@ -206,14 +207,14 @@ class Status:
     dropped_frames: int = 0
     TYPE = TYPE_STATUS
 
-    def pack(self):
+    def pack(self) -> bytes:
         return struct.pack(
             "<I3i5I", self.sample_rate_mhz, *self.gyro_bias_urad_s, self.accel_rejected,
             self.mag_rejected, self.invalid_samples, self.bus_errors, self.dropped_frames,
         )
 
     @classmethod
-    def unpack(cls, body):
+    def unpack(cls, body: bytes) -> "Status":
         v = struct.unpack_from("<I3i5I", body)
         return cls(v[0], v[1:4], *v[4:])
 
@@ -229,7 +230,7 @@ class DeviceInfo:
     sensor: str
     TYPE = TYPE_DEVICE_INFO
 
-    def pack(self):
+    def pack(self) -> bytes:
         name = self.sensor.encode("ascii")[:SENSOR_NAME_SIZE]
         return struct.pack(
             "<IIBBxx16s", self.library_version, self.sample_rate_mhz, self.earth_frame,
@@ -237,17 +238,18 @@ class DeviceInfo:
         )
 
     @classmethod
-    def unpack(cls, body):
+    def unpack(cls, body: bytes) -> "DeviceInfo":
         v = struct.unpack_from("<IIBBxx16s", body)
         return cls(v[0], v[1], v[2], v[3], v[4].split(b"\x00", 1)[0].decode("ascii", "replace"))
 
     @property
-    def version_string(self):
+    def version_string(self) -> str:
         v = self.library_version
         return f"{v >> 16}.{(v >> 8) & 0xFF}.{v & 0xFF}"
 
 
-MESSAGES = {m.TYPE: m for m in (Orientation, Raw, Status, DeviceInfo)}
+Message = Union[Orientation, Raw, Status, DeviceInfo]
+MESSAGES: "dict[int, Any]" = {m.TYPE: m for m in (Orientation, Raw, Status, DeviceInfo)}
 BODY_SIZES = {
     TYPE_ORIENTATION: ORIENTATION_BODY_SIZE,
     TYPE_RAW: RAW_BODY_SIZE,
@@ -256,14 +258,15 @@ BODY_SIZES = {
 }
 
 
-def parse(frame):
+def parse(frame: Frame) -> Optional[Message]:
     """The message of a frame (Orientation, Raw, Status, DeviceInfo), or None for an unknown type."""
     cls = MESSAGES.get(frame.type)
     return None if cls is None else cls.unpack(frame.body)
 
 
 # --- Encoding ------------------------------------------------------------------------------------
-def encode_frame(type_, seq, timestamp_us, body, version=VERSION):
+def encode_frame(type_: int, seq: int, timestamp_us: int, body: bytes,
+                 version: int = VERSION) -> bytes:
     """One frame on the wire: COBS(header | body | CRC-32C) + delimiter."""
     if len(body) > MAX_BODY:
         raise ValueError(f"body of {len(body)} bytes is longer than {MAX_BODY}")
@@ -278,7 +281,7 @@ class Encoder:
     def __init__(self, seq=0):
         self.seq = seq
 
-    def encode(self, message, timestamp_us):
+    def encode(self, message: "Message", timestamp_us: int) -> bytes:
         data = encode_frame(message.TYPE, self.seq, timestamp_us, message.pack())
         self.seq = (self.seq + 1) & 0xFFFF
         return data
@@ -301,12 +304,12 @@ class Counters:
     truncated: int = 0
 
     @property
-    def rejected(self):
+    def rejected(self) -> int:
         """Byte runs rejected for damage of any kind."""
         return (self.crc_errors + self.framing_errors + self.oversize + self.too_short
                 + self.malformed + self.truncated)
 
-    def as_dict(self):
+    def as_dict(self) -> "dict[str, int]":
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
@@ -324,15 +327,15 @@ class Decoder:
         self._next_seq = None
 
     @property
-    def pending(self):
+    def pending(self) -> int:
         """Bytes of an unfinished frame held back."""
         return len(self._partial)
 
-    def reset_sequence(self):
+    def reset_sequence(self) -> None:
         """Forget the last sequence number (after reopening a port: the gap is not a loss)."""
         self._next_seq = None
 
-    def feed(self, data):
+    def feed(self, data: bytes) -> "list[Frame]":
         """Decode data; returns the list of good frames completed by it."""
         if 0 not in data:
             self._append(data)
@@ -340,7 +343,7 @@ class Decoder:
         pieces = data.split(b"\x00")
         self._append(pieces[0])
         first = bytes(self._partial) if not self._discarding else None
-        frames = []
+        frames: "list[Frame]" = []
         self._end(first, frames)
         for piece in pieces[1:-1]:
             self._end(piece, frames)
@@ -349,7 +352,7 @@ class Decoder:
         self._append(pieces[-1])
         return frames
 
-    def flush(self):
+    def flush(self) -> None:
         """End of stream: a partial frame left over is counted as truncated."""
         if self._partial or self._discarding:
             self.counters.truncated += 1
@@ -407,7 +410,7 @@ class Decoder:
 
 
 # --- Line mode (secondary) -----------------------------------------------------------------------
-def encode_line(orientation):
+def encode_line(orientation: Orientation) -> bytes:
     """The line mode text of an orientation, as qimu_wire_line_orientation writes it."""
     parts = []
     for label, raw in zip("wxyz", orientation.q_raw):
@@ -418,7 +421,7 @@ def encode_line(orientation):
     return (" ".join(parts) + "\r\n").encode("ascii")
 
 
-def parse_line(line):
+def parse_line(line: bytes) -> Optional[Orientation]:
     """An Orientation from one line-mode line, or None when the line is not one."""
     try:
         text = line.decode("ascii").strip()
@@ -433,7 +436,7 @@ def parse_line(line):
 
 
 # --- Helpers for views -------------------------------------------------------------------------------
-def euler_zyx_deg(q):
+def euler_zyx_deg(q: "Sequence[float]") -> "tuple[float, float, float]":
     """Yaw, pitch, roll [deg] of a quaternion (w, x, y, z), ZYX convention (conventions.h)."""
     w, x, y, z = q
     norm = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
@@ -450,7 +453,7 @@ def euler_zyx_deg(q):
     return math.degrees(yaw), math.degrees(pitch), math.degrees(roll)
 
 
-def flag_names(flags):
+def flag_names(flags: int) -> str:
     """Short names of the set orientation flags, e.g. 'init mag'; unknown bits as 0x.."""
     names = [name for bit, name in OFLAG_NAMES.items() if flags & bit]
     rest = flags & ~sum(OFLAG_NAMES)

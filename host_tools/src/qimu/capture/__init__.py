@@ -21,12 +21,14 @@ end); this one is the command line.
 import argparse
 import math
 import sys
+from typing import Callable
 
 from qimu import outputs, sensors, trace
 from qimu.capture.bus import Bus, Counters, SensorLost, Stopped
 from qimu.capture.output import Samples, Status, describe, finish, magnetometer, sensitivity
 from qimu.capture.session import GpioWaiter, Poller, StopFlag, capture_loop, configure, probe
 from qimu.errors import CliError
+from qimu.hints import SubParsers
 
 MAX_RATE_HZ = 1000.0       # polled from Python, one sample per data-ready keeps up to about this
 DEFAULT_BUS = 1            # a Raspberry Pi's pins 3 and 5
@@ -43,8 +45,8 @@ def _address(text):
     return v
 
 
-def _positive(kind):
-    def parse(text):
+def _positive(kind: "type[float] | type[int]") -> Callable[[str], float]:
+    def parse(text: str) -> float:
         try:
             v = kind(text)
         except ValueError:
@@ -65,7 +67,7 @@ def _bus_number(text):
     return v
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: SubParsers) -> None:
     p = subparsers.add_parser(
         "capture", help="record a supported IMU over Linux I2C into a trace file",
         description="Read a supported IMU directly over Linux i2c-dev (/dev/i2c-N, smbus2) and\n"
@@ -131,7 +133,7 @@ def add_parser(subparsers):
 # ---------------------------------------------------------------------------------------------
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     if args.rate > MAX_RATE_HZ * (1 + sensors.RATE_TOLERANCE):
         raise CliError(f"--rate {args.rate:g}: capture keeps up to {MAX_RATE_HZ:g} Hz "
                        "(one transfer per sample from Python)")
@@ -141,7 +143,7 @@ def run(args):
     stop = StopFlag()
     counters = Counters()
     bus = Bus(args.bus, args.lost_after, counters, stop)
-    waiter = None
+    waiter: "Poller | GpioWaiter | None" = None
     status = None
     samples = Samples()
     cfg = None

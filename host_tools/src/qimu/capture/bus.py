@@ -6,6 +6,7 @@ import fcntl
 import os
 import time
 from dataclasses import dataclass, field
+from typing import Optional
 
 from qimu.errors import CliError
 
@@ -24,7 +25,7 @@ class SensorLost(Exception):
 
 @dataclass
 class Counters:
-    errors: dict = field(default_factory=lambda: {k: 0 for k in COUNTER_ORDER})
+    errors: "dict[str, int]" = field(default_factory=lambda: {k: 0 for k in COUNTER_ORDER})
     retries: int = 0        # transfers repeated after an error
     recoveries: int = 0     # error runs that ended in a good transfer
     reprobes: int = 0       # WHO_AM_I read again after the device stopped answering
@@ -34,10 +35,10 @@ class Counters:
     invalid: int = 0        # samples the part marked invalid (a sensor not running)
     repeats: int = 0        # a sample read twice (a new one came between status and data)
 
-    def total_errors(self):
+    def total_errors(self) -> int:
         return sum(self.errors.values())
 
-    def error_text(self):
+    def error_text(self) -> str:
         parts = [f"{k} {v}" for k, v in self.errors.items() if v]
         return ", ".join(parts) if parts else "none"
 
@@ -80,7 +81,7 @@ class Bus:
         self.in_error = False
         self.nacked = False   # the current error run had a missing ACK: the part may be new
 
-    def close(self):
+    def close(self) -> None:
         self.smbus.close()
 
     def _read_once(self, reg, n, address):
@@ -147,12 +148,13 @@ class Bus:
                 self.in_error = False
             return result
 
-    def read(self, reg, n, attempts=None, address=None):
+    def read(self, reg: int, n: int, attempts: Optional[int] = None,
+             address: Optional[int] = None) -> bytes:
         """n bytes from reg of the part (or of the chip at address)."""
         return self._transfer(self._read_once, reg, n, address or self.address,
                               attempts=attempts)
 
-    def write(self, reg, value, address=None):
+    def write(self, reg: int, value: int, address: Optional[int] = None) -> None:
         return self._transfer(self._write_once, reg, value, address or self.address)
 
 

@@ -2,14 +2,17 @@
 """The output of `qimu capture`: the samples kept compactly while the run goes, the progress
 line, and at the end the summary, the trace (in SI units, with the header describing the part)
 and the exit status."""
+import argparse
 import os
 import sys
 import time
 from array import array
+from typing import Optional, cast
 
 import numpy as np
 
-from qimu import trace
+from qimu import sensors, trace
+from qimu.capture.bus import Bus, Counters
 from qimu.errors import CliError
 
 
@@ -26,7 +29,7 @@ class Samples:
     def __len__(self):
         return len(self.t_ns)
 
-    def add(self, t_ns, raw, mag=None):
+    def add(self, t_ns: int, raw: sensors.RawSample, mag: Optional[sensors.Triple] = None) -> None:
         g, a, temp = raw
         self.t_ns.append(t_ns)
         self.raw.extend(g)
@@ -35,7 +38,7 @@ class Samples:
         self.mag.extend(mag or (0, 0, 0))
         self.has_mag.append(mag is not None)
 
-    def times_s(self):
+    def times_s(self) -> np.ndarray:
         """Seconds from the first sample, rounded to the writer's microseconds and kept strictly
         increasing there (two samples within a microsecond would otherwise print alike)."""
         t_us = (np.frombuffer(self.t_ns, np.int64) - self.t_ns[0] + 500) // 1000
@@ -43,7 +46,7 @@ class Samples:
         return (np.maximum.accumulate(t_us - k) + k) * 1e-6
 
 
-def to_trace(samples, cfg, meta):
+def to_trace(samples: Samples, cfg: sensors.Config, meta: "dict[str, str]") -> trace.Trace:
     n = len(samples)
     raw = np.frombuffer(samples.raw, np.int16).reshape(n, 6).astype(float)
     mag = np.full((n, 3), np.nan)
@@ -57,23 +60,24 @@ def to_trace(samples, cfg, meta):
         evaluate=np.zeros(n, bool), at_rest=np.zeros(n, bool), meta=meta)
 
 
-def describe(cfg, bus):
+def describe(cfg: sensors.Config, bus: Bus) -> str:
     """The header line naming the part, its ranges and rate (short: the C trace reader keeps
     header values of up to 159 characters)."""
     return (f"{cfg.part.title} at 0x{bus.address:02x} on {bus.path}, gyro +-{cfg.gyro.full_scale:g} "
             f"deg/s, accel +-{cfg.accel.full_scale:g} g, {cfg.rate_hz:g} Hz")
 
 
-def sensitivity(cfg):
+def sensitivity(cfg: sensors.Config) -> str:
     return f"gyro {cfg.gyro.sensitivity('deg/s')}, accel {cfg.accel.sensitivity('g')}"
 
 
-def magnetometer(cfg):
-    m = cfg.mag
+def magnetometer(cfg: sensors.Config) -> str:
+    m = cast(sensors.MagChip, cfg.mag)  # a configuration with a magnetometer
     return f"{m.title} at 0x{m.address:02x}, +-{m.range_ut:g} uT, {m.rate_hz:g} Hz"
 
 
-def trace_meta(cfg, bus, data_ready, samples, counters, earth_frame="ENU"):
+def trace_meta(cfg: sensors.Config, bus: Bus, data_ready: str, samples: Samples,
+               counters: Counters, earth_frame: str = "ENU") -> "dict[str, str]":
     temps = np.frombuffer(samples.temp, np.int16)
     meta = {
         "earth_frame": earth_frame,
@@ -105,7 +109,7 @@ def trace_meta(cfg, bus, data_ready, samples, counters, earth_frame="ENU"):
 class Status:
     """The progress line on stderr (rich), refreshed a few times a second."""
 
-    def __init__(self, args, cfg, quiet):
+    def __init__(self, args: argparse.Namespace, cfg: sensors.Config, quiet: bool) -> None:
         self.progress = None
         self.total = args.samples if args.samples is not None else None
         if args.duration is not None and self.total is None:
@@ -114,8 +118,9 @@ class Status:
         if quiet or not sys.stderr.isatty():
             return
         from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-        columns = [TextColumn(f"{cfg.part.title} {cfg.rate_hz:g} Hz")]
+        from rich.progress import (BarColumn, Progress, ProgressColumn, TextColumn,
+                                   TimeElapsedColumn)
+        columns: "list[ProgressColumn]" = [TextColumn(f"{cfg.part.title} {cfg.rate_hz:g} Hz")]
         if self.total is not None:
             columns.append(BarColumn())
         columns += [TimeElapsedColumn(), TextColumn("{task.fields[line]}")]
@@ -124,7 +129,8 @@ class Status:
         self.progress.start()
         self.next = 0.0
 
-    def update(self, samples, counters, elapsed_s, rate_hz, temp_c, force=False):
+    def update(self, samples: Samples, counters: Counters, elapsed_s: float, rate_hz: float,
+               temp_c: float, force: bool = False) -> None:
         if self.progress is None:
             return
         now = time.monotonic()
@@ -136,12 +142,13 @@ class Status:
         done = elapsed_s if self.by_time else len(samples)
         self.progress.update(self.task, completed=done, line=line)
 
-    def close(self):
+    def close(self) -> None:
         if self.progress is not None:
             self.progress.stop()
 
 
-def finish(args, bus, cfg, samples, counters, lost, data_ready):
+def finish(args: argparse.Namespace, bus: Bus, cfg: Optional[sensors.Config], samples: Samples,
+           counters: Counters, lost: Optional[str], data_ready: str) -> int:
     """The summary line, the file, the exit status."""
     summary = (f"samples {len(samples)}, gaps {counters.gaps}, i2c errors "
                f"{counters.error_text()}, retries {counters.retries}, recovered "
@@ -161,6 +168,7 @@ def finish(args, bus, cfg, samples, counters, lost, data_ready):
             raise CliError(f"the sensor was lost while setting it up: {lost}")
         print("qimu capture: no sample captured, no file written", file=sys.stderr)
         return 1
+    assert cfg is not None  # samples come only from a configured part
     tr = to_trace(samples, cfg, trace_meta(cfg, bus, data_ready, samples, counters,
                                            args.earth_frame))
     # Written beside the target and renamed over it: FILE is whole or untouched.

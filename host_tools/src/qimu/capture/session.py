@@ -2,13 +2,18 @@
 """The sensor session of `qimu capture`: the part probed and configured, data ready waited for
 (the status register polled, or a GPIO line's edges), and the loop that reads one sample per
 data-ready until a limit, a stop request or the loss of the sensor."""
+import argparse
 import math
 import signal
 import time
+from typing import TYPE_CHECKING, Any, Optional
 
 from qimu import sensors
-from qimu.capture.bus import SensorLost
+from qimu.capture.bus import Bus, Counters, SensorLost
 from qimu.errors import CliError
+
+if TYPE_CHECKING:
+    from qimu.capture.output import Samples, Status
 
 SILENT_PERIODS = 20        # no sample for this many periods: check the part's configuration
 SILENT_MIN_S = 0.2
@@ -19,7 +24,7 @@ POLL_STEP = 0.0625         # then poll every this fraction of a period
 # ---------------------------------------------------------------------------------------------
 # The part: probe, configure, check.
 # ---------------------------------------------------------------------------------------------
-def probe(bus, address, wanted):
+def probe(bus: Bus, address: Optional[int], wanted: str) -> sensors.Part:
     """The part at address, or at the first address where a supported part answers (another
     device, such as a real-time clock at 0x68, is passed over)."""
     names = ", ".join(f"{p.name} 0x{p.who_am_i:02x}" for p in sensors.PARTS.values())
@@ -57,7 +62,7 @@ def probe(bus, address, wanted):
     raise CliError(f"no supported part on {bus.path}: {', '.join(found)} (supported: {names})")
 
 
-def configure(bus, cfg):
+def configure(bus: Bus, cfg: sensors.Config) -> None:
     """Writes the setup (reset first), then reads every register back."""
     write_setup(bus, cfg)
     bad = mismatches(bus, cfg)
@@ -65,14 +70,14 @@ def configure(bus, cfg):
         raise CliError(f"{cfg.part.title} does not keep its configuration: " + bad)
 
 
-def write_setup(bus, cfg):
+def write_setup(bus: Bus, cfg: sensors.Config) -> None:
     for step in cfg.setup:
         bus.write(step.reg, step.value, address=step.addr)
         if step.delay_us:
             time.sleep(step.delay_us * 1e-6)
 
 
-def mismatches(bus, cfg):
+def mismatches(bus: Bus, cfg: sensors.Config) -> str:
     """'' when the part's registers hold cfg, else what differs."""
     out = []
     for step in cfg.setup:
@@ -83,7 +88,7 @@ def mismatches(bus, cfg):
     return "; ".join(out)
 
 
-def recheck(bus, cfg, counters):
+def recheck(bus: Bus, cfg: sensors.Config, counters: Counters) -> bool:
     """After the device stopped answering, or stopped delivering samples: is it still the part,
     and does it still hold the configuration? Configures it again when it does not (True)."""
     counters.reprobes += 1
@@ -111,14 +116,14 @@ class Poller:
     a transfer, and the bus carries a few status reads per sample instead of a dozen (measured
     at 1 kHz on a loaded machine: 1.5 to 2 per sample instead of 4, as many samples caught)."""
 
-    def __init__(self, bus, cfg):
+    def __init__(self, bus: Bus, cfg: sensors.Config) -> None:
         self.bus, self.cfg = bus, cfg
         self.period_ns = 1e9 / cfg.rate_hz
         # time.sleep does not go much below 0.1 ms.
         self.step_s = min(max(POLL_STEP / cfg.rate_hz, 1e-4), 0.005)
-        self.last_ns = None
+        self.last_ns: Optional[int] = None
 
-    def wait(self, timeout_s):
+    def wait(self, timeout_s: float) -> Optional[int]:
         end = time.monotonic() + timeout_s
         part = self.cfg.part
         if self.last_ns is not None:
@@ -134,7 +139,7 @@ class Poller:
                 return None
             time.sleep(self.step_s)
 
-    def close(self):
+    def close(self) -> None:
         pass
 
 
@@ -143,7 +148,7 @@ class GpioWaiter:
     timestamp (CLOCK_MONOTONIC, the clock of time.monotonic_ns) is the sample time."""
 
     @staticmethod
-    def load():
+    def load() -> Any:
         """The gpiod module (2.x), or a CliError saying what is missing."""
         try:
             import gpiod
@@ -155,7 +160,7 @@ class GpioWaiter:
                            f"{getattr(gpiod, '__version__', '1.x')}")
         return gpiod
 
-    def __init__(self, chip, line, poller):
+    def __init__(self, chip: str, line: int, poller: Poller) -> None:
         gpiod = self.load()
         from gpiod.line import Edge
         path = chip if chip.startswith("/") else f"/dev/{chip}"
@@ -167,7 +172,7 @@ class GpioWaiter:
             raise CliError(f"cannot request line {line} of {path}: {e}") from None
         self.poller = poller
 
-    def wait(self, timeout_s):
+    def wait(self, timeout_s: float) -> Optional[int]:
         if self.request.wait_edge_events(timeout_s):
             events = self.request.read_edge_events()
             if events:
@@ -180,7 +185,7 @@ class GpioWaiter:
             self.poller.bus.counters.gpio_misses += 1
         return t
 
-    def close(self):
+    def close(self) -> None:
         self.request.release()
 
 
@@ -198,20 +203,22 @@ class StopFlag:
         self.requested = True
         self.signal = signum
 
-    def install(self):
+    def install(self) -> None:
         self._old = {s: signal.signal(s, self) for s in (signal.SIGINT, signal.SIGTERM)}
 
-    def restore(self):
+    def restore(self) -> None:
         for s, h in self._old.items():
             signal.signal(s, h)
 
 
-def missed(t_before, t, period_ns):
+def missed(t_before: Optional[int], t: int, period_ns: float) -> int:
     """Samples missing between two timestamps, by the nominal period."""
     return 0 if t_before is None else max(round((t - t_before) / period_ns) - 1, 0)
 
 
-def capture_loop(args, bus, cfg, waiter, samples, counters, status, stop):
+def capture_loop(args: argparse.Namespace, bus: Bus, cfg: sensors.Config,
+                 waiter: "Poller | GpioWaiter", samples: "Samples", counters: Counters,
+                 status: "Status", stop: "StopFlag") -> Optional[str]:
     """Samples until a limit, a stop request or the loss of the sensor (returned as text)."""
     period_ns = 1e9 / cfg.rate_hz
     silent_s = max(SILENT_MIN_S, SILENT_PERIODS / cfg.rate_hz)
@@ -240,6 +247,7 @@ def capture_loop(args, bus, cfg, waiter, samples, counters, status, stop):
                         "(data ready stopped)")
             recheck(bus, cfg, counters)  # silent: still the part, still configured?
             continue
+        assert data is not None  # read above: a sample is ready and the part answered
         raw = cfg.part.decode(data)
         if cfg.part.invalid(raw):
             counters.invalid += 1

@@ -13,6 +13,11 @@ runs over its own bus, so this package does no I/O and is tested without hardwar
 """
 import math
 from dataclasses import dataclass
+from typing import Any, Optional, Protocol, Sequence
+
+# One sample as a part's registers give it: ((gx, gy, gz), (ax, ay, az), temperature) in LSB.
+Triple = tuple[int, int, int]
+RawSample = tuple[Triple, Triple, int]
 
 STANDARD_GRAVITY_M_S2 = 9.80665  # lib/include/qimu/conventions.h QIMU_STANDARD_GRAVITY_M_S2
 RAD_PER_DEG = math.pi / 180.0
@@ -37,12 +42,12 @@ class Range:
     lsb_per_unit: float
     milli_per_lsb: float = 0.0
 
-    def si_per_lsb(self, si_per_unit):
+    def si_per_lsb(self, si_per_unit: float) -> float:
         if self.milli_per_lsb:
             return self.milli_per_lsb * 1e-3 * si_per_unit
         return si_per_unit / self.lsb_per_unit
 
-    def sensitivity(self, unit):
+    def sensitivity(self, unit: str) -> str:
         if self.milli_per_lsb:
             return f"{self.milli_per_lsb:g} m{unit} per LSB"
         return f"{self.lsb_per_unit:g} LSB per {unit}"
@@ -56,7 +61,25 @@ class Step:
     value: int
     delay_us: int = 0
     verify: bool = True
-    addr: int = None  # another chip beside the part (its magnetometer); None: the part
+    addr: Optional[int] = None  # another chip beside the part (its magnetometer); None: the part
+
+
+class MagChip(Protocol):
+    """A magnetometer chip read beside a part (lsm6dsox.LIS3MDL)."""
+
+    title: str
+    rate_hz: float
+    range_ut: float
+    ut_per_lsb: float
+    read_reg: int
+    read_len: int
+    address: int
+
+    def __init__(self, address: int) -> None: ...
+
+    def setup_steps(self) -> "list[Step]": ...
+
+    def decode(self, data: bytes) -> Optional[Triple]: ...
 
 
 @dataclass(frozen=True)
@@ -67,26 +90,26 @@ class Config:
     rate_hz: float
     gyro: Range
     accel: Range
-    setup: tuple  # of Step, in order
-    mag: object = None  # the magnetometer chip read beside the part, at its address
+    setup: "tuple[Step, ...]"  # in order
+    mag: Optional[MagChip] = None  # the magnetometer chip read beside the part, at its address
 
     @property
-    def gyro_rad_s_per_lsb(self):
+    def gyro_rad_s_per_lsb(self) -> float:
         return self.gyro.si_per_lsb(RAD_PER_DEG)
 
     @property
-    def accel_m_s2_per_lsb(self):
+    def accel_m_s2_per_lsb(self) -> float:
         return self.accel.si_per_lsb(STANDARD_GRAVITY_M_S2)
 
     @property
-    def gyro_range_rad_s(self):
+    def gyro_range_rad_s(self) -> float:
         return self.gyro.full_scale * RAD_PER_DEG
 
     @property
-    def accel_range_m_s2(self):
+    def accel_range_m_s2(self) -> float:
         return self.accel.full_scale * STANDARD_GRAVITY_M_S2
 
-    def convert(self, raw):
+    def convert(self, raw: RawSample) -> "tuple[tuple[float, ...], tuple[float, ...], float]":
         """(gyro xyz, accel xyz, temperature) in LSB -> (rad/s tuple, m/s^2 tuple, degC)."""
         g, a, temp = raw
         sg, sa = self.gyro_rad_s_per_lsb, self.accel_m_s2_per_lsb
@@ -101,28 +124,30 @@ def _fmt(x):
 class Part:
     """A supported IMU. Subclasses fill in the class attributes and the three methods."""
 
-    name = ""            # --sensor name (the C driver's name)
-    aliases = ()         # other names accepted for it
-    title = ""           # as the datasheet spells it
-    datasheet = ""
-    who_am_i = 0         # value of WHO_AM_I
-    who_am_i_reg = WHO_AM_I  # the register that holds it
-    addresses = ADDRESSES    # 7-bit addresses it answers at (address pin low, high)
-    status_reg = 0       # register whose data_ready_mask bit says a new sample is ready
-    data_ready_mask = 0
-    data_reg = 0         # first register of the burst read of one sample
-    data_len = 0
-    gyro_ranges = ()     # of Range, deg/s
-    accel_ranges = ()    # of Range, g
-    mag = None           # a magnetometer chip read beside the part (MagChip), or None
+    name: str = ""       # --sensor name (the C driver's name)
+    aliases: "tuple[str, ...]" = ()  # other names accepted for it
+    title: str = ""      # as the datasheet spells it
+    datasheet: str = ""
+    who_am_i: int = 0    # value of WHO_AM_I
+    who_am_i_reg: int = WHO_AM_I  # the register that holds it
+    addresses: "tuple[int, ...]" = ADDRESSES  # 7-bit addresses it answers at (pin low, high)
+    status_reg: int = 0  # register whose data_ready_mask bit says a new sample is ready
+    data_ready_mask: int = 0
+    data_reg: int = 0    # first register of the burst read of one sample
+    data_len: int = 0
+    gyro_ranges: "tuple[Range, ...]" = ()   # deg/s
+    accel_ranges: "tuple[Range, ...]" = ()  # g
+    mag: Optional[MagChip] = None  # a magnetometer chip read beside the part, or None
 
-    odr_codes = None     # {rate [Hz]: register code}, for a part with a table of rates
+    odr_codes: Optional["dict[float, int]"] = None  # {rate [Hz]: register code}, for a part
+    #                                                  with a table of rates
 
-    def rate_setting(self, rate_hz):
+    def rate_setting(self, rate_hz: float) -> "tuple[float, Any]":
         """(actual rate, register settings) for a requested rate; ConfigError if it has none.
         With a table: its rate nearest the request, if within RATE_TOLERANCE (as in C)."""
         if not rate_hz > 0:
             raise ConfigError(f"rate must be positive, not {rate_hz:g}")
+        assert self.odr_codes is not None  # a part without a table overrides this method
         rate = min(self.odr_codes, key=lambda r: abs(r - rate_hz))
         if abs(rate - rate_hz) > RATE_TOLERANCE * rate_hz:
             raise ConfigError(f"{self.title} has no rate within {RATE_TOLERANCE:.0%} of "
@@ -130,32 +155,32 @@ class Part:
                               + ", ".join(f"{r:g}" for r in sorted(self.odr_codes)) + ")")
         return rate, self.odr_codes[rate]
 
-    def setup_steps(self, rate_setting, gyro, accel):
+    def setup_steps(self, rate_setting: Any, gyro: Range, accel: Range) -> "list[Step]":
         """The register writes that reset the part and configure it, data-ready pin included."""
         raise NotImplementedError
 
-    def decode(self, data):
+    def decode(self, data: bytes) -> RawSample:
         """The bytes of one burst read -> ((gx, gy, gz), (ax, ay, az), temperature) in LSB."""
         raise NotImplementedError
 
     TEMP_LSB_PER_C = 1.0  # temperature = raw / TEMP_LSB_PER_C + TEMP_OFFSET_C
     TEMP_OFFSET_C = 0.0
 
-    def temperature_c(self, raw):
+    def temperature_c(self, raw: float) -> float:
         return raw / self.TEMP_LSB_PER_C + self.TEMP_OFFSET_C
 
-    def rates(self):
+    def rates(self) -> "list[float]":
         """The rates (Hz) the part offers, highest first."""
-        return sorted(self.odr_codes, reverse=True)
+        return sorted(self.odr_codes or (), reverse=True)
 
-    def invalid(self, raw):
+    def invalid(self, raw: RawSample) -> bool:
         """Whether the part marks this sample as no measurement."""
         return False
 
-    def data_ready(self, status):
+    def data_ready(self, status: int) -> bool:
         return bool(status & self.data_ready_mask)
 
-    def _range(self, table, value, what, unit):
+    def _range(self, table: "Sequence[Range]", value: float, what: str, unit: str) -> Range:
         for r in table:
             if math.isclose(r.full_scale, value, rel_tol=1e-9):
                 return r
@@ -163,12 +188,15 @@ class Part:
         raise ConfigError(f"{self.title} has no {what} range of {_fmt(value)} {unit} "
                           f"(it has {have})")
 
-    def config(self, rate_hz, gyro_dps, accel_g, mag_address=None):
+    def config(self, rate_hz: float, gyro_dps: float, accel_g: float,
+               mag_address: Optional[int] = None) -> Config:
+        """The configuration for a rate [Hz] and full scales in the datasheet units (+-deg/s,
+        +-g), as `qimu capture --rate --gyro-range --accel-range` give them."""
         gyro = self._range(self.gyro_ranges, gyro_dps, "gyro", "deg/s")
         accel = self._range(self.accel_ranges, accel_g, "accel", "g")
         actual, setting = self.rate_setting(rate_hz)
         steps = list(self.setup_steps(setting, gyro, accel))
-        mag = None
+        mag: Optional[MagChip] = None
         if self.mag is not None:
             # The magnetometer first: it is running when the part's first sample comes.
             mag = type(self.mag)(mag_address or self.mag.address)
@@ -176,7 +204,7 @@ class Part:
         return Config(self, actual, gyro, accel, tuple(steps), mag)
 
 
-def be16(data, i):
+def be16(data: bytes, i: int) -> int:
     """The signed 16-bit big-endian value at data[i], data[i + 1]."""
     v = (data[i] << 8) | data[i + 1]
     return v - 0x10000 if v & 0x8000 else v
@@ -184,12 +212,13 @@ def be16(data, i):
 
 from qimu.sensors import icm42688, lsm6dsox, mpu6050  # noqa: E402  (they use the base above)
 
-PARTS = {p.name: p for p in (mpu6050.MPU6050(), mpu6050.MPU6500(), icm42688.ICM42688P(),
-                             lsm6dsox.LSM6DSOX(), lsm6dsox.LSM6DSOXWithLIS3MDL())}
-NAMES = {n: p for p in PARTS.values() for n in (p.name, *p.aliases)}  # names and aliases
+_ALL: "tuple[Part, ...]" = (mpu6050.MPU6050(), mpu6050.MPU6500(), icm42688.ICM42688P(),
+                           lsm6dsox.LSM6DSOX(), lsm6dsox.LSM6DSOXWithLIS3MDL())
+PARTS: "dict[str, Part]" = {p.name: p for p in _ALL}
+NAMES: "dict[str, Part]" = {n: p for p in PARTS.values() for n in (p.name, *p.aliases)}  # and aliases
 
 
-def identify(who_am_i, reg=WHO_AM_I):
+def identify(who_am_i: int, reg: int = WHO_AM_I) -> Optional[Part]:
     """The part whose identity register reg holds the value who_am_i, or None (a part with a
     magnetometer beside it identifies as the part alone)."""
     for p in PARTS.values():
@@ -198,10 +227,10 @@ def identify(who_am_i, reg=WHO_AM_I):
     return None
 
 
-def probe_plan(address=None):
+def probe_plan(address: Optional[int] = None) -> "list[tuple[int, int]]":
     """(address, identity register) pairs to read, in order: the addresses of every part (or
     the one given), each with the identity registers of the parts that answer there."""
-    plan = []
+    plan: "list[tuple[int, int]]" = []
     for p in (p for p in PARTS.values() if p.mag is None):
         for a in p.addresses if address is None else (address,):
             if address is not None or a in p.addresses:

@@ -8,7 +8,7 @@ INT_STATUS, PWR_MGMT0, GYRO_CONFIG0, ACCEL_CONFIG0, INT_CONFIG1, INT_SOURCE0, WH
 REG_BANK_SEL), 12.9 (do not write registers for 200 us after leaving the off mode), and
 14.6 / TEMP_DATA (temperature degC = TEMP_DATA / 132.48 + 25).
 """
-from qimu.sensors import Part, Range, Step, be16
+from qimu.sensors import Part, Range, RawSample, Step, be16
 
 # User bank 0 registers.
 DEVICE_CONFIG = 0x11   # SOFT_RESET_CONFIG [0]
@@ -69,7 +69,7 @@ class ICM42688P(Part):
     TEMP_LSB_PER_C = 132.48
     TEMP_OFFSET_C = 25.0
 
-    def setup_steps(self, odr, gyro, accel):
+    def setup_steps(self, odr: int, gyro: Range, accel: Range) -> "list[Step]":
         return [Step(REG_BANK_SEL, 0),
                 Step(DEVICE_CONFIG, SOFT_RESET_CONFIG, RESET_WAIT_US, verify=False),
                 Step(INT_CONFIG, INT_CONFIG_PULSE_PUSH_PULL_HIGH),
@@ -79,14 +79,14 @@ class ICM42688P(Part):
                 Step(ACCEL_CONFIG0, (accel.code << FS_SHIFT) | odr),
                 Step(PWR_MGMT0, PWR_GYRO_ACCEL_LN, START_WAIT_US)]
 
-    def invalid(self, raw):
+    def invalid(self, raw: RawSample) -> bool:
         # -32768 marks invalid data (section 6, FIFO packets); the data registers of a sensor
         # that is off (after a reset, before it starts) read it too. Measurements saturate at
         # +-32767.
         g, a, _ = raw
         return INVALID in g or INVALID in a
 
-    def decode(self, data):
+    def decode(self, data: bytes) -> RawSample:
         temp = be16(data, 0)
         a = (be16(data, 2), be16(data, 4), be16(data, 6))
         g = (be16(data, 8), be16(data, 10), be16(data, 12))

@@ -7,7 +7,9 @@ table 3 (temperature: 256 LSB/degC, 0 LSB at 25 degC), table 4 (turn-on time 35 
 (registers by name: CTRL1_XL, CTRL2_G, CTRL3_C, COUNTER_BDR_REG1, INT1_CTRL, STATUS_REG,
 OUT_TEMP_L ... OUTZ_H_A). Outputs are little-endian.
 """
-from qimu.sensors import Part, Range, Step
+from typing import Optional
+
+from qimu.sensors import Part, Range, RawSample, Step, Triple
 
 COUNTER_BDR_REG1 = 0x0B  # DATAREADY_PULSED [7]
 INT1_CTRL = 0x0D         # INT1_DRDY_G [1], INT1_DRDY_XL [0]
@@ -69,7 +71,7 @@ ODR_CODES = {12.5: 1, 26.0: 2, 52.0: 3, 104.0: 4, 208.0: 5, 416.0: 6, 833.0: 7, 
              3332.0: 9, 6667.0: 10}
 
 
-def le16(data, i):
+def le16(data: bytes, i: int) -> int:
     v = data[i] | (data[i + 1] << 8)
     return v - 0x10000 if v & 0x8000 else v
 
@@ -91,7 +93,7 @@ class LSM6DSOX(Part):
     TEMP_LSB_PER_C = 256.0
     TEMP_OFFSET_C = 25.0
 
-    def setup_steps(self, odr, gyro, accel):
+    def setup_steps(self, odr: int, gyro: Range, accel: Range) -> "list[Step]":
         g_bits = FS_125 if gyro is GYRO_125 else gyro.code << 2
         return [Step(CTRL3_C, CTRL3_SW_RESET, RESET_WAIT_US, verify=False),
                 Step(CTRL3_C, CTRL3_BDU | CTRL3_IF_INC),
@@ -100,7 +102,7 @@ class LSM6DSOX(Part):
                 Step(CTRL1_XL, (odr << 4) | (accel.code << 2)),
                 Step(CTRL2_G, (odr << 4) | g_bits, START_WAIT_US)]
 
-    def decode(self, data):
+    def decode(self, data: bytes) -> RawSample:
         temp = le16(data, 0)
         g = (le16(data, 2), le16(data, 4), le16(data, 6))
         a = (le16(data, 8), le16(data, 10), le16(data, 12))
@@ -118,10 +120,10 @@ class LIS3MDL:
     read_reg = LIS3MDL_STATUS_REG | LIS3MDL_AUTO_INC   # status and x y z in one read
     read_len = 7
 
-    def __init__(self, address=LIS3MDL_ADDRESSES[0]):
+    def __init__(self, address: int = LIS3MDL_ADDRESSES[0]) -> None:
         self.address = address
 
-    def setup_steps(self):
+    def setup_steps(self) -> "list[Step]":
         a = self.address
         return [Step(LIS3MDL_CTRL_REG2, 0x04, LIS3MDL_RESET_WAIT_US, verify=False, addr=a),
                 Step(LIS3MDL_CTRL_REG1, 0x7C, addr=a),   # OM 3, DO 7 (80 Hz)
@@ -130,7 +132,7 @@ class LIS3MDL:
                 Step(LIS3MDL_CTRL_REG5, 0x40, addr=a),   # BDU
                 Step(LIS3MDL_CTRL_REG3, 0x00, addr=a)]   # continuous
 
-    def decode(self, data):
+    def decode(self, data: bytes) -> Optional[Triple]:
         """Status, x, y, z -> (x, y, z) in LSB, or None without a new field."""
         if not data[0] & LIS3MDL_ZYXDA:
             return None

@@ -9,7 +9,7 @@ Sources (register numbers are the decimal ones of the register maps):
   29) and Product Specification PS-MPU-6500A-01 rev 1.1, sections 3.1 and 3.2 (the same
   sensitivities), 3.4.2 (temperature sensitivity 333.87 LSB/degC, 0 LSB at 21 degC).
 """
-from qimu.sensors import RATE_TOLERANCE, ConfigError, Part, Range, Step, be16
+from qimu.sensors import RATE_TOLERANCE, ConfigError, Part, Range, RawSample, Step, be16
 
 # Registers (the same address in both parts).
 SMPLRT_DIV = 0x19      # 25: sample rate = internal rate / (1 + SMPLRT_DIV)
@@ -59,12 +59,12 @@ class _MPU(Part):
     data_len = DATA_BYTES
     gyro_ranges = GYRO_RANGES
     accel_ranges = ACCEL_RANGES
-    gyro_dlpf_hz = ()  # gyro bandwidth of DLPF_CFG 0..6 (register 26)
+    gyro_dlpf_hz: "tuple[float, ...]" = ()  # gyro bandwidth of DLPF_CFG 0..6 (register 26)
 
-    def rates(self):
+    def rates(self) -> "list[float]":
         return [INTERNAL_RATE_HZ / n for n in range(1, MAX_DIVIDER + 1)]
 
-    def rate_setting(self, rate_hz):
+    def rate_setting(self, rate_hz: float) -> "tuple[float, tuple[int, int]]":
         # Sample rate = 1 kHz / (1 + SMPLRT_DIV) (register 25): the nearest divider, within
         # RATE_TOLERANCE of the request as the C driver has it.
         if not rate_hz > 0:
@@ -84,7 +84,7 @@ class _MPU(Part):
                 break
         return actual, (n - 1, dlpf)
 
-    def setup_steps(self, setting, gyro, accel):
+    def setup_steps(self, setting: "tuple[int, int]", gyro: Range, accel: Range) -> "list[Step]":
         div, dlpf = setting
         steps = [Step(PWR_MGMT_1, PWR1_DEVICE_RESET, RESET_WAIT_US, verify=False),
                  Step(PWR_MGMT_1, PWR1_CLKSEL_PLL_X),
@@ -97,10 +97,10 @@ class _MPU(Part):
                   Step(INT_ENABLE, INT_DATA_RDY, WAKE_WAIT_US)]
         return steps
 
-    def _extra_steps(self, dlpf):
+    def _extra_steps(self, dlpf: int) -> "list[Step]":
         return []
 
-    def decode(self, data):
+    def decode(self, data: bytes) -> RawSample:
         a = (be16(data, 0), be16(data, 2), be16(data, 4))
         temp = be16(data, 6)
         g = (be16(data, 8), be16(data, 10), be16(data, 12))
@@ -128,7 +128,7 @@ class MPU6500(_MPU):
     TEMP_LSB_PER_C = 333.87  # PS section 3.4.2; register map registers 65-66
     TEMP_OFFSET_C = 21.0     # RoomTemp_Offset 0 LSB at 21 degC
 
-    def _extra_steps(self, dlpf):
+    def _extra_steps(self, dlpf: int) -> "list[Step]":
         # Register 29: the accelerometer's own filter, A_DLPF_CFG the same index as the gyro's
         # (bandwidths 218.1, 99, 44.8, 21.2, 10.2, 5.05 Hz for 1..6: each close to the gyro's).
         return [Step(MPU6500_ACCEL_CONFIG2, dlpf)]

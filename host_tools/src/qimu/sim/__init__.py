@@ -7,17 +7,20 @@ Deterministic: everything random is drawn from numpy.random.Generator(PCG64(seed
 """
 import argparse
 import sys
+from typing import Any, Optional
 
 import numpy as np
 
 from qimu.sim import scenarios, sensors
 from qimu.quaternion import quat_conj, quat_rotate
+from qimu.hints import SubParsers
 from qimu.trace import Trace
 
 REST_TOL = 1e-12  # |omega| [rad/s] and |a| [m/s^2] below which the truth is at rest
 
 
-def sample_times(duration_s, rate_hz, jitter, drop, rng):
+def sample_times(duration_s: float, rate_hz: float, jitter: float, drop: float,
+                 rng: np.random.Generator) -> "tuple[np.ndarray, np.ndarray]":
     """Nominal grid k / rate with Gaussian jitter (sigma = jitter periods, clipped at 0.4) and
     rows dropped with probability `drop` (never the first). Returns (t, kept mask)."""
     n = int(round(duration_s * rate_hz)) + 1
@@ -34,7 +37,7 @@ def sample_times(duration_s, rate_hz, jitter, drop, rng):
     return t, keep
 
 
-def mag_rows(t, mag_rate_hz):
+def mag_rows(t: np.ndarray, mag_rate_hz: float) -> np.ndarray:
     """Rows on which a new magnetometer sample is reported: the first row at or after each
     magnetometer sample instant j / mag_rate."""
     n_mag = int(np.floor(t[-1] * mag_rate_hz)) + 1
@@ -43,8 +46,10 @@ def mag_rows(t, mag_rate_hz):
     return idx[idx < len(t)]
 
 
-def simulate(name, preset=None, seed=0, duration_s=None, rate_hz=None, mag_rate_hz=None,
-             jitter=0.01, drop=0.001, raw_mag=False, quantize=True):
+def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
+             duration_s: Optional[float] = None, rate_hz: Optional[float] = None,
+             mag_rate_hz: Optional[float] = None, jitter: float = 0.01, drop: float = 0.001,
+             raw_mag: bool = False, quantize: bool = True) -> "tuple[Trace, dict[str, Any]]":
     """Returns (Trace, info dict). name: a scenario (scenarios.SCENARIOS); preset: sensor preset
     (sensors.preset_names(); default: the scenario's); jitter in sample periods (sigma); drop:
     probability of a dropped row. Raises KeyError for an unknown scenario or preset."""
@@ -122,7 +127,7 @@ def simulate(name, preset=None, seed=0, duration_s=None, rate_hz=None, mag_rate_
 # ------------------------------------------------------------------------------------------
 # Command line
 # ------------------------------------------------------------------------------------------
-def add_parser(sub):
+def add_parser(sub: SubParsers) -> None:
     p = sub.add_parser(
         "sim", help="simulate an IMU trace with exact ground truth",
         description="Simulate an IMU trace (docs/trace-format.md) with exact ground truth and "
@@ -187,7 +192,7 @@ def _check_args(a):
         raise CliError(f"--seed must be >= 0, got {a.seed}")
 
 
-def run(a):
+def run(a: argparse.Namespace) -> int:
     from qimu.errors import CliError
     from qimu import trace
     if a.list:

@@ -16,8 +16,11 @@ derivatives, so that the truth is exact at any instant (no numerical integration
 
 Quaternions are w x y z, Hamilton, sensor -> earth; the earth frame is ENU.
 """
+from typing import Optional
+
 import numpy as np
 
+from qimu.hints import Array, ArrayLike
 from qimu.quaternion import quat_conj, quat_from_unit_axis_angle, quat_mul, quat_rotate
 
 GRAVITY_M_S2 = 9.80665
@@ -48,11 +51,15 @@ def _smooth_integral(u):
     return np.where(u >= 1.0, 0.5 + (u - 1.0), inside)
 
 
+# A scalar profile at times t: (value, first derivative, second derivative).
+Profile3 = tuple[Array, Array, Array]
+
+
 class Profile:
     def __add__(self, other):
         return Sum([self, other])
 
-    def eval(self, t):  # pragma: no cover - abstract
+    def eval(self, t: ArrayLike) -> Profile3:  # pragma: no cover - abstract
         raise NotImplementedError
 
 
@@ -60,20 +67,20 @@ class Sum(Profile):
     def __init__(self, parts):
         self.parts = list(parts)
 
-    def eval(self, t):
+    def eval(self, t: ArrayLike) -> Profile3:
         t = np.asarray(t, float)
         out = [np.zeros_like(t) for _ in range(3)]
         for p in self.parts:
             for acc, v in zip(out, p.eval(t)):
                 acc += v
-        return tuple(out)
+        return out[0], out[1], out[2]
 
 
 class Const(Profile):
     def __init__(self, value):
         self.value = float(value)
 
-    def eval(self, t):
+    def eval(self, t: ArrayLike) -> Profile3:
         z = np.zeros_like(np.asarray(t, float))
         return z + self.value, z, z.copy()
 
@@ -84,7 +91,7 @@ class Step(Profile):
     def __init__(self, t0, duration, delta):
         self.t0, self.T, self.delta = float(t0), float(duration), float(delta)
 
-    def eval(self, t):
+    def eval(self, t: ArrayLike) -> Profile3:
         s, s1, s2 = _smooth((np.asarray(t, float) - self.t0) / self.T)
         return self.delta * s, self.delta * s1 / self.T, self.delta * s2 / self.T ** 2
 
@@ -97,10 +104,10 @@ class Spin(Profile):
         self.t0, self.ramp, self.hold, self.rate = float(t0), float(ramp), float(hold), float(rate)
 
     @property
-    def end(self):
+    def end(self) -> float:
         return self.t0 + 2 * self.ramp + self.hold
 
-    def eval(self, t):
+    def eval(self, t: ArrayLike) -> Profile3:
         t = np.asarray(t, float)
         u1 = (t - self.t0) / self.ramp
         u2 = (t - self.t0 - self.ramp - self.hold) / self.ramp
@@ -118,7 +125,7 @@ class Sine(Profile):
         self.t0, self.t1, self.amp, self.f = float(t0), float(t1), float(amp), float(freq)
         self.ramp, self.phase = float(ramp), float(phase)
 
-    def eval(self, t):
+    def eval(self, t: ArrayLike) -> Profile3:
         t = np.asarray(t, float)
         e1, e1d, e1dd = _smooth((t - self.t0) / self.ramp)
         e2, e2d, e2dd = _smooth((t - self.t1 + self.ramp) / self.ramp)
@@ -138,7 +145,7 @@ class Bump(Profile):
     def __init__(self, t0, duration, amp):
         self.t0, self.T, self.amp = float(t0), float(duration), float(amp)
 
-    def eval(self, t):
+    def eval(self, t: ArrayLike) -> Profile3:
         u = np.clip((np.asarray(t, float) - self.t0) / self.T, 0.0, 1.0)
         s, c = np.sin(np.pi * u), np.cos(np.pi * u)
         k = np.pi / self.T
@@ -160,7 +167,7 @@ class DipolePass:
         self.dir = np.asarray(direction, float) / np.linalg.norm(direction)
         self.offset = float(closest) * np.asarray(offset_dir, float) / np.linalg.norm(offset_dir)
 
-    def field(self, t):
+    def field(self, t: ArrayLike) -> Array:
         r = self.offset + np.outer(self.speed * (np.asarray(t, float) - self.tc), self.dir)
         d = np.linalg.norm(r, axis=1, keepdims=True)
         rhat = r / d
@@ -177,7 +184,7 @@ class SteelRegion:
         self.env = Sine(t0, t1, 1.0, 0.0, ramp, phase=np.pi / 2)  # the bare envelope
         self.offset = np.asarray(offset_ut, float)
 
-    def field(self, t):
+    def field(self, t: ArrayLike) -> Array:
         return np.outer(self.env.eval(t)[0], self.offset)
 
 
@@ -206,7 +213,7 @@ class Motion:
         self.mag_disturbances = list(mag_disturbances)
         self.earth_field = np.asarray(earth_field_ut, float)
 
-    def orientation(self, t):
+    def orientation(self, t: ArrayLike) -> "tuple[Array, Array]":
         """q (n, 4) sensor -> earth, and body rate omega (n, 3) [rad/s], sensor frame."""
         t = np.asarray(t, float)
         n = len(t)
@@ -219,10 +226,10 @@ class Motion:
             q = quat_mul(quat_from_unit_axis_angle(axis, a), q)
         return q, omega
 
-    def heading(self, t):
+    def heading(self, t: ArrayLike) -> Profile3:
         return self.chain[0][1].eval(t)
 
-    def velocity(self, t):
+    def velocity(self, t: ArrayLike) -> Array:
         """Earth-frame velocity [m/s]."""
         v = np.stack([p.eval(t)[1] for p in self.position], axis=1)
         if self.speed is not None:
@@ -231,7 +238,7 @@ class Motion:
             v += sp[:, None] * np.stack([np.cos(psi), np.sin(psi), np.zeros_like(psi)], axis=1)
         return v
 
-    def linear_acceleration(self, t):
+    def linear_acceleration(self, t: ArrayLike) -> Array:
         """Earth-frame acceleration [m/s^2] (gravity not included)."""
         a = np.stack([p.eval(t)[2] for p in self.position], axis=1)
         if self.speed is not None:
@@ -242,14 +249,14 @@ class Motion:
             a += sp1[:, None] * h + (sp * psi1)[:, None] * hp
         return a
 
-    def specific_force(self, t, q=None):
+    def specific_force(self, t: ArrayLike, q: Optional[Array] = None) -> Array:
         """What an ideal accelerometer reads: R^T (a - g), g = (0, 0, -9.80665) in ENU."""
         if q is None:
             q = self.orientation(t)[0]
         f_earth = self.linear_acceleration(t) + np.array([0.0, 0.0, GRAVITY_M_S2])
         return quat_rotate(quat_conj(q), f_earth)
 
-    def field(self, t):
+    def field(self, t: ArrayLike) -> Array:
         """Earth-frame magnetic field at the sensor [uT]."""
         b = np.tile(self.earth_field, (len(np.asarray(t)), 1))
         for d in self.mag_disturbances:

@@ -5,6 +5,7 @@ A scenario function takes a numpy Generator (for its random choices) and returns
 Every scenario starts at rest for `settle_s` seconds (rows not evaluated: filters initialise).
 """
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -26,11 +27,12 @@ class Scenario:
     gyr_bias_rw_factor: float = 1.0
 
 
-SCENARIOS = {}
+ScenarioBuilder = Callable[[np.random.Generator], "Scenario"]
+SCENARIOS: "dict[str, tuple[str, ScenarioBuilder]]" = {}
 
 
-def scenario(name, description):
-    def register(fn):
+def scenario(name: str, description: str) -> Callable[[ScenarioBuilder], ScenarioBuilder]:
+    def register(fn: ScenarioBuilder) -> ScenarioBuilder:
         SCENARIOS[name] = (description, fn)
         return fn
     return register
@@ -185,7 +187,7 @@ def _high_rate(rng):
     return Scenario("high-rate", "", m, 15.0, 1000.0, 100.0, "icm42688p+lis3mdl")
 
 
-def get(name, rng):
+def get(name: str, rng: np.random.Generator) -> "Scenario":
     """Builds scenario `name` (KeyError if unknown)."""
     description, fn = SCENARIOS[name]
     s = fn(rng)

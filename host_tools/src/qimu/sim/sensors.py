@@ -18,6 +18,7 @@ Figures without a datasheet value (bias random walk, magnetometer mounting) are 
 "assumed" with the reason.
 """
 from dataclasses import dataclass, replace
+from typing import Optional, cast
 
 import numpy as np
 
@@ -43,9 +44,9 @@ class TriadSpec:
 class Part:
     name: str
     source: str                # datasheet and section
-    gyr: TriadSpec = None
-    acc: TriadSpec = None
-    mag: TriadSpec = None
+    gyr: Optional[TriadSpec] = None
+    acc: Optional[TriadSpec] = None
+    mag: Optional[TriadSpec] = None
 
 
 # Bias random walk: datasheets of these parts give none. Assumed values typical of consumer
@@ -99,7 +100,7 @@ MAG_RAW_BIAS_TOL = 1.0 * UT_PER_GAUSS
 MAG_RAW_SOFT_TOL = 0.15
 
 
-def preset_names():
+def preset_names() -> "list[str]":
     names = list(IMU_PARTS)
     names += [f"{i}+{m}" for i in IMU_PARTS for m in MAG_PARTS]
     return names + ["ideal", "ideal+mag"]
@@ -110,7 +111,7 @@ class Preset:
     name: str
     gyr: TriadSpec
     acc: TriadSpec
-    mag: TriadSpec = None
+    mag: Optional[TriadSpec] = None
     sources: tuple = ()
     quantize: bool = True      # False only for the ideal presets
 
@@ -120,7 +121,7 @@ def _ideal(spec):
                    bias_rw=0.0)
 
 
-def get_preset(name):
+def get_preset(name: str) -> "Preset":
     """'PART' or 'PART+MAG' (e.g. 'lsm6dsox+lis3mdl'), or 'ideal' / 'ideal+mag' (no errors, no
     quantization: the exact truth). Raises KeyError with the known names."""
     if name in ("ideal", "ideal+mag"):
@@ -133,7 +134,8 @@ def get_preset(name):
         raise KeyError(name)
     p = IMU_PARTS[imu]
     m = MAG_PARTS[mag] if mag else None
-    return Preset(name, p.gyr, p.acc, m.mag if m else None,
+    # An IMU part has both triads (only a magnetometer part has neither).
+    return Preset(name, cast(TriadSpec, p.gyr), cast(TriadSpec, p.acc), m.mag if m else None,
                   tuple(x.source for x in (p, m) if x is not None))
 
 
@@ -155,7 +157,8 @@ class Triad:
         self.matrix = m
         self.lsb = s.full_scale / 2 ** (s.bits - 1)
 
-    def measure(self, x, t, rate_hz, rng):
+    def measure(self, x: np.ndarray, t: np.ndarray, rate_hz: float,
+                rng: np.random.Generator) -> "tuple[np.ndarray, int]":
         """Sensor output for true values x (n, 3) at times t (n,): errors, noise, quantization,
         saturation. Returns (output, count of saturated values)."""
         s = self.spec
