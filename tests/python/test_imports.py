@@ -2,6 +2,7 @@
 """The modules of the qimu package import each other without loops: every import, at the top of
 a module or inside a function, goes one way only."""
 import ast
+import sys
 from pathlib import Path
 
 import qimu
@@ -77,10 +78,24 @@ def test_the_finder_sees_a_loop():
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 
 
-def test_the_graph_sees_function_level_imports():
+def test_the_graph_sees_every_kind_of_import(tmp_path, monkeypatch):
+    pkg = tmp_path / "qimu"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("def f():\n    from qimu import b\n")
+    (pkg / "b.py").write_text("import qimu.sub.c\n")
+    (pkg / "sub" / "__init__.py").write_text("from . import c\n")
+    (pkg / "sub" / "c.py").write_text("from qimu.a import f\n")
+    monkeypatch.setattr(sys.modules[__name__], "PACKAGE", pkg)
     graph = import_graph()
-    assert "qimu.cli" in graph and "qimu.eval" in graph["qimu.cli"]
-    assert "qimu.trace" in graph["qimu.sim"]  # imported inside a function there
+    assert graph["qimu.a"] == {"qimu.b"} and graph["qimu.b"] == {"qimu.sub.c"}
+    assert graph["qimu.sub"] == {"qimu.sub.c"} and graph["qimu.sub.c"] == {"qimu.a"}
+    assert find_cycle(graph) == ["qimu.a", "qimu.b", "qimu.sub.c", "qimu.a"]
+
+
+def test_the_command_line_imports_its_subcommands():
+    graph = import_graph()
+    assert {"qimu.eval", "qimu.capture", "qimu.stream_record"} <= graph["qimu.cli"]
 
 
 def test_no_import_loops():

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, Optional, Sequence, cast
 
 import numpy as np
 
-from qimu import estimators, inputs, metrics, targets
+from qimu import broad, estimators, inputs, metrics, targets
 from qimu.errors import CliError
 from qimu.hints import Array, SubParsers
 from qimu.imu_data import Recording
@@ -360,8 +360,6 @@ def _md_table(header, rows):
 
 
 def markdown(runs: Records, groups: Records, names: Sequence[str], command: str) -> str:
-    from qimu import broad
-
     gi = _index(groups)
     out = [
         "# Accuracy of the orientation estimators",

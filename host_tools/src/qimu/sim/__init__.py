@@ -11,9 +11,12 @@ from typing import Any, Optional
 
 import numpy as np
 
-from qimu.sim import scenarios, sensors
-from qimu.quaternion import quat_conj, quat_rotate
+from qimu import trace
+from qimu.errors import CliError
 from qimu.hints import SubParsers
+from qimu.outputs import check_output_file
+from qimu.quaternion import quat_conj, quat_rotate
+from qimu.sim import scenarios, sensors
 from qimu.trace import Trace
 
 REST_TOL = 1e-12  # |omega| [rad/s] and |a| [m/s^2] below which the truth is at rest
@@ -163,9 +166,6 @@ def add_parser(sub: SubParsers) -> None:
 
 
 def _check_args(a):
-    from qimu import trace
-    from qimu.errors import CliError
-    from qimu.outputs import check_output_file
     if a.scenario is None:
         raise CliError("give a SCENARIO (see qimu sim --list)")
     if a.scenario not in scenarios.SCENARIOS:
@@ -193,8 +193,6 @@ def _check_args(a):
 
 
 def run(a: argparse.Namespace) -> int:
-    from qimu.errors import CliError
-    from qimu import trace
     if a.list:
         print("scenarios:")
         for name, (description, _) in scenarios.SCENARIOS.items():
