@@ -81,7 +81,8 @@ def test_initial_orientation_from_accel_and_mag():
     q0 = estimators.initial_enu(rec.acc[0])
     assert metrics.evaluate(q0[None], rec.quat[:1], [True], six_d=True).total_deg < 1e-9
     upside_down = estimators.initial_enu([0.0, 0.0, -G_M_S2])
-    np.testing.assert_allclose(quaternion.quat_rotate(upside_down, [0, 0, -1.0]), [0, 0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(quaternion.quat_rotate(upside_down, [0, 0, -1.0]), [0, 0, 1.0],
+                               atol=1e-12)
 
 
 def test_9d_without_magnetometer_is_an_error():

@@ -102,5 +102,6 @@ def test_no_import_loops():
     # Package __init__ modules import their submodules; a submodule importing a name of its
     # own package's __init__ (qimu.sensors.mpu6050 -> qimu.sensors) is that package's
     # documented layout, not a loop between concerns.
-    graph = {m: {n for n in deps if not m.startswith(n + ".")} for m, deps in import_graph().items()}
+    graph = {m: {n for n in deps if not m.startswith(n + ".")}
+             for m, deps in import_graph().items()}
     assert find_cycle(graph) is None, " -> ".join(find_cycle(graph))

@@ -52,7 +52,8 @@ def test_replay_path_outside_any_tree_is_an_estimator_error(monkeypatch, tmp_pat
     monkeypatch.delenv(estimators.REPLAY_ENV, raising=False)
     monkeypatch.setattr(repo, "package_tree", lambda: None)
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(estimators.EstimatorError, match=f"no qimu source tree.*{estimators.REPLAY_ENV}"):
+    with pytest.raises(estimators.EstimatorError,
+                       match=f"no qimu source tree.*{estimators.REPLAY_ENV}"):
         estimators.replay_path()
     monkeypatch.setenv(repo.ENV, str(fake_tree(tmp_path / "t")))
     assert estimators.replay_path() == str((tmp_path / "t").resolve() / estimators.REPLAY_REL)

@@ -21,7 +21,8 @@ def unannotated(source, name="<source>"):
     parameters (other than self and cls) or return type are not annotated."""
     out = []
     for node in ast.walk(ast.parse(source, name)):
-        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) or node.name.startswith("_"):
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) \
+                or node.name.startswith("_"):
             continue
         a = node.args
         params = a.posonlyargs + a.args + a.kwonlyargs + [p for p in (a.vararg, a.kwarg) if p]

@@ -164,9 +164,9 @@ def run(args: argparse.Namespace) -> int:
             how = f"qimu-replay --stream pty -> decoder, {args.pace:g}x real time"
         else:
             n = len(truth) if args.samples == 0 else min(args.samples, len(truth))
-            gyro_fs = _full_scale(np.degrees(np.nanmax(np.abs(truth.gyr[:n]))),
+            gyro_range_dps = _full_scale(np.degrees(np.nanmax(np.abs(truth.gyr[:n]))),
                                   MPU6050_GYRO_DPS)
-            accel_fs = _full_scale(np.nanmax(np.abs(truth.acc[:n])) / STANDARD_G,
+            accel_range_g = _full_scale(np.nanmax(np.abs(truth.acc[:n])) / STANDARD_G,
                                    MPU6050_ACCEL_G)
             served = os.path.join(tmp, "served.csv")
             # Lockstep: the emulated part has the next row ready as soon as the previous one
@@ -178,11 +178,11 @@ def run(args: argparse.Namespace) -> int:
                        QIMU_I2CEMU_SERVED=served,
                        QIMU_I2CEMU_COUNTERS=os.path.join(tmp, "emu-counters.txt"))
             cmd = [str(prog), "--bus", EMU_BUS, "--sensor", "mpu6050", "--rate", "100",
-                   "--gyro-range", str(gyro_fs), "--accel-range", str(accel_fs), "--fixed-dt",
-                   "--samples", str(n), "--status-interval", "10", "-o", f"pty:{link}",
-                   "--wait-stdin"]
-            how = (f"emulated MPU-6050 ({gyro_fs} deg/s, {accel_fs} g) on /dev/i2c-{EMU_BUS} "
-                   f"-> qimud -> pty -> decoder, {n} samples in real time")
+                   "--gyro-range", str(gyro_range_dps), "--accel-range", str(accel_range_g),
+                   "--fixed-dt", "--samples", str(n), "--status-interval", "10",
+                   "-o", f"pty:{link}", "--wait-stdin"]
+            how = (f"emulated MPU-6050 ({gyro_range_dps} deg/s, {accel_range_g} g) on "
+                   f"/dev/i2c-{EMU_BUS} -> qimud -> pty -> decoder, {n} samples in real time")
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 env=env)
         try:

@@ -43,7 +43,8 @@ import numpy as np
 from qimu import repo, trace
 from qimu.hints import Array, ArrayLike
 from qimu.imu_data import Recording
-from qimu.quaternion import quat_conj, quat_from_axis_angle, quat_from_matrix, quat_mul, quat_normalize
+from qimu.quaternion import (quat_conj, quat_from_axis_angle, quat_from_matrix, quat_mul,
+                             quat_normalize)
 
 MODES = ("6d", "9d")
 STANDARD_GRAVITY_M_S2 = 9.80665
@@ -183,7 +184,8 @@ def _run_fusion(rec, mode, tuned):
         settings.gain = 0.5
         # Fusion takes the range in deg/s.
         rng = rec.gyro_range_rad_s
-        settings.gyroscope_range = float(math.degrees(rng) if rng else FUSION_DEFAULT_GYRO_RANGE_DPS)
+        settings.gyroscope_range = float(math.degrees(rng) if rng
+                                         else FUSION_DEFAULT_GYRO_RANGE_DPS)
         settings.acceleration_rejection = 10.0
         settings.magnetic_rejection = 10.0
         settings.rejection_timeout = 5.0  # seconds at settings.sample_rate

@@ -7,7 +7,7 @@ register traffic itself (probe, configure, read a sample) is a list of steps tha
 runs over its own bus, so this package does no I/O and is tested without hardware.
 
     part = PARTS["mpu6050"]
-    cfg = part.config(rate_hz=100, gyro_dps=2000, accel_g=16)
+    cfg = part.config(rate_hz=100, gyro_range_dps=2000, accel_range_g=16)
     for step in cfg.setup: ...            # write step.reg = step.value, then wait step.delay_us
     gyro_rad_s, accel_m_s2, temp_c = cfg.convert(part.decode(data_bytes))
 """
@@ -188,12 +188,12 @@ class Part:
         raise ConfigError(f"{self.title} has no {what} range of {_fmt(value)} {unit} "
                           f"(it has {have})")
 
-    def config(self, rate_hz: float, gyro_dps: float, accel_g: float,
+    def config(self, rate_hz: float, gyro_range_dps: float, accel_range_g: float,
                mag_address: Optional[int] = None) -> Config:
         """The configuration for a rate [Hz] and full scales in the datasheet units (+-deg/s,
         +-g), as `qimu capture --rate --gyro-range --accel-range` give them."""
-        gyro = self._range(self.gyro_ranges, gyro_dps, "gyro", "deg/s")
-        accel = self._range(self.accel_ranges, accel_g, "accel", "g")
+        gyro = self._range(self.gyro_ranges, gyro_range_dps, "gyro", "deg/s")
+        accel = self._range(self.accel_ranges, accel_range_g, "accel", "g")
         actual, setting = self.rate_setting(rate_hz)
         steps = list(self.setup_steps(setting, gyro, accel))
         mag: Optional[MagChip] = None
@@ -215,7 +215,8 @@ from qimu.sensors import icm42688, lsm6dsox, mpu6050  # noqa: E402  (they use th
 _ALL: "tuple[Part, ...]" = (mpu6050.MPU6050(), mpu6050.MPU6500(), icm42688.ICM42688P(),
                            lsm6dsox.LSM6DSOX(), lsm6dsox.LSM6DSOXWithLIS3MDL())
 PARTS: "dict[str, Part]" = {p.name: p for p in _ALL}
-NAMES: "dict[str, Part]" = {n: p for p in PARTS.values() for n in (p.name, *p.aliases)}  # and aliases
+# Names and aliases.
+NAMES: "dict[str, Part]" = {n: p for p in PARTS.values() for n in (p.name, *p.aliases)}
 
 
 def identify(who_am_i: int, reg: int = WHO_AM_I) -> Optional[Part]:
