@@ -26,8 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from qimu import record, stream, trace, wire
-from qimu.cli import CliError, check_output_folder
+from qimu import plot, stream, stream_record, trace, wire
+from qimu.errors import CliError, run_command
+from qimu.hints import Array, SubParsers
+from qimu.outputs import check_output_folder
 
 DEFAULT_TRACE = "tests/data/rotations-rests.csv.gz"
 DEFAULT_REPLAY = "build/host/bin/qimu-replay"
@@ -41,7 +43,7 @@ RANGE_MARGIN = 1.5  # the smallest full scale that holds 1.5 x the trace's peak
 STANDARD_G = 9.80665
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: SubParsers) -> None:
     p = subparsers.add_parser(
         "demo", help="run a trace through qimud on an emulated IMU over a pty and check what "
                      "arrives",
@@ -80,7 +82,7 @@ def add_parser(subparsers):
     p.set_defaults(func=run)
 
 
-def total_error_deg(q_est, q_ref):
+def total_error_deg(q_est: Array, q_ref: Array) -> Array:
     """Angle of q_est * conj(q_ref) [deg], per row (both w x y z, normalized here)."""
     a = q_est / np.linalg.norm(q_est, axis=1, keepdims=True)
     b = q_ref / np.linalg.norm(q_ref, axis=1, keepdims=True)
@@ -88,10 +90,10 @@ def total_error_deg(q_est, q_ref):
     return np.degrees(2 * np.arccos(np.clip(w, 0.0, 1.0)))
 
 
-def tilt_error_deg(q_est, q_ref):
+def tilt_error_deg(q_est: Array, q_ref: Array) -> Array:
     """Angle between the earth's up axis seen in the sensor frame by q_est and by q_ref [deg],
     per row (w x y z, sensor -> earth): the error a 6D filter can be held to."""
-    def up_in_sensor(q):
+    def up_in_sensor(q: Array) -> Array:
         q = q / np.linalg.norm(q, axis=1, keepdims=True)
         w, x, y, z = q.T
         # The third row of the rotation matrix R(q) (sensor -> earth) is earth z in the sensor
@@ -117,7 +119,7 @@ def _full_scale(peak, choices):
     return choices[-1]
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     try:
         truth = trace.read(args.trace)
     except trace.TraceError as e:
@@ -162,9 +164,9 @@ def run(args):
             how = f"qimu-replay --stream pty -> decoder, {args.pace:g}x real time"
         else:
             n = len(truth) if args.samples == 0 else min(args.samples, len(truth))
-            gyro_fs = _full_scale(np.degrees(np.nanmax(np.abs(truth.gyr[:n]))),
+            gyro_range_dps = _full_scale(np.degrees(np.nanmax(np.abs(truth.gyr[:n]))),
                                   MPU6050_GYRO_DPS)
-            accel_fs = _full_scale(np.nanmax(np.abs(truth.acc[:n])) / STANDARD_G,
+            accel_range_g = _full_scale(np.nanmax(np.abs(truth.acc[:n])) / STANDARD_G,
                                    MPU6050_ACCEL_G)
             served = os.path.join(tmp, "served.csv")
             # Lockstep: the emulated part has the next row ready as soon as the previous one
@@ -176,11 +178,11 @@ def run(args):
                        QIMU_I2CEMU_SERVED=served,
                        QIMU_I2CEMU_COUNTERS=os.path.join(tmp, "emu-counters.txt"))
             cmd = [str(prog), "--bus", EMU_BUS, "--sensor", "mpu6050", "--rate", "100",
-                   "--gyro-range", str(gyro_fs), "--accel-range", str(accel_fs), "--fixed-dt",
-                   "--samples", str(n), "--status-interval", "10", "-o", f"pty:{link}",
-                   "--wait-stdin"]
-            how = (f"emulated MPU-6050 ({gyro_fs} deg/s, {accel_fs} g) on /dev/i2c-{EMU_BUS} "
-                   f"-> qimud -> pty -> decoder, {n} samples in real time")
+                   "--gyro-range", str(gyro_range_dps), "--accel-range", str(accel_range_g),
+                   "--fixed-dt", "--samples", str(n), "--status-interval", "10",
+                   "-o", f"pty:{link}", "--wait-stdin"]
+            how = (f"emulated MPU-6050 ({gyro_range_dps} deg/s, {accel_range_g} g) on "
+                   f"/dev/i2c-{EMU_BUS} -> qimud -> pty -> decoder, {n} samples in real time")
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 env=env)
         try:
@@ -203,7 +205,7 @@ def _receive(args, proc, link, truth, out, how, served):
                 "rtscts": False, "xonxoff": False}
     capture = open(out / "stream.qwire", "wb")  # the bytes as received: flags and status too
     reader = stream.Reader(link, settings, reopen=False, tap=capture.write)
-    rec = record.Recording()
+    rec = stream_record.StreamRecorder()
     print(f"qimu demo: {args.trace} ({len(truth)} samples at {truth.meta.get('rate_hz')} Hz) "
           f"-> {how}", flush=True)
     proc.stdin.write("go\n")
@@ -241,13 +243,19 @@ def _receive(args, proc, link, truth, out, how, served):
     recording = out / "recording.csv.gz"
     trace.write(tr, recording)
     png = out / "orientation.png"
-    from qimu import cli
-    cli.main(["plot", str(out / "stream.qwire"), "-o", str(png), "--title",
-              f"qimu demo: {args.trace}"])
+    _plot([str(out / "stream.qwire"), "-o", str(png), "--title", f"qimu demo: {args.trace}"])
 
     if served is None:
         return _compare_replay(args, c, tr, truth, recording, out, png)
     return _compare_daemon(c, tr, truth, recording, out, png, served, err_text)
+
+
+def _plot(argv):
+    """`qimu plot ARGV`, its errors reported as the command line reports them."""
+    sub = argparse.ArgumentParser(prog="qimu").add_subparsers(dest="command")
+    plot.add_parser(sub)
+    plot_args = sub.choices["plot"].parse_args(argv)
+    run_command("plot", plot_args.func, plot_args)
 
 
 def _last_line(text):

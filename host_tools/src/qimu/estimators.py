@@ -36,11 +36,15 @@ import os
 import subprocess
 import tempfile
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
-from qimu.metrics import quat_from_axis_angle, quat_mul, quat_conj, quat_normalize
+from qimu import repo, trace
+from qimu.hints import Array, ArrayLike
+from qimu.imu_data import Recording
+from qimu.quaternion import (quat_conj, quat_from_axis_angle, quat_from_matrix, quat_mul,
+                             quat_normalize)
 
 MODES = ("6d", "9d")
 STANDARD_GRAVITY_M_S2 = 9.80665
@@ -64,21 +68,21 @@ class Estimator:
     description: str
     params: str  # parameter values as shown in the table
     origin: str  # where the parameters come from: "defaults", "BROAD paper", ...
-    run: Callable  # run(recording, mode) -> Estimate
-    modes: tuple = MODES
+    run: Callable[[Recording, str], Estimate]  # run(recording, mode) -> Estimate
+    modes: "tuple[str, ...]" = MODES
 
 
-ESTIMATORS = {}
+ESTIMATORS: "dict[str, Estimator]" = {}
 
 
-def register(est):
+def register(est: Estimator) -> Estimator:
     if est.name in ESTIMATORS:
         raise ValueError(f"estimator {est.name!r} registered twice")
     ESTIMATORS[est.name] = est
     return est
 
 
-def get(name):
+def get(name: str) -> Estimator:
     try:
         return ESTIMATORS[name]
     except KeyError:
@@ -94,38 +98,16 @@ def get(name):
 Q_ENU_NWU = quat_from_axis_angle([0.0, 0.0, 1.0], math.pi / 2)
 
 
-def nwu_to_enu(q_nwu):
+def nwu_to_enu(q_nwu: ArrayLike) -> Array:
     """Sensor->NWU quaternion(s) to sensor->ENU: q_ENU_s = q_ENU_NWU * q_NWU_s."""
     return quat_mul(Q_ENU_NWU, q_nwu)
 
 
-def enu_to_nwu(q_enu):
+def enu_to_nwu(q_enu: ArrayLike) -> Array:
     return quat_mul(quat_conj(Q_ENU_NWU), q_enu)
 
 
-def quat_from_matrix(r):
-    """Unit quaternion (w >= 0) of a rotation matrix (Shepperd's method, largest pivot)."""
-    r = np.asarray(r, dtype=float)
-    tr = np.trace(r)
-    cand = [tr, r[0, 0], r[1, 1], r[2, 2]]
-    k = int(np.argmax(cand))
-    if k == 0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-    elif k == 1:
-        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q = [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
-    elif k == 2:
-        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q = [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
-
-
-def initial_enu(acc, mag=None):
+def initial_enu(acc: ArrayLike, mag: Optional[Array] = None) -> Array:
     """Sensor->ENU orientation from one accelerometer (and magnetometer) sample.
 
     The accelerometer at rest reads +g along earth up. With a magnetometer, east = m x up and
@@ -200,7 +182,10 @@ def _run_fusion(rec, mode, tuned):
     if tuned:
         # README "Algorithm settings": values "appropriate for most applications".
         settings.gain = 0.5
-        settings.gyroscope_range = float(getattr(rec, "gyro_range_dps", None) or FUSION_DEFAULT_GYRO_RANGE_DPS)
+        # Fusion takes the range in deg/s.
+        rng = rec.gyro_range_rad_s
+        settings.gyroscope_range = float(math.degrees(rng) if rng
+                                         else FUSION_DEFAULT_GYRO_RANGE_DPS)
         settings.acceleration_rejection = 10.0
         settings.magnetic_rejection = 10.0
         settings.rejection_timeout = 5.0  # seconds at settings.sample_rate
@@ -302,10 +287,10 @@ register(Estimator("mahony-broad", "Mahony (ahrs)", "Kp=0.74, Ki=0.0012", "BROAD
 # ---------------------------------------------------------------------------------------------
 # External programs
 # ---------------------------------------------------------------------------------------------
-def parse_quaternion_csv(text, n, what):
+def parse_quaternion_csv(text: str, n: int, what: str) -> Array:
     """Quaternions from CSV text: one row per sample, the last four columns w x y z. Lines that
     are empty, start with '#', or do not parse as numbers (a header) are skipped."""
-    rows = []
+    rows: "list[list[float]]" = []
     for line in text.splitlines():
         line = line.strip()
         if not line or line.startswith("#"):
@@ -324,7 +309,8 @@ def parse_quaternion_csv(text, n, what):
     return np.array(rows, dtype=float)
 
 
-def parse_named_csv(text, n, what, quat_columns, bias_columns=None):
+def parse_named_csv(text: str, n: int, what: str, quat_columns: Sequence[str],
+                    bias_columns: Optional[Sequence[str]] = None) -> Estimate:
     """An Estimate from CSV text with a header line naming its columns: the quaternion from the
     four quat_columns (w x y z), the gyro bias [rad/s] from the three bias_columns if given."""
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
@@ -349,8 +335,11 @@ def parse_named_csv(text, n, what, quat_columns, bias_columns=None):
     return Estimate(quat=quat, gyro_bias=bias)
 
 
-def external(name, description, argv, params="", origin="", timeout_s=600, quat_columns=None,
-             bias_columns=None, missing_hint="build it first"):
+def external(name: str, description: str, argv: "Sequence[Any]",
+             params: str = "", origin: str = "", timeout_s: float = 600,
+             quat_columns: Optional[Sequence[str]] = None,
+             bias_columns: Optional[Sequence[str]] = None,
+             missing_hint: str = "build it first") -> Estimator:
     """An estimator that runs a program on the trace file and reads its quaternions.
 
     argv is a list; in each item `{trace}` becomes the trace file, `{mode}` `6d` or `9d`. The
@@ -361,23 +350,24 @@ def external(name, description, argv, params="", origin="", timeout_s=600, quat_
     taken from the working directory. A recording that was not read from a trace file is written
     to a temporary one first (needs the trace writer)."""
 
-    def run(rec, mode):
+    def run(rec: Recording, mode: str) -> Estimate:
         _need_mag(rec, mode)
-        prog = argv[0]() if callable(argv[0]) else argv[0]
+        try:
+            prog = argv[0]() if callable(argv[0]) else argv[0]
+        except EstimatorError as e:
+            raise EstimatorError(f"{name}: {e}") from None
         if not os.path.exists(prog):
             raise EstimatorError(f"{name}: {prog} not found ({missing_hint})")
         with tempfile.TemporaryDirectory() as tmp:
             path = rec.source
             if not (path and (path.endswith(".csv") or path.endswith(".csv.gz"))):
-                from qimu import inputs
-
                 path = os.path.join(tmp, "trace.csv")
                 meta = {}
-                if rec.gyro_range_dps:
-                    meta["gyr_range_rad_s"] = f"{math.radians(rec.gyro_range_dps):.6f}"
+                if rec.gyro_range_rad_s:
+                    meta["gyr_range_rad_s"] = f"{rec.gyro_range_rad_s:.6f}"
                 if rec.meta.get("mag_rate_hz"):  # the filters' magnetometer interval
                     meta["mag_rate_hz"] = rec.meta["mag_rate_hz"]
-                inputs.write_trace(rec, path, meta)
+                trace.write_recording(rec, path, meta)
             cmd = [prog] + [a.replace("{trace}", path).replace("{mode}", mode) for a in argv[1:]]
             try:
                 res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, check=False)
@@ -396,15 +386,22 @@ def external(name, description, argv, params="", origin="", timeout_s=600, quat_
 # ---------------------------------------------------------------------------------------------
 # qimu's own filters, through the C replay tool (ports/host/replay.c, built by `make`)
 # ---------------------------------------------------------------------------------------------
-REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 REPLAY_REL = os.path.join("build", "host", "bin", "qimu-replay")
 REPLAY_ENV = "QIMU_REPLAY"
 
 
-def replay_path():
+def replay_path() -> str:
     """The qimu-replay program: $QIMU_REPLAY if set, else build/host/bin/qimu-replay of the
-    source tree this package was installed from (`make` builds it there)."""
-    return os.environ.get(REPLAY_ENV) or os.path.join(REPO_ROOT, REPLAY_REL)
+    qimu source tree (qimu.repo.find: $QIMU_REPO, the tree this package is imported from, or
+    the one the current folder is in; `make` builds it there). Raises EstimatorError when
+    there is neither."""
+    prog = os.environ.get(REPLAY_ENV)
+    if prog:
+        return prog
+    try:
+        return os.path.join(repo.find(), REPLAY_REL)
+    except repo.RepoNotFound as e:
+        raise EstimatorError(f"qimu-replay: {e}; or set {REPLAY_ENV} to the program") from None
 
 
 def _replay(filt, what):

@@ -3,12 +3,14 @@
 (.npz, with trials.json beside them), or folders holding them (not recursive)."""
 import math
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 
 from qimu import broad, trace
-from qimu.metrics import quat_from_axis_angle, quat_mul
-from qimu.recording import Recording
+from qimu.hints import PathLike
+from qimu.quaternion import quat_from_axis_angle, quat_mul
+from qimu.imu_data import Recording
 
 TRACE_SUFFIXES = trace.SUFFIXES
 
@@ -17,11 +19,11 @@ class InputError(ValueError):
     """An input file or folder cannot be used (one-line message)."""
 
 
-def is_trace(path):
+def is_trace(path: PathLike) -> bool:
     return str(path).endswith(TRACE_SUFFIXES)
 
 
-def expand(paths):
+def expand(paths: "Iterable[PathLike]") -> "list[Path]":
     """Files named by paths: a folder stands for its trace and .npz files, sorted by name."""
     out = []
     for p in map(Path, paths):
@@ -57,7 +59,7 @@ def _float_meta(meta, key):
         return None
 
 
-def from_trace(tr, path):
+def from_trace(tr: trace.Trace, path: PathLike) -> Recording:
     """A Recording from a qimu.trace.Trace; the truth is converted to ENU."""
     meta = dict(tr.meta)
     frame = meta.get("earth_frame", "ENU")
@@ -90,33 +92,12 @@ def from_trace(tr, path):
         rate_hz=tr.rate_hz,
         source=str(path),
         dataset=dataset,
-        gyro_range_dps=math.degrees(rng) if rng else None,
+        gyro_range_rad_s=rng if rng else None,
         meta=meta,
     )
 
 
-def to_trace(rec, meta=None):
-    """A qimu.trace.Trace from a Recording (truth in ENU)."""
-    n = len(rec)
-    nan3 = np.full((n, 3), np.nan)
-    quat = rec.quat if rec.quat is not None else np.full((n, 4), np.nan)
-    valid = rec.truth_valid
-    evaluate = rec.eval_mask
-    at_rest = rec.at_rest if rec.at_rest is not None else np.zeros(n, dtype=bool)
-    m = {"earth_frame": "ENU", "rate_hz": repr(float(rec.rate_hz)), "source": "recorded"}
-    m.update(meta or {})
-    return trace.Trace(
-        t=rec.t, gyr=rec.gyr, acc=rec.acc, mag=rec.mag if rec.mag is not None else nan3,
-        quat=np.where(valid[:, None], quat, np.nan), truth_valid=valid, evaluate=evaluate,
-        at_rest=at_rest, meta=m,
-    )
-
-
-def write_trace(rec, path, meta=None):
-    trace.write(to_trace(rec, meta), path)
-
-
-def load(path):
+def load(path: PathLike) -> Recording:
     """One file as a Recording. Raises InputError with a one-line message."""
     path = Path(path)
     if path.suffix == ".npz":

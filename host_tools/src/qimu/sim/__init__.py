@@ -7,17 +7,23 @@ Deterministic: everything random is drawn from numpy.random.Generator(PCG64(seed
 """
 import argparse
 import sys
+from typing import Any, Optional
 
 import numpy as np
 
+from qimu import trace
+from qimu.errors import CliError
+from qimu.hints import SubParsers
+from qimu.outputs import check_output_file
+from qimu.quaternion import quat_conj, quat_rotate
 from qimu.sim import scenarios, sensors
-from qimu.sim.motion import qconj, qrot
 from qimu.trace import Trace
 
 REST_TOL = 1e-12  # |omega| [rad/s] and |a| [m/s^2] below which the truth is at rest
 
 
-def sample_times(duration_s, rate_hz, jitter, drop, rng):
+def sample_times(duration_s: float, rate_hz: float, jitter: float, drop: float,
+                 rng: np.random.Generator) -> "tuple[np.ndarray, np.ndarray]":
     """Nominal grid k / rate with Gaussian jitter (sigma = jitter periods, clipped at 0.4) and
     rows dropped with probability `drop` (never the first). Returns (t, kept mask)."""
     n = int(round(duration_s * rate_hz)) + 1
@@ -34,7 +40,7 @@ def sample_times(duration_s, rate_hz, jitter, drop, rng):
     return t, keep
 
 
-def mag_rows(t, mag_rate_hz):
+def mag_rows(t: np.ndarray, mag_rate_hz: float) -> np.ndarray:
     """Rows on which a new magnetometer sample is reported: the first row at or after each
     magnetometer sample instant j / mag_rate."""
     n_mag = int(np.floor(t[-1] * mag_rate_hz)) + 1
@@ -43,8 +49,10 @@ def mag_rows(t, mag_rate_hz):
     return idx[idx < len(t)]
 
 
-def simulate(name, preset=None, seed=0, duration_s=None, rate_hz=None, mag_rate_hz=None,
-             jitter=0.01, drop=0.001, raw_mag=False, quantize=True):
+def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
+             duration_s: Optional[float] = None, rate_hz: Optional[float] = None,
+             mag_rate_hz: Optional[float] = None, jitter: float = 0.01, drop: float = 0.001,
+             raw_mag: bool = False, quantize: bool = True) -> "tuple[Trace, dict[str, Any]]":
     """Returns (Trace, info dict). name: a scenario (scenarios.SCENARIOS); preset: sensor preset
     (sensors.preset_names(); default: the scenario's); jitter in sample periods (sigma); drop:
     probability of a dropped row. Raises KeyError for an unknown scenario or preset."""
@@ -83,7 +91,7 @@ def simulate(name, preset=None, seed=0, duration_s=None, rate_hz=None, mag_rate_
         elif pre.quantize:
             kw = {"soft_tol": pre.mag.scale_tol}
         magnetometer = sensors.Triad(pre.mag, rng, quantize, **kw)
-        b_body = qrot(qconj(q[rows]), m.field(t[rows]))
+        b_body = quat_rotate(quat_conj(q[rows]), m.field(t[rows]))
         mag[rows], sat_m = magnetometer.measure(b_body, t[rows], mag_rate_hz, rng)
 
     rest = (np.linalg.norm(omega, axis=1) < REST_TOL) & (np.linalg.norm(lin, axis=1) < REST_TOL)
@@ -122,7 +130,7 @@ def simulate(name, preset=None, seed=0, duration_s=None, rate_hz=None, mag_rate_
 # ------------------------------------------------------------------------------------------
 # Command line
 # ------------------------------------------------------------------------------------------
-def add_parser(sub):
+def add_parser(sub: SubParsers) -> None:
     p = sub.add_parser(
         "sim", help="simulate an IMU trace with exact ground truth",
         description="Simulate an IMU trace (docs/trace-format.md) with exact ground truth and "
@@ -158,8 +166,6 @@ def add_parser(sub):
 
 
 def _check_args(a):
-    from qimu import trace
-    from qimu.cli import CliError, check_output_file
     if a.scenario is None:
         raise CliError("give a SCENARIO (see qimu sim --list)")
     if a.scenario not in scenarios.SCENARIOS:
@@ -186,9 +192,7 @@ def _check_args(a):
         raise CliError(f"--seed must be >= 0, got {a.seed}")
 
 
-def run(a):
-    from qimu.cli import CliError
-    from qimu import trace
+def run(a: argparse.Namespace) -> int:
     if a.list:
         print("scenarios:")
         for name, (description, _) in scenarios.SCENARIOS.items():
