@@ -379,6 +379,29 @@ COLD static void clamp_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *b)
     cf->bias.z = clampf(b->z, lim);
 }
 
+/* At rest the gyro reads its bias: the mean of the detector low-pass lp over the rest phase so
+ * far, t_in (gain dt / t_in), over at most the last rest_tau_s (from the start when a confirmed
+ * valid estimate continues); the bias b becomes it. BIAS_VALID once the mean spans
+ * BIAS_VALID_TAUS rest_tau_s. Returns the flags. */
+static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float t_in,
+                                 const float lp[3], float b[3], unsigned bits)
+{
+    float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
+    float tk = t_in * cf->gain.rest; /* REST_LP_RATIO t_in / rest_tau_s, times dt_s */
+    float kb = tk > REST_LP_RATIO * dt_s ? (1.0f / REST_LP_RATIO) * k->rest : dt / t_in;
+    bits |= QIMU_CF_FLAG_AT_REST;
+    for (unsigned i = 0; i < 3u; i++) {
+        b[i] = MADD(kb, lp[i] - b[i], b[i]);
+    }
+    cf->bias.x = b[0];
+    cf->bias.y = b[1];
+    cf->bias.z = b[2];
+    if (tk >= (REST_LP_RATIO * BIAS_VALID_TAUS) * dt_s) {
+        bits |= QIMU_CF_FLAG_BIAS_VALID;
+    }
+    return bits;
+}
+
 /* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"). Out of
  * line: in motion it is not reached. */
 NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
@@ -435,25 +458,7 @@ NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
     }
     t += dt;
     cf->t_rest = t;
-    if (t >= rest_time) {
-        /* At rest the gyro reads its bias: the mean of the detector low-pass over the rest
-         * phase so far (gain dt / t_in), over at most the last rest_tau_s (from the start
-         * when a confirmed valid estimate continues). */
-        float t_in = t - rest_time + dt;
-        float tk = t_in * cf->gain.rest; /* REST_LP_RATIO t_in / rest_tau_s, times dt_s */
-        float kb = tk > REST_LP_RATIO * dt_s ? (1.0f / REST_LP_RATIO) * k->rest : dt / t_in;
-        bits |= QIMU_CF_FLAG_AT_REST;
-        for (unsigned i = 0; i < 3u; i++) {
-            b[i] = MADD(kb, lp[i] - b[i], b[i]);
-        }
-        cf->bias.x = b[0];
-        cf->bias.y = b[1];
-        cf->bias.z = b[2];
-        if (tk >= (REST_LP_RATIO * BIAS_VALID_TAUS) * dt_s) {
-            bits |= QIMU_CF_FLAG_BIAS_VALID;
-        }
-    }
-    return bits;
+    return t >= rest_time ? rest_mean(cf, k, t - rest_time + dt, lp, b, bits) : bits;
 }
 
 /* The gains of a time step dt that is not the configured one: the per-sample gains scaled by
@@ -594,17 +599,28 @@ static INLINE cf_rows rotation_rows(const qimu_cf_f32 *cf)
 
 /* Tilt correction (docs/filter.md, item 2, eqs. (3)-(5)) with gain k2 (start-up or running):
  * adds half the correction rotation to (*cx, *cy, *cz) and, in motion, moves the bias
- * (*bx, *by, *bz). Returns the flags. */
+ * (*bx, *by, *bz). Returns the flags.
+ * - The specific force in the earth frame of the estimate; its horizontal part, low-passed, is
+ *   the tilt innovation. Not normalized per sample: averaging raw vectors cancels zero-mean
+ *   accelerations, averaging unit vectors does not.
+ * - Acceleration disturbance (docs/filter.md, "Acceleration disturbance"): the low-passed
+ *   innovation, not a single sample, is compared with the threshold, so the average stays
+ *   unbiased; the correction pauses at most accel_recovery_s. Hysteresis: once paused, it
+ *   resumes only below half the threshold, so the low-pass has shed most of the disturbance
+ *   it averaged before it drives the correction again.
+ * - The correction: (f_y, -f_x, 0) / g in the earth frame, rotated into sensor axes, times the
+ *   half gain (the gain scales f first).
+ * - In motion the bias follows the negative correction rate, low-passed (an integral term as
+ *   in Mahony et al. 2008's explicit complementary filter): b' = -(2 / tau_bias) (c / dt),
+ *   the gain relative to the correction.
+ * - A bad accelerometer sample: still stays the gyro's verdict (at_rest() keeps the rest timer
+ *   for it). */
 static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, const cf_rows *r,
                                     float ax, float ay, float az, float a2, int fast, float k2,
                                     float hdt, unsigned was_rej, unsigned bits, float *cx,
                                     float *cy, float *cz, float *bx, float *by, float *bz)
 {
     if (accel_usable(a2)) { /* nonzero, |a| within QIMU_CF_ACCEL_LIMIT_M_S2 */
-        /* Specific force in the earth frame of the estimate; its horizontal part, low-passed,
-         * is the tilt innovation (docs/filter.md, item 2, eqs. (3)-(5)). Not normalized per
-         * sample: averaging raw vectors cancels zero-mean accelerations, averaging unit
-         * vectors does not. */
         float aex = DOT3(r->r1x, r->r1y, r->r1z, ax, ay, az);
         float aey = DOT3(r->r2x, r->r2y, r->r2z, ax, ay, az);
         float ddx = aex - cf->acc_lp_x, ddy = aey - cf->acc_lp_y;
@@ -613,12 +629,6 @@ static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k,
         float fy = MADD(k1, ddy, cf->acc_lp_y);
         cf->acc_lp_x = fx;
         cf->acc_lp_y = fy;
-        /* Acceleration disturbance (docs/filter.md, "Acceleration disturbance"): the
-         * low-passed innovation, not a single sample, is compared with the threshold, so the
-         * average stays unbiased; the correction pauses at most accel_recovery_s. */
-        /* Hysteresis: once paused, the correction resumes only below half the threshold, so
-         * the low-pass has shed most of the disturbance it averaged before it drives the
-         * correction again. */
         float lim2 = was_rej ? 0.25f * cf->accel_lim2 : cf->accel_lim2;
         int run = fast || MADD(fy, fy, fx * fx) <= lim2;
         if (run) {
@@ -628,17 +638,12 @@ static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k,
             run = cf->t_accel_rej > from_b16(cf->accel_recovery_b16);
         }
         if (run) {
-            /* Earth-frame correction (f_y, -f_x, 0) / g, rotated into sensor axes, times the
-             * half gain (the gain scales f first). */
             float kc = (0.5f / QIMU_STANDARD_GRAVITY_M_S2) * k2;
             float sx = kc * fx, sy = kc * fy;
             *cx = MADD(sy, r->r1x, -(sx * r->r2x));
             *cy = MADD(sy, r->r1y, -(sx * r->r2y));
             *cz = MADD(sy, r->r1z, -(sx * r->r2z));
             if (!fast) {
-                /* In motion the bias follows the negative correction rate, low-passed
-                 * (an integral term as in Mahony et al. 2008's explicit complementary filter):
-                 * b' = -(2 / tau_bias) (c / dt), the gain relative to the correction. */
                 float kb = k->bias;
                 *bx = MADD(-kb, *cx, *bx);
                 *by = MADD(-kb, *cy, *by);
@@ -648,18 +653,26 @@ static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k,
             bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
         }
     } else {
-        /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
-         * accelerometer sample. */
         bits |= QIMU_CF_FLAG_BAD_ACCEL;
         cf->skipped.accel = sat_inc(cf->skipped.accel);
     }
-
     return bits;
 }
 
 /* Heading correction (docs/filter.md, items 5 and 7): the field in the earth frame; the first
  * usable sample sets the heading, later ones are tested against the learned reference and
- * correct the heading about the vertical only, adding to (*cx, *cy, *cz). Returns the flags. */
+ * correct the heading about the vertical only, adding to (*cx, *cy, *cz); the flags in *bitsp.
+ * - |m_E| = |m| (|q| = 1 within 1e-5): |m_E|^2 below MAG_FAST2 and a horizontal part well
+ *   above zero imply the exact test (mag_usable()) holds; else it is run.
+ * - Disturbance test against the learned reference (docs/filter.md, "Magnetic disturbance"):
+ *   the earth-frame field (horizontal, vertical) must lie within mag_tol |B| of the reference,
+ *   which bounds both the norm and the dip change; rejected longer than mag_reject_max_s, the
+ *   field itself has changed and is re-learned.
+ * - km is half the heading gain, per magnetometer interval (k->mag; docs/filter.md item 7):
+ *   the reference follows with twice tau_mag.
+ * - The heading error about the earth vertical (the sine of it, saturated beyond 90 degrees)
+ *   is applied about up only: the magnetometer cannot tilt (Valenti et al. 2015;
+ *   docs/filter.md item 5). */
 static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, cf_rows r,
                                    const qimu_vec3_f32 *mag_ut, int fast, float hdt,
                                    unsigned *bitsp, float *cx, float *cy, float *cz)
@@ -672,10 +685,7 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
         float mex = DOT3(r.r1x, r.r1y, r.r1z, mx, my, mz); /* field in the earth frame */
         float mey = DOT3(r.r2x, r.r2y, r.r2z, mx, my, mz);
         float mez = DOT3(vx, vy, vz, mx, my, mz);
-        float h2 = MADD(mey, mey, mex * mex);
-        /* |m_E| = |m| (|q| = 1 within 1e-5): |m_E|^2 below MAG_FAST2 and a horizontal part
-         * well above zero imply the exact test holds; else it is run. */
-        float me2 = MADD(mez, mez, h2);
+        float h2 = MADD(mey, mey, mex * mex), me2 = MADD(mez, mez, h2);
         if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && !mag_usable(mag_ut, h2)) {
             bits |= QIMU_CF_FLAG_BAD_MAG;
             cf->skipped.mag = sat_inc(cf->skipped.mag);
@@ -686,13 +696,8 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
             bits = cf->bits | STATE_HEADING;
         } else {
             float h = sqrtf(fabsf(h2)); /* h2 > 0 here; fabsf lets the compiler see it */
-            /* Disturbance test against the learned reference (docs/filter.md, "Magnetic
-             * disturbance"): the earth-frame field (horizontal, vertical) must lie within
-             * mag_tol |B| of the reference, which bounds both the norm and the dip change. */
             float dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
             int ok = MADD(dmz, dmz, dmh * dmh) <= cf->mag_tol2 * me2;
-            /* Half the heading gain, per magnetometer interval (k->mag; docs/filter.md item
-             * 7): the reference follows with twice tau_mag. */
             float km = fast ? 0.5f * k->fast : k->mag;
             if (fast) {
                 km *= mag_interval(cf, hdt) / (hdt + hdt); /* within GAIN_MAX / 2 (init) */
@@ -708,7 +713,6 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
             } else {
                 cf->t_mag_rej += mag_interval(cf, hdt);
                 if (cf->t_mag_rej > from_b16(cf->mag_reject_max_b16)) {
-                    /* Rejected too long: the field itself has changed; re-learn. */
                     cf->mag_ref_h = h;
                     cf->mag_ref_z = mez;
                     cf->t_mag_rej = 0.0f;
@@ -717,11 +721,7 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
                 }
             }
             if (ok) {
-                /* Heading error about the earth vertical (sine of it, saturated beyond 90
-                 * degrees), applied about up only: the magnetometer cannot tilt
-                 * (Valenti et al. 2015; docs/filter.md item 5). */
-                float e = mey > 0.0f ? mex / h : (mex >= 0.0f ? 1.0f : -1.0f);
-                km *= e;
+                km *= mey > 0.0f ? mex / h : (mex >= 0.0f ? 1.0f : -1.0f); /* the error */
                 *cx = MADD(km, vx, *cx);
                 *cy = MADD(km, vy, *cy);
                 *cz = MADD(km, vz, *cz);
@@ -730,7 +730,6 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
             }
         }
     }
-
     *bitsp = bits;
 }
 
