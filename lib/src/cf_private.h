@@ -13,6 +13,7 @@
 #define QIMU_CF_PRIVATE_H
 
 #include "qimu/cf_f32.h"
+#include "qimu/cf_q30.h"
 
 /* The flag word (uint16_t bits of both filter objects): the public flags, the earth frame,
  * and whether the tilt and the heading have been initialized. */
@@ -55,5 +56,10 @@
  * "Cost"); *k and *mag_dt_s are written only on QIMU_CF_OK.
  */
 int qimu_cf_gains_at_rate_f32(const qimu_cf_config_f32 *cfg, qimu_cf_gains_f32 *k, float *mag_dt_s);
+
+/* Whether the fixed-point filter accepts a converted configuration (cf_q30.c, integer code):
+ * what qimu_cf_init_q30() checks, for qimu_cf_config_to_q30() to refuse a configuration whose
+ * conversion rounds a limit or a gain to zero. */
+int qimu_cf_config_ok_q30(const qimu_cf_config_q30 *cfg);
 
 #endif /* QIMU_CF_PRIVATE_H */

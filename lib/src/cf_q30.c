@@ -16,6 +16,7 @@
 #include "qimu/fix.h"
 #include "qimu/quat_q30.h"
 
+#include "cf_private.h"
 #include "fix_core.h"
 
 #include <stddef.h>
@@ -239,7 +240,7 @@ static uint16_t q30_inv_dt(uint32_t dt)
     return (uint16_t)((q + 1u) >> 1); /* floor(2^47 / d) rounded to 2^46 / d */
 }
 
-int qimu_cf_init_q30(qimu_cf_q30 *cf, const qimu_cf_config_q30 *c)
+int qimu_cf_config_ok_q30(const qimu_cf_config_q30 *c)
 {
     int bad = c->dt < 4u || c->max_gap == 0u || c->rest_gyro == 0u || c->rest_accel2 == 0u ||
               c->mag_tol2 == 0u || c->earth_frame > (uint8_t)QIMU_EARTH_NWU || c->bias_limit < 0 ||
@@ -248,7 +249,12 @@ int qimu_cf_init_q30(qimu_cf_q30 *cf, const qimu_cf_config_q30 *c)
         bad = bad || c->gain_m[i] > 0x8000u || c->gain_s[i] < 16u || c->gain_s[i] > 46u ||
               (i != (unsigned)G_BIAS && c->gain_m[i] == 0u);
     }
-    if (bad) {
+    return !bad;
+}
+
+int qimu_cf_init_q30(qimu_cf_q30 *cf, const qimu_cf_config_q30 *c)
+{
+    if (!qimu_cf_config_ok_q30(c)) {
         return QIMU_CF_BAD_CONFIG;
     }
     cf->cfg = *c;
@@ -604,6 +610,42 @@ static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
     rw->wy = wy;
 }
 
+/* The magnetometer disturbance verdict me (mag_eval_fast / _exact) applied (as cf_f32.c
+ * correct_heading): the reference follows an accepted field (half the heading gain), is taken
+ * as it is in the start-up phase, and is re-learned after a rejection longer than
+ * mag_reject_max_s (the time one magnetometer sample spans: 1 / mag_rate_hz, or this sample's
+ * dt). Returns whether the heading correction applies. */
+static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, int fast,
+                             uint32_t dt24, const uint16_t *gm, const uint8_t *gs, uint16_t *bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    int32_t h = me->h;
+    int ok = me->ok;
+    int32_t dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
+    if (fast) {
+        ok = 1;
+        cf->mag_ref_h = h;
+        cf->mag_ref_z = mez;
+    } else if (ok) {
+        cf->mag_ref_h += mul16(dmh, gm[G_MAG], gs[G_MAG] + 1u);
+        cf->mag_ref_z += mul16(dmz, gm[G_MAG], gs[G_MAG] + 1u);
+    }
+    if (ok) {
+        cf->t_mag_rej = 0u;
+    } else {
+        uint32_t span = c->mag_dt != 0u ? (uint32_t)c->mag_dt << 8 : dt24; /* Q8.24 s */
+        cf->t_mag_rej = time_add(cf->t_mag_rej, span);
+        if (cf->t_mag_rej > time24(c->mag_reject_max)) {
+            cf->mag_ref_h = h;
+            cf->mag_ref_z = mez;
+            cf->t_mag_rej = 0u;
+            *bits |= QIMU_CF_FLAG_MAG_RELEARNED;
+            ok = 1;
+        }
+    }
+    return ok;
+}
+
 /* The heading correction and the magnetic disturbance test (docs/filter.md, items 5 and 6);
  * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
  * out of the 6D update). */
@@ -637,31 +679,7 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
     if (!mag_eval_fast(mex, mey, mez, cf->mag_ref_h, cf->mag_ref_z, c->mag_tol2, &me)) {
         mag_eval_exact(mex, mey, mez, cf->mag_ref_h, cf->mag_ref_z, c->mag_tol2, &me);
     }
-    int32_t h = me.h;
-    int ok = me.ok;
-    int32_t dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
-    if (fast) {
-        ok = 1;
-        cf->mag_ref_h = h;
-        cf->mag_ref_z = mez;
-    } else if (ok) {
-        cf->mag_ref_h += mul16(dmh, gm[G_MAG], gs[G_MAG] + 1u);
-        cf->mag_ref_z += mul16(dmz, gm[G_MAG], gs[G_MAG] + 1u);
-    }
-    if (ok) {
-        cf->t_mag_rej = 0u;
-    } else {
-        /* the time one magnetometer sample spans: 1 / mag_rate_hz, or this sample's dt */
-        uint32_t span = c->mag_dt != 0u ? (uint32_t)c->mag_dt << 8 : dt24; /* Q8.24 s */
-        cf->t_mag_rej = time_add(cf->t_mag_rej, span);
-        if (cf->t_mag_rej > time24(c->mag_reject_max)) {
-            cf->mag_ref_h = h;
-            cf->mag_ref_z = mez;
-            cf->t_mag_rej = 0u;
-            bits |= QIMU_CF_FLAG_MAG_RELEARNED;
-            ok = 1;
-        }
-    }
+    int ok = mag_accept(cf, &me, mez, fast, dt24, gm, gs, &bits);
     if (!ok) {
         return (uint16_t)(bits | QIMU_CF_FLAG_MAG_REJECTED);
     }
@@ -759,13 +777,60 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
     *s = (uint8_t)(e + 15u);
 }
 
+/* At rest the gyro reads its bias: the mean of the detector low-pass over the rest phase so
+ * far, t_in (gain dt / t_in), over at most the last rest_tau_s (as cf_f32.c rest_mean); the
+ * bias b becomes it. BIAS_VALID once the mean spans half of rest_tau_s. Returns the flags. */
+static INLINE uint16_t rest_mean(qimu_cf_q30 *cf, const uint16_t *gm, const uint8_t *gs,
+                                 uint32_t dt24, uint32_t t_in, int32_t b[3], uint16_t bits)
+{
+    uint32_t tau = time24(cf->cfg.rest_tau);
+    uint16_t km;
+    uint8_t ks;
+    bits |= QIMU_CF_FLAG_AT_REST;
+    if (t_in > tau) {
+        km = gm[G_REST];
+        ks = (uint8_t)(gs[G_REST] + 2u); /* dt / rest_tau = gain / 4 */
+    } else if (t_in > dt24) {
+        ratio_gain(dt24, t_in, &km, &ks);
+    } else {
+        km = 0u;
+        ks = 16u;
+    }
+    if (km == 0u) {
+        for (unsigned i = 0; i < 3u; i++) {
+            b[i] = cf->gyro_lp[i] * 32; /* |lp| <= blim < 2^26 at rest (never) */
+        }
+    } else {
+        for (unsigned i = 0; i < 3u; i++) {
+            b[i] += mul16(sub_sat(cf->gyro_lp[i] * 32, b[i]), km, ks);
+        }
+    }
+    if (t_in >= tau - tau / 2u) {
+        bits |= QIMU_CF_FLAG_BIAS_VALID;
+    }
+    return bits;
+}
+
 /* The rest phase, for a sample whose gyro is still (docs/filter.md, "Rest" and "Gyro bias";
  * as cf_f32.c at_rest): the accelerometer close to its sensor-frame low-pass (Q5.11, started at
  * the first still sample), the gyro low-pass close to the rest-phase mean once at rest, no axis
  * beyond 15.5 m/s^2 and no low-passed rate beyond the bias limit; at rest the bias is the mean
  * of the gyro low-pass over the rest phase (gain dt / t_in), over at most the last rest_tau_s
  * (gain dt / rest_tau_s beyond; from the start of the rest when a valid estimate is
- * confirmed). Out of line: in motion it is not reached. */
+ * confirmed). Out of line: in motion it is not reached.
+ * - Each range test is one unsigned comparison of the largest (or, for power-of-two bounds, of
+ *   the OR of the) per-axis offset values; not still is an axis at 15.5 m/s^2, a low-passed
+ *   rate beyond the bias limit, or the accelerometer 2 m/s^2 from its low-pass (far beyond
+ *   rest_accel).
+ * - The accelerometer's offset from its low-pass squared in Q2.14 m/s^2 (|eq| <= 2^15 when in
+ *   range; out of range the square is not used); the low-pass's from the rest-phase mean in
+ *   Q13.19 rad/s (used only when the low-pass is in range, so the wrapped difference of an
+ *   out-of-range one and its square do not matter); rest_gyro / 16 in Q13.19 is rest_gyro's
+ *   Q1.15 value.
+ * - Rest declared now: the mean starts with this sample alone (t_in = dt); the timer is set,
+ *   not stepped back by dt, so that a step longer than rest_time_s cannot wrap it; a valid
+ *   estimate the low-pass confirms counts as a mean over rest_tau_s, which the rest continues
+ *   (as cf_f32.c at_rest). */
 NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, const uint16_t *gm,
                                  const uint8_t *gs, uint32_t dt24, int32_t b[3], uint16_t bits)
 {
@@ -776,8 +841,6 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
     int32_t blim = rnd32(c->bias_limit, 5u); /* Q7.25 */
     const int32_t m = gm[G_REST];
     const unsigned sh = gs[G_REST];
-    /* Each range test is one unsigned comparison of the largest (or, for power-of-two
-     * bounds, of the OR of the) per-axis offset values. */
     uint32_t d2 = 0u, l2 = 0u, amax = 0u, eor = 0u, lpmax = 0u, lor = 0u;
     if (av[0] == 0 && av[1] == 0 && av[2] == 0) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
@@ -792,12 +855,8 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
         amax = ao > amax ? ao : amax;
         lpmax = lpo > lpmax ? lpo : lpmax;
         eor |= (uint32_t)e + 0x20000u;
-        /* Q2.14 m/s^2, |eq| <= 2^15 when in range (out of range the square is not used) */
         uint32_t eq = (uint32_t)rnd32(e, 2u);
         d2 += eq * eq;
-        /* the low-pass from the rest-phase mean, Q13.19 rad/s; used only when the low-pass
-         * is in range (|lp| <= blim), so the wrapped difference of an out-of-range one and
-         * its square do not matter */
         uint32_t l = (uint32_t)cf->gyro_lp[i] - (uint32_t)rnd32(b[i], 5u);
         lor |= l + 0x200000u;
         uint32_t lq = (uint32_t)asr32((int32_t)(l + 32u), 6u);
@@ -805,12 +864,9 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
         int32_t v = rnd32(r + mul16(e, m, sh), 5u); /* Q5.11 */
         cf->acc_ref[i] = (int16_t)clamp32(v, 0x7FFF);
     }
-    /* Not still: an axis at 15.5 m/s^2, a low-passed rate beyond the bias limit, or the
-     * accelerometer 2 m/s^2 from its low-pass (far beyond rest_accel). */
     int never =
         amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) || eor >= 0x40000u;
     int lbig = lor >= 0x400000u;
-    /* rest_gyro / 16 in Q13.19 is rest_gyro's Q1.15 value. */
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
     if (never || !(d2 < (uint32_t)c->rest_accel2 << 14) ||
         (t >= rest_time && (lbig || !(l2 < rg2)))) {
@@ -818,47 +874,15 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
         return bits;
     }
     if (t < rest_time && time_add(t, dt24) >= rest_time) {
-        /* rest declared now: the mean starts with this sample alone (t_in = dt); set, not
-         * stepped back by dt, so that a step longer than rest_time_s cannot wrap it */
         t = rest_time;
         if ((bits & QIMU_CF_FLAG_BIAS_VALID) && !lbig && l2 < rg2) {
-            /* a valid estimate the low-pass confirms counts as a mean over rest_tau_s: the
-             * rest continues that mean (as cf_f32.c at_rest) */
             t = time_add(t, time24(c->rest_tau));
         }
     } else {
         t = time_add(t, dt24);
     }
     cf->t_rest = t;
-    if (t >= rest_time) {
-        uint32_t t_in = t - rest_time + dt24;
-        uint32_t tau = time24(c->rest_tau);
-        uint16_t km;
-        uint8_t ks;
-        bits |= QIMU_CF_FLAG_AT_REST;
-        if (t_in > tau) {
-            km = gm[G_REST];
-            ks = (uint8_t)(gs[G_REST] + 2u); /* dt / rest_tau = gain / 4 */
-        } else if (t_in > dt24) {
-            ratio_gain(dt24, t_in, &km, &ks);
-        } else {
-            km = 0u;
-            ks = 16u;
-        }
-        if (km == 0u) {
-            for (unsigned i = 0; i < 3u; i++) {
-                b[i] = cf->gyro_lp[i] * 32; /* |lp| <= blim < 2^26 at rest (never) */
-            }
-        } else {
-            for (unsigned i = 0; i < 3u; i++) {
-                b[i] += mul16(sub_sat(cf->gyro_lp[i] * 32, b[i]), km, ks);
-            }
-        }
-        if (t_in >= tau - tau / 2u) {
-            bits |= QIMU_CF_FLAG_BIAS_VALID;
-        }
-    }
-    return bits;
+    return t >= rest_time ? rest_mean(cf, gm, gs, dt24, t - rest_time + dt24, b, bits) : bits;
 }
 
 /* (g - b)^2 in Q1.15 rad/s, each axis saturated at 2^15: the slow-rotation test of the rest

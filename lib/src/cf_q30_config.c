@@ -68,18 +68,24 @@ static void gain_split(float g, uint16_t *m, uint8_t *s)
     *s = (uint8_t)e;
 }
 
+/* The fixed-point filter's own limits, beyond qimu_cf_config_check()'s (cf_q30.h). */
+static int q30_limits_ok(const qimu_cf_config_f32 *c)
+{
+    return qimu_cf_config_check(c) == QIMU_CF_OK && c->max_gap_s < 1.0f &&
+           c->sample_rate_hz > 1.0f && c->sample_rate_hz < 65536.0f && c->bias_limit_rad_s < 2.0f &&
+           c->mag_tol < 2.0f && c->startup_s > STARTUP_TAUS / 127.0f &&
+           c->tau_accel_s > 1.0f / 127.0f && c->tau_mag_s > 1.0f / 127.0f &&
+           c->rest_tau_s > 1.0f / 127.0f && c->startup_s < TIME_MAX_S &&
+           c->accel_recovery_s < TIME_MAX_S && c->mag_reject_max_s < TIME_MAX_S &&
+           c->rest_time_s < TIME_MAX_S && c->rest_tau_s < TIME_MAX_S && c->rest_gyro_rad_s < 1.0f &&
+           c->rest_accel_m_s2 < 2.0f && c->gyro_range_rad_s * OVERRANGE_FRACTION < 64.0f;
+}
+
 int qimu_cf_config_to_q30(const qimu_cf_config_f32 *c, qimu_cf_config_q30 *out)
 {
     const float pi = 3.14159265f;
-    if (qimu_cf_config_check(c) != QIMU_CF_OK || !(c->max_gap_s < 1.0f) ||
-        !(c->sample_rate_hz > 1.0f) || !(c->sample_rate_hz < 65536.0f) ||
-        !(c->bias_limit_rad_s < 2.0f) || !(c->mag_tol < 2.0f) ||
-        !(c->startup_s > STARTUP_TAUS / 127.0f) || !(c->tau_accel_s > 1.0f / 127.0f) ||
-        !(c->tau_mag_s > 1.0f / 127.0f) || !(c->rest_tau_s > 1.0f / 127.0f) ||
-        !(c->startup_s < TIME_MAX_S) || !(c->accel_recovery_s < TIME_MAX_S) ||
-        !(c->mag_reject_max_s < TIME_MAX_S) || !(c->rest_time_s < TIME_MAX_S) ||
-        !(c->rest_tau_s < TIME_MAX_S) || !(c->rest_gyro_rad_s < 1.0f) ||
-        !(c->rest_accel_m_s2 < 2.0f) || !(c->gyro_range_rad_s * OVERRANGE_FRACTION < 64.0f)) {
+    qimu_cf_config_q30 q;
+    if (!q30_limits_ok(c)) {
         return QIMU_CF_BAD_CONFIG;
     }
     /* The magnetometer interval as cf_f32.c init takes it: 1 / mag_rate_hz when slower than
@@ -104,29 +110,35 @@ int qimu_cf_config_to_q30(const qimu_cf_config_f32 *c, qimu_cf_config_q30 *out)
         c->bias_tau_motion_s > 0.0f ? k_accel / c->bias_tau_motion_s : 0.0f;
     rates[QIMU_CF_Q30_GAIN_MAG] = 1.0f / c->tau_mag_s;
     qimu_quat_f32 a = qimu_quat_normalize_f32(c->alignment);
-    out->align = qimu_quat_q30_from_f32(a);
-    out->dt = qimu_fix_dt_from_f32(1.0f / c->sample_rate_hz);
-    out->max_gap = u16_q(c->max_gap_s, 16);
-    out->bias_limit = qimu_fix_from_f32(c->bias_limit_rad_s, 30u);
-    out->gyro_range = u16_q(OVERRANGE_FRACTION * c->gyro_range_rad_s, 9);
-    out->rest_gyro = u16_q(c->rest_gyro_rad_s, 15);
-    out->rest_accel2 = u16_q(round_b16(c->rest_accel_m_s2 * c->rest_accel_m_s2), 14);
-    out->mag_dt = u16_q(round_b16(mag_dt), 16);
-    out->accel_sin =
+    q.align = qimu_quat_q30_from_f32(a);
+    q.dt = qimu_fix_dt_from_f32(1.0f / c->sample_rate_hz);
+    q.max_gap = u16_q(c->max_gap_s, 16);
+    q.bias_limit = qimu_fix_from_f32(c->bias_limit_rad_s, 30u);
+    q.gyro_range = u16_q(OVERRANGE_FRACTION * c->gyro_range_rad_s, 9);
+    q.rest_gyro = u16_q(c->rest_gyro_rad_s, 15);
+    q.rest_accel2 = u16_q(round_b16(c->rest_accel_m_s2 * c->rest_accel_m_s2), 14);
+    q.mag_dt = u16_q(round_b16(mag_dt), 16);
+    q.accel_sin =
         c->accel_reject_rad < 0.5f * pi ? u16_q(sinf(c->accel_reject_rad), 14) : (uint16_t)0xFFFFu;
-    out->mag_tol2 = u16_q(c->mag_tol * c->mag_tol, 14);
-    out->startup = time_q8(c->startup_s);
-    out->rest_time = time_q8_b16(c->rest_time_s);
-    out->rest_tau = time_q8(c->rest_tau_s);
-    out->accel_recovery = time_q8_b16(c->accel_recovery_s);
-    out->mag_reject_max = time_q8_b16(c->mag_reject_max_s);
+    q.mag_tol2 = u16_q(c->mag_tol * c->mag_tol, 14);
+    q.startup = time_q8(c->startup_s);
+    q.rest_time = time_q8_b16(c->rest_time_s);
+    q.rest_tau = time_q8(c->rest_tau_s);
+    q.accel_recovery = time_q8_b16(c->accel_recovery_s);
+    q.mag_reject_max = time_q8_b16(c->mag_reject_max_s);
     for (unsigned i = 0; i < (unsigned)QIMU_CF_Q30_GAINS; i++) {
-        gain_split(rates[i] * dt, &out->gain_m[i], &out->gain_s[i]);
+        gain_split(rates[i] * dt, &q.gain_m[i], &q.gain_s[i]);
     }
     if (mag_dt > 0.0f) {
-        gain_split(rates[QIMU_CF_Q30_GAIN_MAG] * mag_dt, &out->gain_m[QIMU_CF_Q30_GAIN_MAG],
-                   &out->gain_s[QIMU_CF_Q30_GAIN_MAG]);
+        gain_split(rates[QIMU_CF_Q30_GAIN_MAG] * mag_dt, &q.gain_m[QIMU_CF_Q30_GAIN_MAG],
+                   &q.gain_s[QIMU_CF_Q30_GAIN_MAG]);
     }
-    out->earth_frame = (uint8_t)c->earth_frame;
+    q.earth_frame = (uint8_t)c->earth_frame;
+    /* A positive limit or gain that rounds to zero in its format is one the filter cannot
+     * keep: refused here rather than by qimu_cf_init_q30(). */
+    if (!qimu_cf_config_ok_q30(&q)) {
+        return QIMU_CF_BAD_CONFIG;
+    }
+    *out = q;
     return QIMU_CF_OK;
 }

@@ -278,6 +278,31 @@ Test(cf_hostile, configs_beyond_the_bounds_are_refused)
         qimu_cf_config_q30 q;
         cr_expect_eq(qimu_cf_config_to_q30(&c, &q), QIMU_CF_BAD_CONFIG, "%s (q30)", bad[i].name);
     }
+    /* Accepted by the float filter, but a limit the fixed-point format rounds to zero: the
+     * conversion refuses it (before, qimu_cf_init_q30() refused what the conversion made). */
+    struct {
+        const char *name;
+        size_t offset;
+    } tiny[] = {
+        {"rest_accel_m_s2", offsetof(qimu_cf_config_f32, rest_accel_m_s2)},
+        {"rest_gyro_rad_s", offsetof(qimu_cf_config_f32, rest_gyro_rad_s)},
+        {"mag_tol", offsetof(qimu_cf_config_f32, mag_tol)},
+        {"max_gap_s", offsetof(qimu_cf_config_f32, max_gap_s)},
+    };
+    for (unsigned i = 0; i < sizeof tiny / sizeof tiny[0]; i++) {
+        qimu_cf_config_f32 c;
+        qimu_cf_config_default_f32(&c);
+        const float v = 1e-6f;
+        memcpy((char *)&c + tiny[i].offset, &v, sizeof v);
+        qimu_cf_f32 cf;
+        cr_expect_eq(qimu_cf_init_f32(&cf, &c), QIMU_CF_OK, "%s (f32)", tiny[i].name);
+        qimu_cf_config_q30 q;
+        memset(&q, 0x5A, sizeof q);
+        unsigned char before[sizeof q];
+        memcpy(before, &q, sizeof q);
+        cr_expect_eq(qimu_cf_config_to_q30(&c, &q), QIMU_CF_BAD_CONFIG, "%s (q30)", tiny[i].name);
+        cr_expect_eq(memcmp(before, &q, sizeof q), 0, "%s: the output was changed", tiny[i].name);
+    }
     /* The bounds themselves are accepted. */
     qimu_cf_config_f32 c;
     qimu_cf_config_default_f32(&c);
