@@ -125,45 +125,47 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
                            uint32_t dt_q32);
 
-/** @brief Flags (QIMU_CF_FLAG_*) after the last update. */
+/* The getters and setters below do what their float twins in cf_f32.h do (documented there,
+ * frames included); each says only its fixed-point format. */
+
+/** @brief As qimu_cf_flags_f32(). */
 uint16_t qimu_cf_flags_q30(const qimu_cf_q30 *cf);
 
-/** @brief Skipped-sample counters since init or reset. */
+/** @brief As qimu_cf_skipped_f32(). */
 qimu_cf_counters qimu_cf_skipped_q30(const qimu_cf_q30 *cf);
 
-/** @brief Orientation of the body in the configured earth frame (body -> earth), Q2.30, w >= 0. */
+/** @brief As qimu_cf_quat_f32(): Q2.30, w >= 0. */
 qimu_quat_q30 qimu_cf_quat_q30(const qimu_cf_q30 *cf);
 
-/** @brief Set the orientation (body -> earth, normalized here; zero is ignored). */
+/** @brief As qimu_cf_set_quat_f32(), Q2.30 (zero is ignored). */
 void qimu_cf_set_quat_q30(qimu_cf_q30 *cf, const qimu_quat_q30 *q_eb);
 
-/** @brief Rotation matrix body -> earth, Q2.30, m[row][column]. */
+/** @brief As qimu_cf_matrix_f32(): Q2.30. */
 void qimu_cf_matrix_q30(const qimu_cf_q30 *cf, int32_t m[3][3]);
 
-/** @brief Euler ZYX angles of the body in the earth frame, Q3.29 rad. */
+/** @brief As qimu_cf_euler_f32(): Q3.29 rad. */
 void qimu_cf_euler_q30(const qimu_cf_q30 *cf, int32_t *yaw_q29, int32_t *pitch_q29,
                        int32_t *roll_q29);
 
-/** @brief Compass heading of the body x axis, clockwise from north, [0, 2 pi), Q4.28 rad
- *         (2 pi does not fit Q3.29). */
+/** @brief As qimu_cf_heading_f32(): Q4.28 rad (2 pi does not fit Q3.29). */
 int32_t qimu_cf_heading_q30(const qimu_cf_q30 *cf);
 
-/** @brief Rotate the estimate about the vertical so the heading becomes heading_q28 (Q4.28). */
+/** @brief As qimu_cf_set_heading_f32(), heading_q28 in Q4.28 rad. */
 void qimu_cf_set_heading_q30(qimu_cf_q30 *cf, int32_t heading_q28);
 
-/** @brief Gravity reaction in the sensor frame, Q16.16 m/s^2. */
+/** @brief As qimu_cf_gravity_f32(): Q16.16 m/s^2. */
 qimu_vec3_i32 qimu_cf_gravity_q30(const qimu_cf_q30 *cf);
 
-/** @brief Linear acceleration in the sensor frame, Q16.16 m/s^2. */
+/** @brief As qimu_cf_linear_accel_f32(): Q16.16 m/s^2. */
 qimu_vec3_i32 qimu_cf_linear_accel_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *accel_q16);
 
-/** @brief Linear acceleration in the configured earth frame, Q16.16 m/s^2. */
+/** @brief As qimu_cf_earth_accel_f32(): Q16.16 m/s^2. */
 qimu_vec3_i32 qimu_cf_earth_accel_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *accel_q16);
 
-/** @brief Gyro bias estimate, Q7.25 rad/s, sensor frame. */
+/** @brief As qimu_cf_bias_f32(): Q7.25 rad/s. */
 qimu_vec3_i32 qimu_cf_bias_q30(const qimu_cf_q30 *cf);
 
-/** @brief Set the gyro bias (Q7.25 rad/s), clamped to the limit; sets BIAS_VALID. */
+/** @brief As qimu_cf_set_bias_f32(), Q7.25 rad/s. */
 void qimu_cf_set_bias_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *bias_q25);
 
 #endif /* QIMU_CF_Q30_H */
