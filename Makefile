@@ -16,7 +16,7 @@
 #   make accuracy-draws docs/accuracy-draws.md: the same on five more draws of each scenario
 #   make readme-figures the demo transcripts README.md quotes, rerun and rewritten
 #
-# Build variants (VARIANT=host|o0|asan) go to build/<variant>/; `make test` runs them all.
+# Build variants (VARIANT=host|o0|asan|m32) go to build/<variant>/; `make test` runs them all.
 
 .DEFAULT_GOAL := lib
 SHELL := /bin/bash
@@ -39,6 +39,9 @@ TEST_WARN := -std=gnu11 -Wall -Wextra -Werror -Wno-unused-parameter
 
 OPT_host := -O2 -g
 OPT_o0   := -O0 -g
+# 32-bit x86 (Debian: gcc-multilib): the library and the filter mix only, since Criterion has no
+# 32-bit build in Debian (STYLE.md's -m32 variant, where a 64-bit assumption would show).
+OPT_m32  := -O2 -g -m32
 # asan: AddressSanitizer and every UB check, the first report fatal. -fsanitize=undefined leaves
 # out float-cast-overflow (a float outside an integer type's range cast to it), float-divide-by-
 # zero and, in gcc, bounds-strict (trailing arrays too); all three are on. lib/ never divides by
@@ -50,7 +53,7 @@ CC_IS_CLANG = $(shell $(CC) --version 2>/dev/null | grep -q clang && echo yes)
 OPT_asan = -O1 -g -fsanitize=$(ASAN_CHECKS) -fno-sanitize-recover=all -fno-omit-frame-pointer
 OPT      := $(OPT_$(VARIANT))
 ifeq ($(OPT),)
-$(error unknown VARIANT '$(VARIANT)': use host, o0 or asan)
+$(error unknown VARIANT '$(VARIANT)': use host, o0, asan or m32)
 endif
 
 # ---------------------------------------------------------------------------------------------
@@ -369,6 +372,13 @@ fuzz-cf: $(FUZZ_CF_BIN)
 test-cf-mix: $(MIX_BIN)
 	$(MIX_BIN) $(MIX_EPISODES)
 TEST_GROUPS += test-cf-mix
+
+# Both filters built for 32-bit x86 through the same mix (VARIANT=m32).
+.PHONY: test-m32
+test-m32:
+	@$(call require,file:/usr/lib32/libc.so,gcc-multilib); \
+	 $(MAKE) --no-print-directory VARIANT=m32 test-cf-mix
+TEST_GROUPS += test-m32
 
 fuzz-long:
 	@rc=0; $(MAKE) --no-print-directory fuzz-cf FUZZ_CF_SECONDS=$(FUZZ_LONG_SECONDS) FUZZ_CF_RUN=cf-long || rc=1; \
