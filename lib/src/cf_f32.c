@@ -207,11 +207,14 @@ COLD static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float 
 {
     qimu_quat_f32 q = {1.0f + az * na, ay * na, -ax * na, 0.0f};
     if (az < 0.0f) {
-        /* Near upside down 1 + a.z cancels: take the shortest rotation to -z,
-         * (1 - a.z, -a.y, a.x, 0), then a half turn about x. */
-        qimu_quat_f32 half_x = {0.0f, 1.0f, 0.0f, 0.0f};
-        qimu_quat_f32 q1 = {1.0f - az * na, -ay * na, ax * na, 0.0f};
-        q = qimu_quat_mul_f32(half_x, q1);
+        /* Near upside down 1 + a.z cancels: the same rotation, from 1 + a.z = (a.x^2 + a.y^2) /
+         * (1 - a.z), scaled by 1 - a.z (so that both branches give one rotation, and the two
+         * arithmetics never take different headings at a.z = 0). Exactly upside down, any
+         * half turn about a horizontal axis takes -z to +z: the one about x. */
+        float hx = ax * na, hy = ay * na, s = 1.0f - az * na;
+        q.w = hx * hx + hy * hy;
+        q.x = q.w > 0.0f ? hy * s : 1.0f; /* (then h = 0, and q.y below is 0 as well) */
+        q.y = -hx * s;
     }
     cf->q = qimu_quat_normalize_f32(q);
     cf->bits |= STATE_INIT;
@@ -332,12 +335,12 @@ COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
 
 /* A gyro sample that failed the update's combined test (|gyro|^2 below the over-range
  * threshold squared): NaN/Inf skips the sample (BAD_GYRO in the result), an axis at the
- * threshold is over-range; *out is the sample saturated at QIMU_CF_GYRO_LIMIT_RAD_S. */
-COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_t b,
-                                qimu_vec3_f32 *out, float dt_s)
+ * threshold is over-range; out is the sample saturated at QIMU_CF_GYRO_LIMIT_RAD_S. */
+COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_t b, float out[3],
+                                float dt_s)
 {
     const float v[3] = {g->x, g->y, g->z};
-    float lim = sqrtf(cf->gyro_range2), o[3];
+    float lim = sqrtf(cf->gyro_range2);
     int over = 0;
     /* (a sum beyond the float range, |g| near 1e38, counts as non-finite too) */
     if (!isfinite(v[0] + v[1] + v[2])) {
@@ -347,11 +350,8 @@ COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_
     }
     for (unsigned i = 0; i < 3u; i++) {
         over |= fabsf(v[i]) >= lim;
-        o[i] = clampf(v[i], QIMU_CF_GYRO_LIMIT_RAD_S);
+        out[i] = clampf(v[i], QIMU_CF_GYRO_LIMIT_RAD_S);
     }
-    out->x = o[0];
-    out->y = o[1];
-    out->z = o[2];
     if (over) {
         /* The gyro clipped: the orientation is off by an unknown angle. Integrate what we
          * have and re-converge with the start-up gains once back in range. */
@@ -791,14 +791,14 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
      * is below it. */
     float g2 = NORM2(gx, gy, gz);
     if (!(g2 < cf->gyro_range2)) {
-        qimu_vec3_f32 gs;
-        bits = check_gyro(cf, gyro_rad_s, (uint16_t)bits, &gs, hdt + hdt);
+        float gs[3];
+        bits = check_gyro(cf, gyro_rad_s, (uint16_t)bits, gs, hdt + hdt);
         if (bits & QIMU_CF_FLAG_BAD_GYRO) {
             return;
         }
-        gx = gs.x;
-        gy = gs.y;
-        gz = gs.z;
+        gx = gs[0];
+        gy = gs[1];
+        gz = gs[2];
     }
 
     if (!first_sample(cf, ax, ay, az, a2, gx, gy, gz, mag_ut, &bits)) {

@@ -305,9 +305,29 @@ COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_v
     uint32_t na = qimu_fix_isqrt_u64(sq64(a->x) + sq64(a->y) + sq64(a->z)); /* Q16.16 */
     qimu_quat_q30 q = {(int32_t)na + a->z, a->y, -a->x, 0};                 /* Q16.16, < 2^26 */
     if (a->z < 0) {
-        qimu_quat_q30 half_x = {0, ONE, 0, 0};
-        qimu_quat_q30 q1 = {(int32_t)na - a->z, -a->y, a->x, 0};
-        q = qimu_quat_mul_q30(half_x, qimu_quat_normalize_q30(q1));
+        /* As cf_f32.c: the same rotation from (a.x^2 + a.y^2, a.y s, -a.x s, 0), s = |a| - a.z
+         * (Q32.32, below 2^51), shifted into 30 bits; exactly upside down, the half turn about
+         * x. */
+        int64_t s = (int64_t)na - a->z;
+        int64_t c[3] = {(int64_t)(sq64(a->x) + sq64(a->y)), (int64_t)a->y * s, -(int64_t)a->x * s};
+        uint64_t big = 0u;
+        unsigned n = 0u;
+        for (unsigned i = 0; i < 3u; i++) {
+            uint64_t mag = c[i] < 0 ? (uint64_t)(-c[i]) : (uint64_t)c[i];
+            big = mag > big ? mag : big;
+        }
+        while (big >= ((uint64_t)1 << 30)) {
+            big >>= 1;
+            n++;
+        }
+        q.w = (int32_t)qimu_asr64(c[0], n);
+        q.x = (int32_t)qimu_asr64(c[1], n);
+        q.y = (int32_t)qimu_asr64(c[2], n);
+        if (c[0] == 0) {
+            q.w = 0;
+            q.x = ONE;
+            q.y = 0;
+        }
     }
     cf->q = qimu_quat_normalize_q30(q);
     cf->bits |= STATE_INIT;

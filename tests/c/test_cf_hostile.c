@@ -408,3 +408,59 @@ Test(cf_hostile, bursts_of_skipped_samples, .timeout = 60.0)
         }
     }
 }
+
+/* The first sample sets the shortest rotation from the measured up to +z in both arithmetics,
+ * whichever branch computes it: a sensor on its side (a.z just below or above zero) starts at
+ * one orientation, heading included, and the two filters agree on it (before, a.z < 0 took a
+ * rotation of another heading, so a.z = -1e-7 m/s^2, 0 in fixed point, split them by up to
+ * 180 deg in 6D). Exactly upside down is a half turn. */
+#define HOST_INIT_TOL_DEG     1e-3
+#define HOST_INIT_Q30_TOL_DEG 0.01
+
+static qref_quat host_first_f32(qimu_vec3_f32 a)
+{
+    qimu_cf_f32 cf;
+    host_make(&cf);
+    qimu_vec3_f32 g = {0.0f, 0.0f, 0.0f};
+    qimu_cf_update_f32(&cf, &g, &a, NULL);
+    return qref_from_f32(qimu_cf_quat_f32(&cf));
+}
+
+static qref_quat host_first_q30(qimu_vec3_f32 a)
+{
+    qimu_cf_config_f32 c;
+    qimu_cf_config_q30 q;
+    qimu_cf_q30 cf;
+    qimu_cf_config_default_f32(&c);
+    cr_assert_eq(qimu_cf_config_to_q30(&c, &q), QIMU_CF_OK);
+    cr_assert_eq(qimu_cf_init_q30(&cf, &q), QIMU_CF_OK);
+    qimu_vec3_i32 g = {0, 0, 0};
+    qimu_vec3_i32 ai = {(int32_t)lrintf(a.x * 65536.0f), (int32_t)lrintf(a.y * 65536.0f),
+                        (int32_t)lrintf(a.z * 65536.0f)};
+    qimu_cf_update_q30(&cf, &g, &ai, NULL);
+    qimu_quat_q30 r = qimu_cf_quat_q30(&cf);
+    const double s = 1.0 / 1073741824.0;
+    return qref_normalize((qref_quat){r.w * s, r.x * s, r.y * s, r.z * s});
+}
+
+Test(cf_hostile, first_sample_one_rotation_across_the_branches)
+{
+    const float tilt_z[] = {-1e-7f, 0.0f, 1e-7f, -0.05f, 0.05f, -3.0f, -9.0f, -9.8f};
+    for (unsigned i = 0; i < sizeof tilt_z / sizeof tilt_z[0]; i++) {
+        float az = tilt_z[i], h = sqrtf(9.80665f * 9.80665f - az * az);
+        qimu_vec3_f32 a = {0.6f * h, -0.8f * h, az};
+        /* the shortest rotation taking a to +z, in double precision */
+        double n = sqrt((double)a.x * a.x + (double)a.y * a.y + (double)a.z * a.z);
+        qref_quat want = qref_normalize((qref_quat){1.0 + a.z / n, a.y / n, -a.x / n, 0.0});
+        double ef = qref_angle_between(host_first_f32(a), want) / HOST_DEG;
+        double eq = qref_angle_between(host_first_q30(a), want) / HOST_DEG;
+        cr_expect_lt(ef, HOST_INIT_TOL_DEG, "a.z %g: f32 %.3g deg from the shortest rotation",
+                     (double)az, ef);
+        cr_expect_lt(eq, HOST_INIT_Q30_TOL_DEG, "a.z %g: q30 %.3g deg", (double)az, eq);
+    }
+    qimu_vec3_f32 down = {0.0f, 0.0f, -9.80665f};
+    qref_quat half_x = {0.0, 1.0, 0.0, 0.0};
+    cr_expect_lt(qref_angle_between(host_first_f32(down), half_x) / HOST_DEG, HOST_INIT_TOL_DEG);
+    cr_expect_lt(qref_angle_between(host_first_q30(down), half_x) / HOST_DEG,
+                 HOST_INIT_Q30_TOL_DEG);
+}
