@@ -950,3 +950,35 @@ void qimu_cf_set_bias_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *bias_rad_s)
     clamp_bias(cf, bias_rad_s);
     cf->bits |= QIMU_CF_FLAG_BIAS_VALID;
 }
+
+void qimu_cf_get_internals_f32(const qimu_cf_f32 *cf, const qimu_vec3_f32 *mag_ut,
+                               qimu_cf_internals_f32 *out)
+{
+    int fast = (cf->bits & QIMU_CF_FLAG_INITIALIZING) != 0;
+    float dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
+    /* The per-sample gains at the configured rate over its time step: the tilt gain is
+     * dt / tau_accel_s; the heading gain is half of 1 / tau_mag_s per magnetometer interval
+     * (1 / mag_rate_hz, or the sample's dt); the start-up gain is 5 dt / startup_s. */
+    float mag_dt_s = cf->mag_dt_b16 != 0u ? from_b16(cf->mag_dt_b16) : dt_s;
+    float f2 = cf->acc_lp_x * cf->acc_lp_x + cf->acc_lp_y * cf->acc_lp_y;
+    out->tilt_innovation_rad = atan2f(sqrtf(f2), QIMU_STANDARD_GRAVITY_M_S2);
+    out->heading_innovation_rad = 0.0f;
+    out->heading_valid = 0;
+    if (mag_ut != NULL && (cf->bits & STATE_HEADING) && mag_in_range(mag_ut)) {
+        qimu_vec3_f32 me = qimu_quat_rotate_f32(cf->q, *mag_ut); /* field, internal ENU */
+        float h2 = me.x * me.x + me.y * me.y;
+        if (h2 > TINY2) {
+            out->heading_innovation_rad = atan2f(me.x, me.y); /* from north (+y), to east */
+            out->heading_valid = 1;
+        }
+    }
+    out->accel_reject_s = fast ? 0.0f : cf->t_accel_rej;
+    out->mag_reject_s = cf->t_mag_rej;
+    out->rest_s = cf->t_rest;
+    out->rest_gyro_lp_rad_s = cf->gyro_lp;
+    out->tilt_gain_per_s = (fast ? cf->gain.fast : cf->gain.accel) / dt_s;
+    out->heading_gain_per_s =
+        fast ? cf->gain.fast / dt_s : (cf->gain.mag + cf->gain.mag) / mag_dt_s;
+    out->mag_ref_h_ut = cf->mag_ref_h;
+    out->mag_ref_z_ut = cf->mag_ref_z;
+}

@@ -1260,3 +1260,85 @@ void qimu_cf_set_bias_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *bias_q25)
     }
     cf->bits |= QIMU_CF_FLAG_BIAS_VALID;
 }
+
+/* Standard gravity in Q10.22 m/s^2, the format of the accelerometer low-pass (even: halving it
+ * is exact). */
+#define G_Q22 41132072
+
+/* A per-step gain m / 2^s at the configured dt as a rate, Q16.16 1/s, saturated:
+ * (m / 2^s) / (dt / 2^32) with 2^32 / dt = inv_dt 2^(17 - L), L the leading bit of dt
+ * (q30_inv_dt()). */
+static int32_t gain_rate_q16(const qimu_cf_q30 *cf, uint16_t m, uint8_t s)
+{
+    uint64_t p = (uint64_t)m * cf->inv_dt;           /* <= 2^30 */
+    int e = 33 - (int)lead_bit(cf->cfg.dt) - (int)s; /* in [-44, 15] */
+    if (e >= 0) {
+        p <<= (unsigned)e;
+    } else {
+        unsigned n = (unsigned)-e;
+        p = (p + ((uint64_t)1 << (n - 1u))) >> n;
+    }
+    return p > (uint64_t)INT32_MAX ? INT32_MAX : (int32_t)p;
+}
+
+/* round(num / den) for 0 < den < 2^32 and num < 2^62: restoring division, one quotient bit
+ * per step (no division helper; the getter is off the update path). */
+static uint64_t udiv_round_u64(uint64_t num, uint32_t den)
+{
+    uint64_t q = 0u, r = 0u;
+    num += den >> 1;
+    for (unsigned i = 64u; i-- > 0u;) {
+        r = (r << 1) | ((num >> i) & 1u);
+        if (r >= den) {
+            r -= den;
+            q |= (uint64_t)1 << i;
+        }
+    }
+    return q;
+}
+
+void qimu_cf_get_internals_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
+                               qimu_cf_internals_q30 *out)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    int fast = (cf->bits & QIMU_CF_FLAG_INITIALIZING) != 0;
+    /* Tilt innovation: atan2(|acc_lp|, g), both Q10.22 (halved when |acc_lp| needs 32 bits). */
+    uint32_t f = qimu_fix_isqrt_u64(sq64(cf->acc_lp_x) + sq64(cf->acc_lp_y));
+    int32_t g = G_Q22;
+    if (f > (uint32_t)INT32_MAX) {
+        f = (f >> 1) + (f & 1u);
+        g = G_Q22 / 2;
+    }
+    out->tilt_innovation_rad_q29 = qimu_fix_atan2_q29((int32_t)f, g);
+    out->heading_innovation_rad_q29 = 0;
+    out->heading_valid = 0;
+    if (mag_q16 != NULL && (cf->bits & STATE_HEADING)) {
+        qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
+        qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, m); /* field, internal ENU, Q16.16 */
+        if (me.x != 0 || me.y != 0) {
+            out->heading_innovation_rad_q29 = qimu_fix_atan2_q29(me.x, me.y); /* from north */
+            out->heading_valid = 1;
+        }
+    }
+    /* t_phase times the start-up while INITIALIZING (the rejection is held at zero then). */
+    out->accel_reject_s_q24 = fast ? 0u : cf->t_phase;
+    out->mag_reject_s_q24 = cf->t_mag_rej;
+    out->rest_s_q24 = cf->t_rest;
+    out->rest_gyro_lp_rad_s_q25.x = cf->gyro_lp[0];
+    out->rest_gyro_lp_rad_s_q25.y = cf->gyro_lp[1];
+    out->rest_gyro_lp_rad_s_q25.z = cf->gyro_lp[2];
+    unsigned kt = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
+    out->tilt_gain_per_s_q16 = gain_rate_q16(cf, c->gain_m[kt], c->gain_s[kt]);
+    if (fast) {
+        out->heading_gain_per_s_q16 = out->tilt_gain_per_s_q16;
+    } else if (c->mag_dt != 0u) {
+        /* per magnetometer interval mag_dt (Q0.16 s): gain 2^32 / mag_dt / 2^s in Q16.16 */
+        uint64_t r = udiv_round_u64((uint64_t)c->gain_m[G_MAG] << 32, c->mag_dt);
+        r = (r + ((uint64_t)1 << (c->gain_s[G_MAG] - 1u))) >> c->gain_s[G_MAG];
+        out->heading_gain_per_s_q16 = r > (uint64_t)INT32_MAX ? INT32_MAX : (int32_t)r;
+    } else {
+        out->heading_gain_per_s_q16 = gain_rate_q16(cf, c->gain_m[G_MAG], c->gain_s[G_MAG]);
+    }
+    out->mag_ref_h_ut_q16 = cf->mag_ref_h;
+    out->mag_ref_z_ut_q16 = cf->mag_ref_z;
+}

@@ -135,4 +135,58 @@ qimu_vec3_f32 qimu_cf_bias_f32(const qimu_cf_f32 *cf);
  */
 void qimu_cf_set_bias_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *bias_rad_s);
 
+/**
+ * @brief Internal state of the float filter, for plotting and debugging
+ *        (qimu_cf_get_internals_f32()). A copy: reading it changes nothing.
+ */
+typedef struct {
+    /** Tilt innovation [rad], in [0, pi/2): the angle from the vertical of the low-passed
+     *  specific force whose horizontal part the tilt correction uses, atan2(|f_h|, g), f_h the
+     *  horizontal specific force in the estimate's earth frame, low-passed at twice the tilt
+     *  gain, g standard gravity. Acceleration rejection pauses the correction once |f_h|
+     *  exceeds g sin(accel_reject_rad), i.e. at atan(sin(accel_reject_rad)) here (9.85 deg for
+     *  the default 10 deg); 0 before the first accelerometer sample. */
+    float tilt_innovation_rad;
+    /** Heading innovation of the magnetometer sample given to the getter [rad], in (-pi, pi]:
+     *  the direction of its horizontal part in the estimate's earth frame, from north,
+     *  positive towards east (clockwise seen from above); the heading correction turns the
+     *  estimate by the sine of it (saturated beyond 90 deg). 0 when heading_valid is 0. */
+    float heading_innovation_rad;
+    /** Acceleration rejection timer [s]: how long the tilt correction has been paused (it
+     *  resumes after accel_recovery_s); 0 while the correction runs and while INITIALIZING. */
+    float accel_reject_s;
+    /** Magnetic rejection timer [s]: how long magnetometer samples have been rejected as
+     *  disturbed (the reference is re-learned after mag_reject_max_s); 0 while accepted. */
+    float mag_reject_s;
+    /** Rest timer [s]: how long gyro and accelerometer have been still; AT_REST from
+     *  rest_time_s on (a rest that continues a valid bias estimate jumps by rest_tau_s when it
+     *  is declared, docs/filter.md, "Rest"); 0 in motion. */
+    float rest_s;
+    /** The rest detector's gyro low-pass (time constant rest_tau_s / 4) [rad/s], sensor frame,
+     *  bias included: at rest it reads the gyro bias. */
+    qimu_vec3_f32 rest_gyro_lp_rad_s;
+    /** Gain of the tilt correction in use [1/s]: 5 / startup_s while INITIALIZING, else
+     *  1 / tau_accel_s (the nominal rate; a per-sample dt may cap a step's gain at 1/2). */
+    float tilt_gain_per_s;
+    /** Gain of the heading correction in use [1/s]: 5 / startup_s while INITIALIZING, else
+     *  1 / tau_mag_s (with mag_rate_hz, to the 0.4 % the magnetometer interval is kept to). */
+    float heading_gain_per_s;
+    /** Learned magnetic reference [uT]: horizontal and vertical (up) components of the earth
+     *  field in the earth frame; 0 until the first usable magnetometer sample. */
+    float mag_ref_h_ut, mag_ref_z_ut;
+    /** 1 when heading_innovation_rad is that of the given sample: it was not NULL, finite,
+     *  within QIMU_CF_MAG_LIMIT_UT per axis, with a horizontal part, and the filter's heading is
+     *  referenced (a magnetometer sample was applied or the orientation was set); else 0. */
+    uint8_t heading_valid;
+} qimu_cf_internals_f32;
+
+/**
+ * @brief Read the filter's internal state (qimu_cf_internals_f32), e.g. after each update.
+ * @param[in]  mag_ut magnetometer sample [uT], sensor frame, for the heading innovation (the
+ *                    one just given to the update, or any other), or NULL
+ * @param[out] out    the state; every field finite
+ */
+void qimu_cf_get_internals_f32(const qimu_cf_f32 *cf, const qimu_vec3_f32 *mag_ut,
+                               qimu_cf_internals_f32 *out);
+
 #endif /* QIMU_CF_F32_H */

@@ -166,4 +166,36 @@ qimu_vec3_i32 qimu_cf_bias_q30(const qimu_cf_q30 *cf);
 /** @brief Set the gyro bias (Q7.25 rad/s), clamped to the limit; sets BIAS_VALID. */
 void qimu_cf_set_bias_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *bias_q25);
 
+/**
+ * @brief Internal state of the fixed-point filter (qimu_cf_get_internals_q30()): the
+ *        quantities of qimu_cf_internals_f32 (same meaning, documented there), each in the
+ *        fixed-point format its name ends with.
+ */
+typedef struct {
+    int32_t tilt_innovation_rad_q29;      /**< tilt innovation, Q3.29 rad, [0, pi/2) */
+    int32_t heading_innovation_rad_q29;   /**< heading innovation, Q3.29 rad, (-pi, pi]; 0 when
+                                               heading_valid is 0 */
+    uint32_t accel_reject_s_q24;          /**< acceleration rejection timer, unsigned Q8.24 s */
+    uint32_t mag_reject_s_q24;            /**< magnetic rejection timer, unsigned Q8.24 s */
+    uint32_t rest_s_q24;                  /**< rest timer, unsigned Q8.24 s (saturates at 256 s) */
+    qimu_vec3_i32 rest_gyro_lp_rad_s_q25; /**< rest detector's gyro low-pass, Q7.25 rad/s */
+    int32_t tilt_gain_per_s_q16;          /**< tilt correction gain in use, Q16.16 1/s */
+    int32_t heading_gain_per_s_q16;       /**< heading correction gain in use, Q16.16 1/s */
+    int32_t mag_ref_h_ut_q16, mag_ref_z_ut_q16; /**< learned field reference, Q16.16 uT */
+    /** As in qimu_cf_internals_f32; the sample is saturated per axis at +-4096 uT as the
+     *  update does, so it is invalid only when zero or without a horizontal part (or NULL, or
+     *  the heading not referenced). */
+    uint8_t heading_valid;
+} qimu_cf_internals_q30;
+
+/**
+ * @brief Read the filter's internal state, as qimu_cf_get_internals_f32(), with integer code
+ *        only and no division helper: the gains come from the stored per-step gains and the
+ *        stored reciprocal of dt (with mag_rate_hz, a bitwise division by the magnetometer
+ *        interval).
+ * @param[in]  mag_q16 magnetometer sample, Q16.16 uT, sensor frame, or NULL
+ */
+void qimu_cf_get_internals_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
+                               qimu_cf_internals_q30 *out);
+
 #endif /* QIMU_CF_Q30_H */
