@@ -215,6 +215,25 @@ void qimu_wire_pack_device_info(const qimu_wire_device_info *m,
     memcpy(&body[12], m->sensor, QIMU_WIRE_SENSOR_NAME_SIZE);
 }
 
+void qimu_wire_pack_internals(const qimu_wire_internals *m,
+                              uint8_t body[QIMU_WIRE_INTERNALS_BODY_SIZE])
+{
+    size_t i;
+    put_i16(&body[0], m->tilt_innovation_cdeg);
+    put_i16(&body[2], m->heading_innovation_cdeg);
+    put_u32(&body[4], m->accel_reject_ms);
+    put_u32(&body[8], m->mag_reject_ms);
+    put_u32(&body[12], m->rest_ms);
+    for (i = 0; i < 3u; i++) {
+        put_i32(&body[16u + 4u * i], m->rest_gyro_lp_urad_s[i]);
+    }
+    put_u32(&body[28], m->tilt_gain_u_per_s);
+    put_u32(&body[32], m->heading_gain_u_per_s);
+    put_i32(&body[36], m->mag_ref_h_nt);
+    put_i32(&body[40], m->mag_ref_z_nt);
+    put_u16(&body[44], m->flags);
+}
+
 size_t qimu_wire_encode_orientation(qimu_wire_encoder *enc, uint32_t timestamp_us,
                                     const qimu_wire_orientation *m, uint8_t *out, size_t out_size)
 {
@@ -249,6 +268,15 @@ size_t qimu_wire_encode_device_info(qimu_wire_encoder *enc, uint32_t timestamp_u
     qimu_wire_pack_device_info(m, body);
     return qimu_wire_encode(enc, (uint8_t)QIMU_WIRE_TYPE_DEVICE_INFO, timestamp_us, body,
                             sizeof body, out, out_size);
+}
+
+size_t qimu_wire_encode_internals(qimu_wire_encoder *enc, uint32_t timestamp_us,
+                                  const qimu_wire_internals *m, uint8_t *out, size_t out_size)
+{
+    uint8_t body[QIMU_WIRE_INTERNALS_BODY_SIZE];
+    qimu_wire_pack_internals(m, body);
+    return qimu_wire_encode(enc, (uint8_t)QIMU_WIRE_TYPE_INTERNALS, timestamp_us, body, sizeof body,
+                            out, out_size);
 }
 
 /* Appends "<label>:<value with six decimals> " for a Q2.30 value. */
@@ -330,6 +358,8 @@ static uint16_t known_body_size(uint8_t type)
         return QIMU_WIRE_STATUS_BODY_SIZE;
     case QIMU_WIRE_TYPE_DEVICE_INFO:
         return QIMU_WIRE_DEVICE_INFO_BODY_SIZE;
+    case QIMU_WIRE_TYPE_INTERNALS:
+        return QIMU_WIRE_INTERNALS_BODY_SIZE;
     default:
         return 0;
     }
@@ -486,5 +516,28 @@ int qimu_wire_parse_device_info(const qimu_wire_frame *frame, qimu_wire_device_i
     m->earth_frame = b[8];
     m->core = b[9];
     memcpy(m->sensor, &b[12], QIMU_WIRE_SENSOR_NAME_SIZE);
+    return 1;
+}
+
+int qimu_wire_parse_internals(const qimu_wire_frame *frame, qimu_wire_internals *m)
+{
+    const uint8_t *b = frame->body;
+    size_t i;
+    if (!body_of(frame, QIMU_WIRE_TYPE_INTERNALS, QIMU_WIRE_INTERNALS_BODY_SIZE)) {
+        return 0;
+    }
+    m->tilt_innovation_cdeg = get_i16(&b[0]);
+    m->heading_innovation_cdeg = get_i16(&b[2]);
+    m->accel_reject_ms = get_u32(&b[4]);
+    m->mag_reject_ms = get_u32(&b[8]);
+    m->rest_ms = get_u32(&b[12]);
+    for (i = 0; i < 3u; i++) {
+        m->rest_gyro_lp_urad_s[i] = get_i32(&b[16u + 4u * i]);
+    }
+    m->tilt_gain_u_per_s = get_u32(&b[28]);
+    m->heading_gain_u_per_s = get_u32(&b[32]);
+    m->mag_ref_h_nt = get_i32(&b[36]);
+    m->mag_ref_z_nt = get_i32(&b[40]);
+    m->flags = get_u16(&b[44]);
     return 1;
 }

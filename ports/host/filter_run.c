@@ -68,3 +68,86 @@ void qimu_filter_run_update(qimu_filter_run *f, const qimu_vec3_f32 *gyro_rad_s,
         out->skipped = qimu_cf_skipped_f32(&f->cf);
     }
 }
+
+static double round_sat(double v, double lo, double hi)
+{
+    v = floor(v + 0.5);
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+static int16_t cdeg(double rad)
+{
+    return (int16_t)round_sat(rad * (18000.0 / 3.14159265358979323846), -32768.0, 32767.0);
+}
+
+static uint32_t micro_u(double v)
+{
+    return (uint32_t)round_sat(v * 1e6, 0.0, 4294967295.0);
+}
+
+static uint32_t milli_u(double v)
+{
+    return (uint32_t)round_sat(v * 1e3, 0.0, 4294967295.0);
+}
+
+static int32_t scaled_i(double v, double scale)
+{
+    return (int32_t)round_sat(v * scale, -2147483648.0, 2147483647.0);
+}
+
+void qimu_filter_run_internals(const qimu_filter_run *f, const qimu_vec3_f32 *mag_ut,
+                               qimu_wire_internals *out)
+{
+    double tilt, head, t_acc, t_mag, t_rest, lp[3], k_tilt, k_head, ref_h, ref_z;
+    int valid;
+    if (f->use_q30) {
+        qimu_cf_internals_q30 in;
+        qimu_vec3_i32 mq = {0, 0, 0};
+        if (mag_ut != NULL) {
+            mq = to_q(mag_ut, QIMU_MAG_FRAC_Q30);
+        }
+        qimu_cf_get_internals_q30(&f->cfq, mag_ut != NULL ? &mq : NULL, &in);
+        tilt = ldexp(in.tilt_innovation_rad_q29, -QIMU_ANGLE_FRAC);
+        head = ldexp(in.heading_innovation_rad_q29, -QIMU_ANGLE_FRAC);
+        t_acc = ldexp(in.accel_reject_s_q24, -24);
+        t_mag = ldexp(in.mag_reject_s_q24, -24);
+        t_rest = ldexp(in.rest_s_q24, -24);
+        lp[0] = ldexp(in.rest_gyro_lp_rad_s_q25.x, -QIMU_RATE_FRAC);
+        lp[1] = ldexp(in.rest_gyro_lp_rad_s_q25.y, -QIMU_RATE_FRAC);
+        lp[2] = ldexp(in.rest_gyro_lp_rad_s_q25.z, -QIMU_RATE_FRAC);
+        k_tilt = ldexp(in.tilt_gain_per_s_q16, -16);
+        k_head = ldexp(in.heading_gain_per_s_q16, -16);
+        ref_h = ldexp(in.mag_ref_h_ut_q16, -QIMU_MAG_FRAC_Q30);
+        ref_z = ldexp(in.mag_ref_z_ut_q16, -QIMU_MAG_FRAC_Q30);
+        valid = in.heading_valid;
+    } else {
+        qimu_cf_internals_f32 in;
+        qimu_cf_get_internals_f32(&f->cf, mag_ut, &in);
+        tilt = (double)in.tilt_innovation_rad;
+        head = (double)in.heading_innovation_rad;
+        t_acc = (double)in.accel_reject_s;
+        t_mag = (double)in.mag_reject_s;
+        t_rest = (double)in.rest_s;
+        lp[0] = (double)in.rest_gyro_lp_rad_s.x;
+        lp[1] = (double)in.rest_gyro_lp_rad_s.y;
+        lp[2] = (double)in.rest_gyro_lp_rad_s.z;
+        k_tilt = (double)in.tilt_gain_per_s;
+        k_head = (double)in.heading_gain_per_s;
+        ref_h = (double)in.mag_ref_h_ut;
+        ref_z = (double)in.mag_ref_z_ut;
+        valid = in.heading_valid;
+    }
+    out->tilt_innovation_cdeg = cdeg(tilt);
+    out->heading_innovation_cdeg = cdeg(head);
+    out->accel_reject_ms = milli_u(t_acc);
+    out->mag_reject_ms = milli_u(t_mag);
+    out->rest_ms = milli_u(t_rest);
+    for (int i = 0; i < 3; i++) {
+        out->rest_gyro_lp_urad_s[i] = scaled_i(lp[i], 1e6);
+    }
+    out->tilt_gain_u_per_s = micro_u(k_tilt);
+    out->heading_gain_u_per_s = micro_u(k_head);
+    out->mag_ref_h_nt = scaled_i(ref_h, 1e3);
+    out->mag_ref_z_nt = scaled_i(ref_z, 1e3);
+    out->flags = valid ? QIMU_WIRE_IFLAG_HEADING_VALID : 0u;
+}

@@ -11,6 +11,7 @@
 
 #include "qimu/cf_f32.h"
 #include "qimu/cf_q30.h"
+#include "qimu/wire.h"
 
 /** Either filter. Members are private. */
 typedef struct {
@@ -48,5 +49,14 @@ int qimu_filter_run_check(const qimu_cf_config_f32 *cfg, int use_q30);
 void qimu_filter_run_update(qimu_filter_run *f, const qimu_vec3_f32 *gyro_rad_s,
                             const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut,
                             int fixed_rate, float dt_s, qimu_filter_out *out);
+
+/**
+ * @brief The filter's internal state after the last step (qimu_cf_get_internals_f32() or
+ *        qimu_cf_get_internals_q30()) in the units of the wire's internals frame, rounded to
+ *        nearest and saturated. mag_ut: the sample given to that step (the heading innovation),
+ *        or NULL; for q30 converted to Q16.16 as the step converts it.
+ */
+void qimu_filter_run_internals(const qimu_filter_run *f, const qimu_vec3_f32 *mag_ut,
+                               qimu_wire_internals *out);
 
 #endif /* QIMU_PORTS_HOST_FILTER_RUN_H */

@@ -337,13 +337,14 @@ static void open_stream(replay_stream *st, const replay_options *o, const qimu_t
     stream_check(qimu_stream_device_info(&st->s, 0, (double)cfg->sample_rate_hz, cfg->earth_frame,
                                          o->fopt.use_q30 ? QIMU_WIRE_CORE_Q30 : QIMU_WIRE_CORE_F32,
                                          preset != NULL ? preset : "replay"));
+    qimu_stream_set_internals_rate(&st->s, (double)cfg->sample_rate_hz);
     if (o->pace > 0.0) {
         qimu_pacer_init(&st->pacer, (double)cfg->sample_rate_hz * o->pace);
     }
 }
 
-static void stream_sample(replay_stream *st, const qimu_filter_out *fo, const qimu_trace_row *row,
-                          int use_mag)
+static void stream_sample(replay_stream *st, const qimu_filter_run *filt, const qimu_filter_out *fo,
+                          const qimu_trace_row *row, const qimu_vec3_f32 *mag_ut, int use_mag)
 {
     uint32_t t_us = (uint32_t)(uint64_t)llround(row->t_s * 1e6);
     if (st->pace > 0.0) {
@@ -363,6 +364,11 @@ static void stream_sample(replay_stream *st, const qimu_filter_out *fo, const qi
     raw.flags = use_mag && row->has_mag ? QIMU_WIRE_RFLAG_MAG_VALID : 0u;
     stream_check(qimu_stream_raw(&st->s, t_us, &raw));
     stream_check(qimu_stream_orientation(&st->s, t_us, fo->q, fo->flags, use_mag && row->has_mag));
+    if (qimu_stream_internals_due(&st->s)) {
+        qimu_wire_internals in;
+        qimu_filter_run_internals(filt, mag_ut, &in);
+        stream_check(qimu_stream_internals(&st->s, t_us, &in));
+    }
 
     st->accel_rejected += (fo->flags & QIMU_CF_FLAG_ACCEL_REJECTED) != 0;
     st->mag_rejected += (fo->flags & QIMU_CF_FLAG_MAG_REJECTED) != 0;
@@ -406,7 +412,7 @@ static int replay_rows(qimu_trace_reader *rd, qimu_filter_run *filt, const repla
             }
         }
         if (st != NULL) {
-            stream_sample(st, &fo, &row, o->fopt.use_mag);
+            stream_sample(st, filt, &fo, &row, mp, o->fopt.use_mag);
         }
     }
     return rc;

@@ -108,6 +108,34 @@ int qimu_stream_status(qimu_stream *st, uint32_t t_us, qimu_vec3_f32 bias_rad_s,
     return qimu_stream_send(st, buf, qimu_wire_encode_status(&st->enc, t_us, s, buf, sizeof buf));
 }
 
+void qimu_stream_set_internals_rate(qimu_stream *st, double sample_rate_hz)
+{
+    st->internals_count = 0;
+    st->internals_every = 0;
+    if (sample_rate_hz > 0.0 && isfinite(sample_rate_hz)) {
+        double n = ceil(sample_rate_hz / QIMU_STREAM_INTERNALS_MAX_HZ - 1e-9);
+        st->internals_every = n < 1.0 ? 1u : n > 1e6 ? 1000000u : (uint32_t)n;
+    }
+}
+
+int qimu_stream_internals_due(qimu_stream *st)
+{
+    if (st->internals_every == 0u) {
+        return 0;
+    }
+    int due = st->internals_count == 0u;
+    st->internals_count =
+        st->internals_count + 1u >= st->internals_every ? 0u : st->internals_count + 1u;
+    return due;
+}
+
+int qimu_stream_internals(qimu_stream *st, uint32_t t_us, const qimu_wire_internals *m)
+{
+    uint8_t buf[QIMU_WIRE_MAX_FRAME];
+    return qimu_stream_send(st, buf,
+                            qimu_wire_encode_internals(&st->enc, t_us, m, buf, sizeof buf));
+}
+
 void qimu_stream_close(qimu_stream *st, int timeout_ms)
 {
     qimu_out_drain(&st->out, timeout_ms);

@@ -19,9 +19,15 @@
 typedef struct {
     qimu_out out;
     qimu_wire_encoder enc;
-    uint32_t write_errors; /**< frames that could not be written */
-    int mag_used;          /**< the last magnetometer sample given was applied */
+    uint32_t write_errors;    /**< frames that could not be written */
+    int mag_used;             /**< the last magnetometer sample given was applied */
+    uint32_t internals_every; /**< an internals frame with every this many orientation frames
+                                   (0: none) */
+    uint32_t internals_count; /**< orientation frames since the last internals frame */
 } qimu_stream;
+
+/** Internals frames are sent at most this often [Hz] (docs/wire-protocol.md, "Bandwidth"). */
+#define QIMU_STREAM_INTERNALS_MAX_HZ 25.0
 
 /**
  * @brief Open PORT: "pty:LINK" makes a pseudo-terminal with the symlink LINK, "-" is stdout,
@@ -72,6 +78,22 @@ int qimu_stream_raw(qimu_stream *st, uint32_t t_us, const qimu_wire_raw *raw);
 /** @brief Status frame; the bias goes in as rad/s and is sent as urad/s. */
 int qimu_stream_status(qimu_stream *st, uint32_t t_us, qimu_vec3_f32 bias_rad_s,
                        qimu_wire_status *s);
+
+/**
+ * @brief Send filter internals frames with every N-th orientation frame, N = ceil(sample_rate_hz
+ *        / QIMU_STREAM_INTERNALS_MAX_HZ) (every frame up to 25 Hz, every 4th at 100 Hz, every
+ *        40th at 1 kHz); a rate that is not positive and finite sends none (the default).
+ */
+void qimu_stream_set_internals_rate(qimu_stream *st, double sample_rate_hz);
+
+/**
+ * @brief Call once per orientation frame sent: 1 when an internals frame is due with it (the
+ *        first orientation frame, then every N-th), else 0.
+ */
+int qimu_stream_internals_due(qimu_stream *st);
+
+/** @brief Filter internals frame (qimu_filter_run_internals() fills m). */
+int qimu_stream_internals(qimu_stream *st, uint32_t t_us, const qimu_wire_internals *m);
 
 /** @brief Wait for a pty reader to take everything (up to timeout_ms), then close. */
 void qimu_stream_close(qimu_stream *st, int timeout_ms);

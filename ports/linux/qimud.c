@@ -182,6 +182,7 @@ static void announce(qimud_state *d)
 {
     const qimud_options *o = &d->o;
     const qimu_sensor_config *c = &d->dev.config;
+    qimu_stream_set_internals_rate(&d->st, (double)c->odr_hz);
     qimud_frame_sent(
         d, qimu_stream_device_info(&d->st, 0, (double)c->odr_hz, d->cfg.earth_frame,
                                    o->fopt.use_q30 ? QIMU_WIRE_CORE_Q30 : QIMU_WIRE_CORE_F32,

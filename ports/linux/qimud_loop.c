@@ -253,6 +253,11 @@ static void handle_sample(qimud_state *d, uint64_t ts_ns, const qimu_sensor_samp
         send_raw(d, t_us, s);
     }
     qimud_frame_sent(d, qimu_stream_orientation(&d->st, t_us, d->fo.q, d->fo.flags, mp != NULL));
+    if (qimu_stream_internals_due(&d->st)) {
+        qimu_wire_internals in;
+        qimu_filter_run_internals(&d->filt, mp, &in);
+        qimud_frame_sent(d, qimu_stream_internals(&d->st, t_us, &in));
+    }
     if (d->trace != NULL) {
         write_trace_row(d, t_s, s);
     }

@@ -209,6 +209,46 @@ static void wire_check_device_info(const wire_vector *v, const qimu_wire_frame *
     cr_assert_arr_eq(got.sensor, m.sensor, sizeof m.sensor);
 }
 
+static void wire_check_internals(const wire_vector *v, const qimu_wire_frame *fr)
+{
+    long long lp[3];
+    qimu_wire_internals m, got;
+    uint8_t body[QIMU_WIRE_INTERNALS_BODY_SIZE];
+    memset(&m, 0, sizeof m);
+    wire_triple(v, "gyro_lp", lp);
+    m.tilt_innovation_cdeg = (int16_t)wire_num(v, "tilt_cdeg");
+    m.heading_innovation_cdeg = (int16_t)wire_num(v, "heading_cdeg");
+    m.accel_reject_ms = (uint32_t)wire_num(v, "accel_reject_ms");
+    m.mag_reject_ms = (uint32_t)wire_num(v, "mag_reject_ms");
+    m.rest_ms = (uint32_t)wire_num(v, "rest_ms");
+    for (int i = 0; i < 3; i++) {
+        m.rest_gyro_lp_urad_s[i] = (int32_t)lp[i];
+    }
+    m.tilt_gain_u_per_s = (uint32_t)wire_num(v, "tilt_gain");
+    m.heading_gain_u_per_s = (uint32_t)wire_num(v, "heading_gain");
+    m.mag_ref_h_nt = (int32_t)wire_num(v, "ref_h");
+    m.mag_ref_z_nt = (int32_t)wire_num(v, "ref_z");
+    m.flags = (uint16_t)wire_num(v, "flags");
+    qimu_wire_pack_internals(&m, body);
+    wire_check_encoded(v, QIMU_WIRE_TYPE_INTERNALS, body, sizeof body);
+    memset(&got, 0xA5, sizeof got);
+    cr_assert(qimu_wire_parse_internals(fr, &got), "%s", v->name);
+    cr_assert_eq(got.tilt_innovation_cdeg, m.tilt_innovation_cdeg, "%s", v->name);
+    cr_assert_eq(got.heading_innovation_cdeg, m.heading_innovation_cdeg, "%s", v->name);
+    cr_assert_eq(got.accel_reject_ms, m.accel_reject_ms, "%s", v->name);
+    cr_assert_eq(got.mag_reject_ms, m.mag_reject_ms, "%s", v->name);
+    cr_assert_eq(got.rest_ms, m.rest_ms, "%s", v->name);
+    cr_assert_arr_eq(got.rest_gyro_lp_urad_s, m.rest_gyro_lp_urad_s, sizeof m.rest_gyro_lp_urad_s);
+    cr_assert_eq(got.tilt_gain_u_per_s, m.tilt_gain_u_per_s, "%s", v->name);
+    cr_assert_eq(got.heading_gain_u_per_s, m.heading_gain_u_per_s, "%s", v->name);
+    cr_assert_eq(got.mag_ref_h_nt, m.mag_ref_h_nt, "%s", v->name);
+    cr_assert_eq(got.mag_ref_z_nt, m.mag_ref_z_nt, "%s", v->name);
+    cr_assert_eq(got.flags, m.flags, "%s", v->name);
+    /* a frame of another type is not an internals frame */
+    qimu_wire_orientation o;
+    cr_assert_not(qimu_wire_parse_orientation(fr, &o));
+}
+
 static void wire_check_error(const wire_vector *v)
 {
     qimu_wire_decoder dec;
@@ -255,6 +295,8 @@ Test(wire, golden_vectors_encode_and_decode)
             wire_check_status(&v, &fr);
         } else if (strcmp(v.kind, "device_info") == 0) {
             wire_check_device_info(&v, &fr);
+        } else if (strcmp(v.kind, "internals") == 0) {
+            wire_check_internals(&v, &fr);
         } else {
             cr_assert_str_eq(v.kind, "unknown");
             uint8_t body[QIMU_WIRE_MAX_BODY];
@@ -269,7 +311,7 @@ Test(wire, golden_vectors_encode_and_decode)
         }
     }
     fclose(f);
-    cr_assert_geq(count, 15, "only %d vectors read", count);
+    cr_assert_geq(count, 17, "only %d vectors read", count);
 }
 
 /* --- CRC, encoder, line mode ---------------------------------------------------------------- */
@@ -304,6 +346,11 @@ Test(wire, frame_sizes_match_the_macros)
                  QIMU_WIRE_STATUS_FRAME_SIZE);
     cr_assert_eq(qimu_wire_encode_device_info(&enc, 0, &d, out, sizeof out),
                  QIMU_WIRE_DEVICE_INFO_FRAME_SIZE);
+    qimu_wire_internals in;
+    memset(&in, 0, sizeof in);
+    cr_assert_eq(qimu_wire_encode_internals(&enc, 0, &in, out, sizeof out),
+                 QIMU_WIRE_INTERNALS_FRAME_SIZE);
+    cr_assert_eq(QIMU_WIRE_INTERNALS_FRAME_SIZE, 60);
     cr_assert_eq(QIMU_WIRE_ORIENTATION_FRAME_SIZE, 32);
     cr_assert_eq(QIMU_WIRE_MAX_BODY, QIMU_WIRE_MAX_PAYLOAD - QIMU_WIRE_HEADER_SIZE - 4u);
     cr_assert_eq(QIMU_WIRE_FRAME_SIZE(QIMU_WIRE_MAX_BODY), QIMU_WIRE_MAX_FRAME);

@@ -45,6 +45,13 @@ def message_of(kind, v):
                            *(int(v[k]) for k in ("accel_rejected", "mag_rejected",
                                                  "invalid_samples", "bus_errors",
                                                  "dropped_frames")))
+    if kind == "internals":
+        return wire.Internals(int(v["tilt_cdeg"]), int(v["heading_cdeg"]),
+                              *(int(v[k]) for k in ("accel_reject_ms", "mag_reject_ms",
+                                                    "rest_ms")),
+                              ints(v["gyro_lp"]),
+                              *(int(v[k]) for k in ("tilt_gain", "heading_gain", "ref_h",
+                                                    "ref_z", "flags")))
     assert kind == "device_info"
     return wire.DeviceInfo(int(v["library_version"]), int(v["sample_rate_mhz"]),
                            int(v["earth_frame"]), int(v["core"]), v["sensor"])

@@ -27,11 +27,13 @@ TYPE_ORIENTATION = 0x01
 TYPE_RAW = 0x02
 TYPE_STATUS = 0x03
 TYPE_DEVICE_INFO = 0x04
+TYPE_INTERNALS = 0x05
 
 ORIENTATION_BODY_SIZE = 18
 RAW_BODY_SIZE = 32
 STATUS_BODY_SIZE = 36
 DEVICE_INFO_BODY_SIZE = 28
+INTERNALS_BODY_SIZE = 46
 SENSOR_NAME_SIZE = 16
 LINE_MAX = 64
 
@@ -44,6 +46,7 @@ OFLAG_INPUT_INVALID = 1 << 5
 OFLAG_GYRO_SATURATED = 1 << 6
 RFLAG_MAG_VALID = 1 << 0
 RFLAG_SATURATED = 1 << 1
+IFLAG_HEADING_VALID = 1 << 0
 CORE_NONE = 0
 CORE_F32 = 1
 CORE_Q30 = 2
@@ -62,6 +65,7 @@ TYPE_NAMES = {
     TYPE_RAW: "raw",
     TYPE_STATUS: "status",
     TYPE_DEVICE_INFO: "device_info",
+    TYPE_INTERNALS: "internals",
 }
 EARTH_FRAMES = ("ENU", "NED", "NWU")
 CORES = {CORE_NONE: "none", CORE_F32: "f32", CORE_Q30: "q30"}
@@ -248,18 +252,94 @@ class DeviceInfo:
         return f"{v >> 16}.{(v >> 8) & 0xFF}.{v & 0xFF}"
 
 
-Message = Union[Orientation, Raw, Status, DeviceInfo]
-MESSAGES: "dict[int, Any]" = {m.TYPE: m for m in (Orientation, Raw, Status, DeviceInfo)}
+@dataclass(frozen=True)
+class Internals:
+    """Filter internals in the wire's integer units (docs/wire-protocol.md, 0x05); the
+    properties give them in SI units (rad, s, rad/s, 1/s, uT)."""
+
+    tilt_innovation_cdeg: int
+    heading_innovation_cdeg: int
+    accel_reject_ms: int
+    mag_reject_ms: int
+    rest_ms: int
+    rest_gyro_lp_urad_s: tuple
+    tilt_gain_u_per_s: int
+    heading_gain_u_per_s: int
+    mag_ref_h_nt: int
+    mag_ref_z_nt: int
+    flags: int = 0
+    TYPE = TYPE_INTERNALS
+    _FORMAT = "<hh3I3i2I2iH"
+
+    def pack(self) -> bytes:
+        return struct.pack(
+            self._FORMAT, self.tilt_innovation_cdeg, self.heading_innovation_cdeg,
+            self.accel_reject_ms, self.mag_reject_ms, self.rest_ms, *self.rest_gyro_lp_urad_s,
+            self.tilt_gain_u_per_s, self.heading_gain_u_per_s, self.mag_ref_h_nt,
+            self.mag_ref_z_nt, self.flags,
+        )
+
+    @classmethod
+    def unpack(cls, body: bytes) -> "Internals":
+        v = struct.unpack_from(cls._FORMAT, body)
+        return cls(*v[0:5], v[5:8], *v[8:])
+
+    @property
+    def heading_valid(self) -> bool:
+        return bool(self.flags & IFLAG_HEADING_VALID)
+
+    @property
+    def tilt_innovation_rad(self) -> float:
+        return math.radians(self.tilt_innovation_cdeg / 100)
+
+    @property
+    def heading_innovation_rad(self) -> float:
+        return math.radians(self.heading_innovation_cdeg / 100)
+
+    @property
+    def accel_reject_s(self) -> float:
+        return self.accel_reject_ms / 1000
+
+    @property
+    def mag_reject_s(self) -> float:
+        return self.mag_reject_ms / 1000
+
+    @property
+    def rest_s(self) -> float:
+        return self.rest_ms / 1000
+
+    @property
+    def rest_gyro_lp_rad_s(self) -> "tuple[float, ...]":
+        return tuple(v * 1e-6 for v in self.rest_gyro_lp_urad_s)
+
+    @property
+    def tilt_gain_per_s(self) -> float:
+        return self.tilt_gain_u_per_s * 1e-6
+
+    @property
+    def heading_gain_per_s(self) -> float:
+        return self.heading_gain_u_per_s * 1e-6
+
+    @property
+    def mag_ref_ut(self) -> "tuple[float, float]":
+        """Learned field reference (horizontal, vertical up) [uT]."""
+        return self.mag_ref_h_nt * 1e-3, self.mag_ref_z_nt * 1e-3
+
+
+Message = Union[Orientation, Raw, Status, DeviceInfo, Internals]
+MESSAGES: "dict[int, Any]" = {m.TYPE: m for m in (Orientation, Raw, Status, DeviceInfo, Internals)}
 BODY_SIZES = {
     TYPE_ORIENTATION: ORIENTATION_BODY_SIZE,
     TYPE_RAW: RAW_BODY_SIZE,
     TYPE_STATUS: STATUS_BODY_SIZE,
     TYPE_DEVICE_INFO: DEVICE_INFO_BODY_SIZE,
+    TYPE_INTERNALS: INTERNALS_BODY_SIZE,
 }
 
 
 def parse(frame: Frame) -> Optional[Message]:
-    """The message of a frame (Orientation, Raw, Status, DeviceInfo), or None for an unknown type."""
+    """The message of a frame (Orientation, Raw, Status, DeviceInfo, Internals), or None for an
+    unknown type."""
     cls = MESSAGES.get(frame.type)
     return None if cls is None else cls.unpack(frame.body)
 

@@ -43,12 +43,14 @@
 #define QIMU_WIRE_TYPE_RAW         0x02u
 #define QIMU_WIRE_TYPE_STATUS      0x03u
 #define QIMU_WIRE_TYPE_DEVICE_INFO 0x04u
+#define QIMU_WIRE_TYPE_INTERNALS   0x05u
 
 /** Body sizes of version 1. A longer body is accepted and its tail ignored (later additions). */
 #define QIMU_WIRE_ORIENTATION_BODY_SIZE 18u
 #define QIMU_WIRE_RAW_BODY_SIZE         32u
 #define QIMU_WIRE_STATUS_BODY_SIZE      36u
 #define QIMU_WIRE_DEVICE_INFO_BODY_SIZE 28u
+#define QIMU_WIRE_INTERNALS_BODY_SIZE   46u
 
 /** Frame sizes on the wire (COBS overhead byte and delimiter included), for buffer sizing. */
 #define QIMU_WIRE_FRAME_SIZE(body_size)                                                            \
@@ -57,6 +59,7 @@
 #define QIMU_WIRE_RAW_FRAME_SIZE         QIMU_WIRE_FRAME_SIZE(QIMU_WIRE_RAW_BODY_SIZE)
 #define QIMU_WIRE_STATUS_FRAME_SIZE      QIMU_WIRE_FRAME_SIZE(QIMU_WIRE_STATUS_BODY_SIZE)
 #define QIMU_WIRE_DEVICE_INFO_FRAME_SIZE QIMU_WIRE_FRAME_SIZE(QIMU_WIRE_DEVICE_INFO_BODY_SIZE)
+#define QIMU_WIRE_INTERNALS_FRAME_SIZE   QIMU_WIRE_FRAME_SIZE(QIMU_WIRE_INTERNALS_BODY_SIZE)
 
 /** Orientation flags (bit numbers of qimu_wire_orientation.flags). Unused bits are zero. */
 #define QIMU_WIRE_OFLAG_INITIALISING   (1u << 0) /**< estimate still converging */
@@ -70,6 +73,9 @@
 /** Raw sample flags. */
 #define QIMU_WIRE_RFLAG_MAG_VALID (1u << 0) /**< mag holds a new measurement */
 #define QIMU_WIRE_RFLAG_SATURATED (1u << 1) /**< some axis read full scale */
+
+/** Filter internals flags (bit numbers of qimu_wire_internals.flags). */
+#define QIMU_WIRE_IFLAG_HEADING_VALID (1u << 0) /**< heading innovation is of a mag sample */
 
 /** Estimator kinds in device info. */
 #define QIMU_WIRE_CORE_NONE 0u /**< no filter: gyro integration or raw only */
@@ -126,6 +132,26 @@ typedef struct {
     char sensor[QIMU_WIRE_SENSOR_NAME_SIZE]; /**< sensor part name, ASCII, NUL-padded */
 } qimu_wire_device_info;
 
+/**
+ * Filter internals (docs/wire-protocol.md), sent at a modest rate for plotting and debugging:
+ * the quantities of qimu_cf_internals_f32 / qimu_cf_internals_q30 in integer units. Values
+ * beyond a field's range are saturated.
+ */
+typedef struct {
+    int16_t tilt_innovation_cdeg;    /**< tilt innovation [0.01 deg], 0..9000 */
+    int16_t heading_innovation_cdeg; /**< heading innovation [0.01 deg], -18000..18000, east of
+                                          north positive; 0 without HEADING_VALID */
+    uint32_t accel_reject_ms;        /**< acceleration rejection timer [ms] */
+    uint32_t mag_reject_ms;          /**< magnetic rejection timer [ms] */
+    uint32_t rest_ms;                /**< rest timer [ms] */
+    int32_t rest_gyro_lp_urad_s[3];  /**< rest detector's gyro low-pass, sensor frame [urad/s] */
+    uint32_t tilt_gain_u_per_s;      /**< tilt correction gain in use [1e-6 / s] */
+    uint32_t heading_gain_u_per_s;   /**< heading correction gain in use [1e-6 / s] */
+    int32_t mag_ref_h_nt;            /**< learned field reference, horizontal [nT] */
+    int32_t mag_ref_z_nt;            /**< learned field reference, vertical (up) [nT] */
+    uint16_t flags;                  /**< QIMU_WIRE_IFLAG_* */
+} qimu_wire_internals;
+
 /* --- Encoding --------------------------------------------------------------------------- */
 
 /** Sender state: the sequence counter. Members are private. */
@@ -178,6 +204,10 @@ void qimu_wire_pack_status(const qimu_wire_status *m, uint8_t body[QIMU_WIRE_STA
 void qimu_wire_pack_device_info(const qimu_wire_device_info *m,
                                 uint8_t body[QIMU_WIRE_DEVICE_INFO_BODY_SIZE]);
 
+/** @brief Pack a filter internals body (QIMU_WIRE_INTERNALS_BODY_SIZE bytes). */
+void qimu_wire_pack_internals(const qimu_wire_internals *m,
+                              uint8_t body[QIMU_WIRE_INTERNALS_BODY_SIZE]);
+
 /** @brief Encode an orientation frame (QIMU_WIRE_ORIENTATION_FRAME_SIZE bytes). */
 size_t qimu_wire_encode_orientation(qimu_wire_encoder *enc, uint32_t timestamp_us,
                                     const qimu_wire_orientation *m, uint8_t *out, size_t out_size);
@@ -190,6 +220,10 @@ size_t qimu_wire_encode_status(qimu_wire_encoder *enc, uint32_t timestamp_us,
 /** @brief Encode a device info frame (QIMU_WIRE_DEVICE_INFO_FRAME_SIZE bytes). */
 size_t qimu_wire_encode_device_info(qimu_wire_encoder *enc, uint32_t timestamp_us,
                                     const qimu_wire_device_info *m, uint8_t *out, size_t out_size);
+
+/** @brief Encode a filter internals frame (QIMU_WIRE_INTERNALS_FRAME_SIZE bytes). */
+size_t qimu_wire_encode_internals(qimu_wire_encoder *enc, uint32_t timestamp_us,
+                                  const qimu_wire_internals *m, uint8_t *out, size_t out_size);
 
 /**
  * @brief Secondary line mode: one orientation as a text line for serial plotters.
@@ -262,5 +296,7 @@ int qimu_wire_parse_raw(const qimu_wire_frame *frame, qimu_wire_raw *m);
 int qimu_wire_parse_status(const qimu_wire_frame *frame, qimu_wire_status *m);
 /** @brief Parse a device info frame; 1 on success. */
 int qimu_wire_parse_device_info(const qimu_wire_frame *frame, qimu_wire_device_info *m);
+/** @brief Parse a filter internals frame; 1 on success. */
+int qimu_wire_parse_internals(const qimu_wire_frame *frame, qimu_wire_internals *m);
 
 #endif /* QIMU_WIRE_H */

@@ -17,7 +17,8 @@ from qimu import wire  # noqa: E402
 HEADER = """# SPDX-License-Identifier: MIT
 # Golden frames of the qimu wire protocol, version 1 (docs/wire-protocol.md).
 # Written by tests/data/wire/generate.py; read by tests/c/test_wire.c and tests/python/test_wire.py.
-# NAME KIND key=value ... frame=HEX   (KIND: orientation raw status device_info unknown error)
+# NAME KIND key=value ... frame=HEX   (KIND: orientation raw status device_info internals unknown
+#   error)
 """
 
 
@@ -63,6 +64,23 @@ def lines():
     yield (f"device_info device_info seq=0 t_us=0 library_version={di.library_version} "
            f"sample_rate_mhz={di.sample_rate_mhz} earth_frame={di.earth_frame} core={di.core} "
            f"sensor={di.sensor} frame={frame.hex()}")
+    internals = [
+        ("internals_typical", 12, 2500000,
+         wire.Internals(1234, -4567, 850, 0, 0, (-1200, 350, 87000), 333333, 111111, 20000,
+                        -40000, wire.IFLAG_HEADING_VALID)),
+        ("internals_extremes", 0xFFFF, 0xFFFFFFFF,
+         wire.Internals(-(1 << 15), (1 << 15) - 1, 0xFFFFFFFF, 0, 123456789,
+                        (-(1 << 31), (1 << 31) - 1, 0), 0, 0xFFFFFFFF, -(1 << 31), (1 << 31) - 1,
+                        0xFFFF)),
+    ]
+    for name, seq, t, m in internals:
+        frame = wire.encode_frame(m.TYPE, seq, t, m.pack())
+        yield (f"{name} internals seq={seq} t_us={t} tilt_cdeg={m.tilt_innovation_cdeg} "
+               f"heading_cdeg={m.heading_innovation_cdeg} accel_reject_ms={m.accel_reject_ms} "
+               f"mag_reject_ms={m.mag_reject_ms} rest_ms={m.rest_ms} "
+               f"gyro_lp={ints(m.rest_gyro_lp_urad_s)} tilt_gain={m.tilt_gain_u_per_s} "
+               f"heading_gain={m.heading_gain_u_per_s} ref_h={m.mag_ref_h_nt} "
+               f"ref_z={m.mag_ref_z_nt} flags={m.flags} frame={frame.hex()}")
     # A type from the future: reported, skipped, never fatal. One is the largest frame.
     # The largest frame has 254 non-zero payload bytes: one full 0xFF COBS block.
     seq, t = 0x0909, 0x01020304
