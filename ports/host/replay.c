@@ -364,9 +364,10 @@ static void stream_sample(replay_stream *st, const qimu_filter_run *filt, const 
     raw.flags = use_mag && row->has_mag ? QIMU_WIRE_RFLAG_MAG_VALID : 0u;
     stream_check(qimu_stream_raw(&st->s, t_us, &raw));
     stream_check(qimu_stream_orientation(&st->s, t_us, fo->q, fo->flags, use_mag && row->has_mag));
+    const qimu_vec3_f32 *heading_mag = qimu_stream_heading_mag(&st->s, mag_ut);
     if (qimu_stream_internals_due(&st->s)) {
         qimu_wire_internals in;
-        qimu_filter_run_internals(filt, mag_ut, &in);
+        qimu_filter_run_internals(filt, heading_mag, &in);
         stream_check(qimu_stream_internals(&st->s, t_us, &in));
     }
 

@@ -129,6 +129,15 @@ int qimu_stream_internals_due(qimu_stream *st)
     return due;
 }
 
+const qimu_vec3_f32 *qimu_stream_heading_mag(qimu_stream *st, const qimu_vec3_f32 *mag_ut)
+{
+    if (mag_ut != NULL) {
+        st->last_mag = *mag_ut;
+        st->have_mag = 1;
+    }
+    return st->have_mag ? &st->last_mag : NULL;
+}
+
 int qimu_stream_internals(qimu_stream *st, uint32_t t_us, const qimu_wire_internals *m)
 {
     uint8_t buf[QIMU_WIRE_MAX_FRAME];

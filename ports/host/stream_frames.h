@@ -24,6 +24,8 @@ typedef struct {
     uint32_t internals_every; /**< an internals frame with every this many orientation frames
                                    (0: none) */
     uint32_t internals_count; /**< orientation frames since the last internals frame */
+    qimu_vec3_f32 last_mag;   /**< the last magnetometer sample given (have_mag) */
+    int have_mag;
 } qimu_stream;
 
 /** Internals frames are sent at most this often [Hz] (docs/wire-protocol.md, "Bandwidth"). */
@@ -91,6 +93,14 @@ void qimu_stream_set_internals_rate(qimu_stream *st, double sample_rate_hz);
  *        first orientation frame, then every N-th), else 0.
  */
 int qimu_stream_internals_due(qimu_stream *st);
+
+/**
+ * @brief The magnetometer sample for the heading innovation of an internals frame: this
+ *        update's (mag_ut, remembered), or without one the last one given, as MAG_USED holds
+ *        the last verdict (a magnetometer slower than the gyro); NULL before any (6D). Call
+ *        it once per update.
+ */
+const qimu_vec3_f32 *qimu_stream_heading_mag(qimu_stream *st, const qimu_vec3_f32 *mag_ut);
 
 /** @brief Filter internals frame (qimu_filter_run_internals() fills m). */
 int qimu_stream_internals(qimu_stream *st, uint32_t t_us, const qimu_wire_internals *m);

@@ -253,9 +253,10 @@ static void handle_sample(qimud_state *d, uint64_t ts_ns, const qimu_sensor_samp
         send_raw(d, t_us, s);
     }
     qimud_frame_sent(d, qimu_stream_orientation(&d->st, t_us, d->fo.q, d->fo.flags, mp != NULL));
+    const qimu_vec3_f32 *heading_mag = qimu_stream_heading_mag(&d->st, mp);
     if (qimu_stream_internals_due(&d->st)) {
         qimu_wire_internals in;
-        qimu_filter_run_internals(&d->filt, mp, &in);
+        qimu_filter_run_internals(&d->filt, heading_mag, &in);
         qimud_frame_sent(d, qimu_stream_internals(&d->st, t_us, &in));
     }
     if (d->trace != NULL) {

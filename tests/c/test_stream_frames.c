@@ -172,3 +172,17 @@ Test(stream_frames, filter_internals_in_wire_units)
         cr_assert(w.flags == 0 && w.heading_innovation_cdeg == 0);
     }
 }
+
+/* The heading innovation's sample: this update's, else the last one given; none before any. */
+Test(stream_frames, heading_mag_holds_the_last_sample)
+{
+    qimu_stream st = stream_frames_new();
+    const qimu_vec3_f32 a = {1.0f, 2.0f, 3.0f}, b = {-4.0f, 5.0f, -6.0f};
+    cr_assert_null(qimu_stream_heading_mag(&st, NULL));
+    const qimu_vec3_f32 *m = qimu_stream_heading_mag(&st, &a);
+    cr_assert(m != NULL && m->x == 1.0f && m->z == 3.0f);
+    m = qimu_stream_heading_mag(&st, NULL);
+    cr_assert(m != NULL && m->x == 1.0f && m->y == 2.0f && m->z == 3.0f);
+    m = qimu_stream_heading_mag(&st, &b);
+    cr_assert(m != NULL && m->x == -4.0f && m->y == 5.0f && m->z == -6.0f);
+}
