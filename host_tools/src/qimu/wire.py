@@ -282,7 +282,7 @@ class Internals:
     @classmethod
     def unpack(cls, body: bytes) -> "Internals":
         v = struct.unpack_from(cls._FORMAT, body)
-        return cls(*v[0:5], v[5:8], *v[8:])
+        return cls(v[0], v[1], v[2], v[3], v[4], v[5:8], v[8], v[9], v[10], v[11], v[12])
 
     @property
     def heading_valid(self) -> bool:
