@@ -32,6 +32,7 @@
 /* Failure kinds (bit set). */
 #define CFP_NONFINITE 0x01u /* a float output is NaN or Inf */
 #define CFP_NORM      0x02u /* | |q| - 1 | beyond the tolerance */
+#define CFP_INTERNALS 0x04u /* an internals field non-finite or outside its documented range */
 
 typedef struct {
     qimu_vec3_f32 gyro, accel, mag; /* rad/s, m/s^2, uT; sensor frame */
@@ -73,6 +74,53 @@ static inline unsigned cfp_check_f32(const qimu_cf_f32 *f)
     if (!(fabs(cfp_norm4(q.w, q.x, q.y, q.z) - 1.0) <= CFP_F32_NORM_TOL) ||
         !(fabs(cfp_norm4(f->q.w, f->q.x, f->q.y, f->q.z) - 1.0) <= CFP_F32_NORM_TOL)) {
         bad |= CFP_NORM;
+    }
+    return bad;
+}
+
+/* The internals getters on the sample just given (its magnetometer, whether or not the update
+ * had it): each field within its documented range (cf_f32.h, cf_q30.h); for the float one also
+ * finite. Returns CFP_INTERNALS per failing filter: bit 0 float, bit 1 fixed point. */
+static inline unsigned cfp_check_internals(const cfp_pair *p, const cfp_sample *s, int check_f32,
+                                           int check_q30)
+{
+    unsigned bad = 0;
+    const double half_pi = 1.5707963267948966, pi = 3.141592653589793;
+    if (check_f32) {
+        qimu_cf_internals_f32 in;
+        qimu_cf_get_internals_f32(&p->f, &s->mag, &in);
+        double v[] = {in.tilt_innovation_rad,
+                      in.heading_innovation_rad,
+                      in.accel_reject_s,
+                      in.mag_reject_s,
+                      in.rest_s,
+                      in.rest_gyro_lp_rad_s.x,
+                      in.rest_gyro_lp_rad_s.y,
+                      in.rest_gyro_lp_rad_s.z,
+                      in.tilt_gain_per_s,
+                      in.heading_gain_per_s,
+                      in.mag_ref_h_ut,
+                      in.mag_ref_z_ut};
+        int ok = in.heading_valid <= 1u && (in.heading_valid || v[1] == 0.0);
+        for (size_t i = 0; i < sizeof v / sizeof v[0]; i++) {
+            ok = ok && isfinite(v[i]);
+        }
+        ok = ok && v[0] >= 0.0 && v[0] <= half_pi + 1e-6 && fabs(v[1]) <= pi + 1e-6 &&
+             v[2] >= 0.0 && v[3] >= 0.0 && v[4] >= 0.0 && v[8] >= 0.0 && v[9] >= 0.0 &&
+             v[10] >= 0.0;
+        bad |= ok ? 0u : 1u;
+    }
+    if (check_q30) {
+        qimu_cf_internals_q30 in;
+        qimu_vec3_i32 m = qimu_vec3_i32_from_f32(s->mag, QIMU_MAG_FRAC_Q30);
+        qimu_cf_get_internals_q30(&p->q, &m, &in);
+        int ok = in.heading_valid <= 1u && (in.heading_valid || in.heading_innovation_rad_q29 == 0);
+        ok = ok && in.tilt_innovation_rad_q29 >= 0 &&
+             in.tilt_innovation_rad_q29 <= QIMU_ANGLE_PI_2 &&
+             in.heading_innovation_rad_q29 >= -QIMU_ANGLE_PI &&
+             in.heading_innovation_rad_q29 <= QIMU_ANGLE_PI && in.tilt_gain_per_s_q16 >= 0 &&
+             in.heading_gain_per_s_q16 >= 0 && in.mag_ref_h_ut_q16 >= 0;
+        bad |= ok ? 0u : 2u;
     }
     return bad;
 }

@@ -17,7 +17,8 @@
  *               1.4e-45, 0 or huge; resets.
  *
  * Checks after every update (cf_pair.h): float outputs and state finite, | |q| - 1 | <= 1e-5
- * (cf_f32.h), the fixed-point | |q| - 2^30 | within its renormalization band. Agreement of the
+ * (cf_f32.h), the fixed-point | |q| - 2^30 | within its renormalization band, the internals of
+ * both (with the sample's magnetometer) finite and within their documented ranges. Agreement of the
  * two filters, when they run the same config:
  *   - On the realistic prefix (no garbage sample and no split decision, CF_DECISIONS, since
  *     init): the tilt (the up direction in sensor axes) within CF_TILT_TOL_DEG and the
@@ -300,6 +301,13 @@ static void step(fz *z, const cfp_sample *s, int garbage, double adv_dt)
                 fail(z, d, 1, "cf_q30 | |q| - 2^30 | [LSB]", cfp_q30_norm_err_lsb(p->q.q),
                      CFP_Q30_NORM_TOL_LSB);
             }
+        }
+        unsigned bi = cfp_check_internals(p, s, !z->retired[d][0], !z->retired[d][1]);
+        if (bi & 1u) {
+            fail(z, d, 0, "cf_f32 internals out of range", 0.0, 0.0);
+        }
+        if (bi & 2u) {
+            fail(z, d, 1, "cf_q30 internals out of range", 0.0, 0.0);
         }
         /* The steady offset a bias difference Db(s) leaves decays with the correction's time
          * constant tau, so it is bounded by tau times the envelope max(|Db(t)|, its past values

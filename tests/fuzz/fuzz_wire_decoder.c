@@ -47,10 +47,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             qimu_wire_raw r;
             qimu_wire_status s;
             qimu_wire_device_info d;
+            qimu_wire_internals in;
             (void)qimu_wire_parse_orientation(&fr, &o);
             (void)qimu_wire_parse_raw(&fr, &r);
             (void)qimu_wire_parse_status(&fr, &s);
             (void)qimu_wire_parse_device_info(&fr, &d);
+            (void)qimu_wire_parse_internals(&fr, &in);
         }
         run_start = i + 1;
     }

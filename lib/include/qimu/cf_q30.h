@@ -180,7 +180,8 @@ typedef struct {
     uint32_t rest_s_q24;                  /**< rest timer, unsigned Q8.24 s (saturates at 256 s) */
     qimu_vec3_i32 rest_gyro_lp_rad_s_q25; /**< rest detector's gyro low-pass, Q7.25 rad/s */
     int32_t tilt_gain_per_s_q16;          /**< tilt correction gain in use, Q16.16 1/s */
-    int32_t heading_gain_per_s_q16;       /**< heading correction gain in use, Q16.16 1/s */
+    int32_t heading_gain_per_s_q16;       /**< heading correction gain in use, Q16.16 1/s (a gain
+                                               below 2^-17 1/s, tau_mag_s above 36 h, reads 0) */
     int32_t mag_ref_h_ut_q16, mag_ref_z_ut_q16; /**< learned field reference, Q16.16 uT */
     /** As in qimu_cf_internals_f32; the sample is saturated per axis at +-4096 uT as the
      *  update does, so it is invalid only when zero or without a horizontal part (or NULL, or
