@@ -202,6 +202,38 @@ CI_BOTH(sustained_acceleration_raises_tilt_innovation_and_rejection_timer)
     cr_assert_gt(s.tilt, 18.0 * DEG);
 }
 
+/* Past accel_recovery_s (5 s) the correction runs again (ACCEL_REJECTED clear) while the
+ * timer goes on counting, until the innovation is back within the threshold: then 0. */
+CI_BOTH(rejection_timer_goes_on_past_the_recovery_time)
+{
+    cfa_filter cf;
+    cfa_make(&cf, k, NULL);
+    cft_truth t = cft_at(-0.3, 0.1, 0.2);
+    ci_settle(&cf, &t, 300, 1);
+    t.lin.x = -5.0;
+    double prev = 0.0;
+    int recovered = 0, back = 0;
+    for (int n = 1; n <= 1500 && !back; n++) {
+        cfa_step(&cf, &t, 1);
+        ci_state s = ci_get(&cf, NULL);
+        int rej = (cfa_flags(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED) != 0;
+        if (s.t_accel == 0.0) {
+            cr_assert_not(rej);
+            back = recovered; /* after the recovery: the estimate leaned back within */
+        } else {
+            if (prev > 0.0) {
+                cr_assert(fabs(s.t_accel - prev - CFT_DT) < 1e-6, "%s n %d: %g after %g",
+                          cfa_name(k), n, s.t_accel, prev);
+            }
+            /* paused up to 5 s, running past it */
+            cr_assert_eq(rej, s.t_accel <= 5.0, "%s n %d: %g s", cfa_name(k), n, s.t_accel);
+            recovered |= s.t_accel > 5.0;
+        }
+        prev = s.t_accel;
+    }
+    cr_assert(recovered && back, "%s: recovered %d, back %d", cfa_name(k), recovered, back);
+}
+
 /* ---- the rest timer and the rest detector's low-pass ---- */
 
 CI_BOTH(rest_timer_counts_while_still_and_lowpass_follows_the_rate)

@@ -152,8 +152,10 @@ typedef struct {
      *  positive towards east (clockwise seen from above); the heading correction turns the
      *  estimate by the sine of it (saturated beyond 90 deg). 0 when heading_valid is 0. */
     float heading_innovation_rad;
-    /** Acceleration rejection timer [s]: how long the tilt correction has been paused (it
-     *  resumes after accel_recovery_s); 0 while the correction runs and while INITIALIZING. */
+    /** Acceleration rejection timer [s]: how long the tilt innovation has been beyond the
+     *  rejection threshold (with its hysteresis). The tilt correction is paused
+     *  (ACCEL_REJECTED) for the first accel_recovery_s of it, then runs again while the timer
+     *  goes on; 0 once back within the threshold, and while INITIALIZING. */
     float accel_reject_s;
     /** Magnetic rejection timer [s]: how long magnetometer samples have been rejected as
      *  disturbed (the reference is re-learned after mag_reject_max_s); 0 while accepted. */
