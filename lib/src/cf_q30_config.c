@@ -109,8 +109,7 @@ int qimu_cf_config_to_q30(const qimu_cf_config_f32 *c, qimu_cf_config_q30 *out)
     rates[QIMU_CF_Q30_GAIN_BIAS] =
         c->bias_tau_motion_s > 0.0f ? k_accel / c->bias_tau_motion_s : 0.0f;
     rates[QIMU_CF_Q30_GAIN_MAG] = 1.0f / c->tau_mag_s;
-    qimu_quat_f32 a = qimu_quat_normalize_f32(c->alignment);
-    q.align = qimu_quat_q30_from_f32(a);
+    q.align = qimu_quat_q30_from_f32(qimu_quat_normalize_f32(c->alignment));
     q.dt = qimu_fix_dt_from_f32(1.0f / c->sample_rate_hz);
     q.max_gap = u16_q(c->max_gap_s, 16);
     q.bias_limit = qimu_fix_from_f32(c->bias_limit_rad_s, 30u);
