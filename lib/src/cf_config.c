@@ -49,7 +49,7 @@ int qimu_cf_config_check(const qimu_cf_config_f32 *c)
 /* Every float field's offset, in floats, fits the 5 bits ranges_ok() keeps it in. */
 typedef char cf_config_offsets_fit[offsetof(qimu_cf_config_f32, mag_rate_hz) / 4u < 32u ? 1 : -1];
 
-/* The ranges of every field (cf_config.h), then the gains per sample. */
+/* The ranges of every field (cf_config.h); qimu_cf_gains_at_rate_f32() then checks the gains. */
 static int ranges_ok(const qimu_cf_config_f32 *c)
 {
     qimu_quat_f32 align = c->alignment;

@@ -289,7 +289,10 @@ static void integrate(qimu_quat_f32 *q, float n2, float tx, float ty, float tz)
 }
 
 /* q <- q exp(theta) for the half rotation vector theta = (gyro_lp - bias) hdt (cold: for
- * skipped samples; see skip_sample()). */
+ * skipped samples; see skip_sample()). exp_large() rather than the core's
+ * qimu_quat_integrate_gyro_f32(), whose sinf / cosf take the update's worst-case stack from
+ * 392 to 856 bytes on Cortex-M4F (budget 493), and rather than integrate(), which inlined
+ * twice no longer inlines into the update (+9 instructions per update). */
 COLD static void hold_rotation(qimu_cf_f32 *cf, float hdt)
 {
     float tx = (cf->gyro_lp.x - cf->bias.x) * hdt, ty = (cf->gyro_lp.y - cf->bias.y) * hdt;

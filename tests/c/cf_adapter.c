@@ -244,11 +244,8 @@ double cfa_err_deg(const cfa_filter *cf, qref_quat truth)
 
 double cfa_incl_deg(const cfa_filter *cf, qref_quat truth)
 {
-    qref_vec g = cfa_gravity(cf);
     qref_vec up = {0.0, 0.0, 1.0};
-    qref_vec u = qref_rotate(qref_conj(truth), up);
-    qref_vec c = {g.y * u.z - g.z * u.y, g.z * u.x - g.x * u.z, g.x * u.y - g.y * u.x};
-    return atan2(qref_vnorm(c), g.x * u.x + g.y * u.y + g.z * u.z) / CFA_DEG;
+    return qref_vec_angle(cfa_gravity(cf), qref_rotate(qref_conj(truth), up)) / CFA_DEG;
 }
 
 double cfa_norm_err(const cfa_filter *cf)

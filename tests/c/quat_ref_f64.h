@@ -65,6 +65,13 @@ static inline double qref_vnorm(qref_vec v)
     return sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
 }
 
+/* The angle between two nonzero vectors [rad], atan2(|a x b|, a . b) (accurate near 0 and pi). */
+static inline double qref_vec_angle(qref_vec a, qref_vec b)
+{
+    qref_vec c = {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+    return atan2(qref_vnorm(c), a.x * b.x + a.y * b.y + a.z * b.z);
+}
+
 /* Rotation vector -> unit quaternion, double. */
 static inline qref_quat qref_exp(qref_vec r)
 {

@@ -62,10 +62,10 @@ static void host_check_state(const qimu_cf_f32 *cf, const char *what)
 
 static double host_incl_deg(const qimu_cf_f32 *cf, qref_quat truth)
 {
-    qimu_vec3_f32 g = qimu_cf_gravity_f32(cf);
-    qref_vec u = qref_rotate(qref_conj(truth), (qref_vec){0.0, 0.0, 1.0});
-    qref_vec c = {g.y * u.z - g.z * u.y, g.z * u.x - g.x * u.z, g.x * u.y - g.y * u.x};
-    return atan2(qref_vnorm(c), g.x * u.x + g.y * u.y + g.z * u.z) / HOST_DEG;
+    qref_vec up = {0.0, 0.0, 1.0};
+    return qref_vec_angle(qref_vec_from_f32(qimu_cf_gravity_f32(cf)),
+                          qref_rotate(qref_conj(truth), up)) /
+           HOST_DEG;
 }
 
 static double host_bias_deg_s(const qimu_cf_f32 *cf)
