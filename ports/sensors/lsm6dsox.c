@@ -29,12 +29,6 @@ static const float odr_hz_table[10] = {12.5f,  26.0f,  52.0f,   104.0f,  208.0f,
 #define LSM_ST_SAMPLES     5u
 #define LIS3MDL_ST_WAIT_US 60000u
 
-static int16_t le16(const uint8_t *p)
-{
-    const uint8_t be[2] = {p[1], p[0]};
-    return qimu_sensor_be16_(be);
-}
-
 static int mag_wr(const qimu_sensor *dev, uint8_t reg, uint8_t v)
 {
     return dev->bus.write_reg(dev->bus.ctx, dev->mag_addr, reg, v);
@@ -170,17 +164,17 @@ static int lsm_read(qimu_sensor *dev, qimu_sensor_sample *out)
     }
     /* OUT_TEMP_L .. OUTZ_H_A: temperature, gyro X Y Z, accel X Y Z, little-endian. */
     for (k = 0; k < 3; k++) {
-        out->gyro_rad_s[k] = (float)le16(&b[2 + 2 * k]) * dev->gyro_rad_s_per_lsb;
-        out->accel_m_s2[k] = (float)le16(&b[8 + 2 * k]) * dev->accel_m_s2_per_lsb;
+        out->gyro_rad_s[k] = (float)qimu_sensor_le16_(&b[2 + 2 * k]) * dev->gyro_rad_s_per_lsb;
+        out->accel_m_s2[k] = (float)qimu_sensor_le16_(&b[8 + 2 * k]) * dev->accel_m_s2_per_lsb;
         out->mag_ut[k] = 0.0f;
     }
     out->has_mag = dev->mag_addr != 0u && (m[0] & LIS3MDL_ZYXDA) != 0u;
     if (out->has_mag) {
         for (k = 0; k < 3; k++) {
-            out->mag_ut[k] = (float)le16(&m[1 + 2 * k]) * dev->mag_ut_per_lsb;
+            out->mag_ut[k] = (float)qimu_sensor_le16_(&m[1 + 2 * k]) * dev->mag_ut_per_lsb;
         }
     }
-    out->temp_c = (float)le16(&b[0]) * dev->temp_c_per_lsb + dev->temp_offset_c;
+    out->temp_c = (float)qimu_sensor_le16_(&b[0]) * dev->temp_c_per_lsb + dev->temp_offset_c;
     return QIMU_SENSOR_OK;
 }
 
@@ -227,12 +221,12 @@ static int lsm_fifo_read(qimu_sensor *dev, qimu_sensor_sample *out, size_t max, 
         } else if ((w[0] >> 3) == LSM_FIFO_TAG_ACCEL && have_gyro) {
             qimu_sensor_sample *s = &out[got++];
             for (k = 0; k < 3; k++) {
-                s->gyro_rad_s[k] = (float)le16(&gyro[2 * k]) * dev->gyro_rad_s_per_lsb;
-                s->accel_m_s2[k] = (float)le16(&w[1 + 2 * k]) * dev->accel_m_s2_per_lsb;
+                s->gyro_rad_s[k] = (float)qimu_sensor_le16_(&gyro[2 * k]) * dev->gyro_rad_s_per_lsb;
+                s->accel_m_s2[k] = (float)qimu_sensor_le16_(&w[1 + 2 * k]) * dev->accel_m_s2_per_lsb;
                 s->mag_ut[k] = 0.0f;
             }
             s->has_mag = 0;
-            s->temp_c = (float)le16(t) * dev->temp_c_per_lsb + dev->temp_offset_c;
+            s->temp_c = (float)qimu_sensor_le16_(t) * dev->temp_c_per_lsb + dev->temp_offset_c;
             have_gyro = 0;
         }
     }
@@ -279,7 +273,7 @@ static int mag_average(qimu_sensor *dev, float gauss[3])
             continue; /* the first sample after a change is dropped */
         }
         for (k = 0; k < 3; k++) {
-            sum[k] += (float)le16(&m[1 + 2 * k]) / LIS3MDL_LSB_PER_GAUSS_12;
+            sum[k] += (float)qimu_sensor_le16_(&m[1 + 2 * k]) / LIS3MDL_LSB_PER_GAUSS_12;
         }
     }
     for (k = 0; k < 3; k++) {

@@ -1,5 +1,7 @@
 /* SPDX-License-Identifier: MIT */
-/* InvenSense MPU-6050 / MPU-6000 and MPU-6500 drivers (register map: mpu6xxx_regs.h). */
+/* InvenSense MPU-6050 / MPU-6000, MPU-6500 and MPU-9250 drivers (register map:
+ * mpu6xxx_regs.h; the MPU-9250's AK8963: akm_regs.h). */
+#include "akm_regs.h"
 #include "mpu6xxx_regs.h"
 #include "sensor_internal.h"
 
@@ -25,9 +27,18 @@ static const float dlpf_bw_6500[6] = {184.0f, 92.0f, 41.0f, 20.0f, 10.0f, 5.0f};
 /* Self-test settling time after the ST bits are set (AN6500: 20 ms). */
 #define MPU_ST_SETTLE_US 20000u
 
+/* The MPU-9250's accelerometer and gyro are an MPU-6500's: the same registers, scales,
+ * temperature and self-test (RM9250, PS9250 sections 3.1-3.2, 3.4.2). */
 static int is_6500(const qimu_sensor *dev)
 {
-    return dev->drv->part == QIMU_PART_MPU6500;
+    return dev->drv->part == QIMU_PART_MPU6500 || dev->drv->part == QIMU_PART_MPU9250;
+}
+
+/* The MPU-9250 reads its AK8963 with the auxiliary I2C master (USER_CTRL.I2C_MST_EN), which
+ * every write of USER_CTRL must keep on. */
+static int mag_master(const qimu_sensor *dev)
+{
+    return dev->drv->part == QIMU_PART_MPU9250 && dev->mag_addr != 0u;
 }
 
 /* Registers a configuration writes, computed before anything is written. */
@@ -181,7 +192,9 @@ static int mpu_read(qimu_sensor *dev, qimu_sensor_sample *out)
 
 static int mpu_fifo_reset(qimu_sensor *dev)
 {
-    return qimu_sensor_wr_(dev, MPU_USER_CTRL, MPU_USER_FIFO_EN | MPU_USER_FIFO_RESET);
+    return qimu_sensor_wr_(dev, MPU_USER_CTRL,
+                           (uint8_t)(MPU_USER_FIFO_EN | MPU_USER_FIFO_RESET |
+                                     (mag_master(dev) ? MPU_USER_I2C_MST_EN : 0u)));
 }
 
 /* The FIFO loses its oldest bytes when it overflows (RM6050 reg 116), so after FIFO_OFLOW_INT,
@@ -345,6 +358,76 @@ static int mpu_self_test(qimu_sensor *dev, qimu_sensor_selftest *r)
     return r->gyro_pass && r->accel_pass ? QIMU_SENSOR_OK : QIMU_SENSOR_ERR_SELFTEST;
 }
 
+/* ------------------------------------------------------------------------------------------ */
+/* MPU-9250: the MPU-6500 with an AK8963 on its auxiliary I2C bus (PS9250 section 7.14).
+ *
+ * How the magnetometer is reached is the choice InvenSense's own Embedded MotionDriver makes:
+ * pass-through (INT_PIN_CFG.BYPASS_EN with the master off joins the auxiliary bus to the host
+ * bus) only to set the AK8963 up, reading its fuse ROM with ordinary host reads; then the
+ * part's I2C master reads ST1 .. ST2 into EXT_SENS_DATA_00 .. 07 at every sample (slave 0,
+ * PS9250 7.13). So a sample is one burst from INT_STATUS through EXT_SENS_DATA_07, the
+ * magnetometer read in step with the accel and gyro, and the host bus carries one transfer
+ * per sample instead of two, on every adapter (an SMBus block read holds the 23 bytes).
+ * WAIT_FOR_ES holds data-ready until the slave's data is in. */
+
+#if MPU_GYRO_ZOUT_L + 1 != MPU_EXT_SENS_DATA_00
+#error "EXT_SENS_DATA_00 must come just after the data registers"
+#endif
+
+static int mpu9250_mag_setup(qimu_sensor *dev, const qimu_sensor_config *cfg)
+{
+    uint8_t pin = cfg->drdy_int ? 0x00u : (uint8_t)(MPU_INT_LEVEL_LOW | MPU_INT_OPEN_DRAIN);
+    int rc = qimu_sensor_wr_(dev, MPU_INT_PIN_CFG, (uint8_t)(pin | MPU_INT_BYPASS_EN));
+
+    if (rc == QIMU_SENSOR_OK) {
+        rc = qimu_akm_setup_(dev, &qimu_akm_ak8963);
+    }
+    if (rc == QIMU_SENSOR_OK) {
+        const uint8_t regs[][2] = {
+            {MPU_INT_PIN_CFG, pin}, /* bypass closed: the AK8963 leaves the host bus */
+            {MPU_I2C_MST_CTRL, MPU_I2C_MST_WAIT_FOR_ES | MPU_I2C_MST_CLK_400KHZ},
+            {MPU_I2C_SLV0_ADDR, (uint8_t)(MPU_I2C_SLV_READ | dev->mag_addr)},
+            {MPU_I2C_SLV0_REG, AK8963_ST1},
+            {MPU_I2C_SLV0_CTRL, (uint8_t)(MPU_I2C_SLV_EN | AK8963_BLOCK_BYTES)},
+            {MPU_USER_CTRL, (uint8_t)(MPU_USER_I2C_MST_EN | (cfg->fifo ? MPU_USER_FIFO_EN : 0u))},
+        };
+        rc = qimu_sensor_write_regs_(dev, dev->addr, regs, sizeof regs / sizeof regs[0]);
+    }
+    return rc;
+}
+
+static int mpu9250_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
+{
+    int rc = mpu_configure(dev, cfg);
+
+    if (rc != QIMU_SENSOR_OK || dev->mag_addr == 0u) {
+        return rc;
+    }
+    rc = mpu9250_mag_setup(dev, cfg);
+    /* The FIFO records hold no magnetometer readings. */
+    dev->mag_rate_hz = rc == QIMU_SENSOR_OK && !cfg->fifo && AKM_RATE_HZ < dev->config.odr_hz
+                           ? AKM_RATE_HZ
+                           : 0.0f;
+    return rc;
+}
+
+static int mpu9250_read(qimu_sensor *dev, qimu_sensor_sample *out)
+{
+    uint8_t b[1 + MPU_DATA_BYTES + AK8963_BLOCK_BYTES];
+    size_t skip = dev->config.fifo ? 1u : 0u; /* as mpu_read() */
+    int rc;
+
+    if (dev->mag_addr == 0u) {
+        return mpu_read(dev, out);
+    }
+    rc = qimu_sensor_rd_(dev, (uint8_t)(MPU_INT_STATUS + skip), &b[skip], sizeof b - skip);
+    if (rc == QIMU_SENSOR_OK) {
+        mpu_convert(dev, &b[1], out);
+        qimu_akm_convert_(dev, &qimu_akm_ak8963, &b[1 + MPU_DATA_BYTES], out);
+    }
+    return rc;
+}
+
 const qimu_sensor_driver qimu_sensor_mpu6050 = {
     "mpu6050",
     "InvenSense MPU-6050 / MPU-6000",
@@ -375,4 +458,20 @@ const qimu_sensor_driver qimu_sensor_mpu6500 = {
     mpu_fifo_read,
     mpu_self_test,
     0,
+};
+
+const qimu_sensor_driver qimu_sensor_mpu9250 = {
+    "mpu9250",
+    "InvenSense MPU-9250 with its AK8963 magnetometer",
+    QIMU_PART_MPU9250,
+    MPU_WHO_AM_I,
+    MPU9250_WHO_AM_I_VALUE,
+    {0x68, 0x69},
+    1,
+    mpu9250_configure,
+    mpu_data_ready,
+    mpu9250_read,
+    mpu_fifo_read,
+    mpu_self_test,
+    AKM_I2C_ADDR,
 };

@@ -10,6 +10,10 @@
  *   [RM6500] MPU-6500 Register Map and Descriptions, RM-MPU-6500A-00 rev 2.1.
  *   [PS6500] MPU-6500 Product Specification, PS-MPU-6500A-01 rev 1.1.
  *   [AN6500] MPU-6500 Accelerometer and Gyroscope Self-Test Implementation, AN-MPU-6500A-02.
+ *   [RM9250] MPU-9250 Register Map and Descriptions, RM-MPU-9250A-00 rev 1.6: the MPU-6500's
+ *            map plus the auxiliary I2C master (reg 36-54, 73-96, 99-103) and WHO_AM_I 0x71.
+ *   [PS9250] MPU-9250 Product Specification, PS-MPU-9250A-01 rev 1.1: 7.13-7.14 (auxiliary
+ *            I2C: master mode and pass-through), 9.1 (axes of the magnetometer).
  * Citations name the register description by its decimal register number, as the register maps
  * head them ("RM6050 reg 27" = GYRO_CONFIG, 0x1B, in section 4 of RM6050).
  * Multi-byte outputs are big-endian (high byte at the lower address), two's complement.
@@ -32,6 +36,13 @@
 #define MPU6500_ACCEL_CONFIG2                                                                      \
     0x1D                      /**< ACCEL_FCHOICE_B bit 3, A_DLPF_CFG bits 2:0 (RM6500 reg 29) */
 #define MPU_FIFO_EN      0x23 /**< TEMP bit 7, XG 6, YG 5, ZG 4, ACCEL 3 (RM6050 reg 35) */
+/* The MPU-9250's auxiliary I2C master (RM9250 reg 36-39, 54, 73). */
+#define MPU_I2C_MST_CTRL     0x24 /**< WAIT_FOR_ES bit 6, I2C_MST_CLK bits 3:0 */
+#define MPU_I2C_SLV0_ADDR    0x25 /**< I2C_SLV0_RNW bit 7 (1: read), I2C_ID_0 bits 6:0 */
+#define MPU_I2C_SLV0_REG     0x26 /**< the slave register the transfer starts at */
+#define MPU_I2C_SLV0_CTRL    0x27 /**< I2C_SLV0_EN bit 7, I2C_SLV0_LENG bits 3:0 */
+#define MPU_I2C_MST_STATUS   0x36 /**< I2C_SLV0_NACK bit 0 */
+#define MPU_EXT_SENS_DATA_00 0x49 /**< what slaves 0-3 read, in slave order (24 bytes) */
 #define MPU_INT_PIN_CFG  0x37 /**< RM6050 reg 55 */
 #define MPU_INT_ENABLE   0x38 /**< DATA_RDY_EN bit 0 (RM6050 reg 56) */
 #define MPU_INT_STATUS   0x3A /**< DATA_RDY_INT bit 0, cleared by reading (RM6050 reg 58) */
@@ -53,11 +64,20 @@
 #define MPU_INT_OPEN_DRAIN 0x40u /**< 1: open drain */
 #define MPU_INT_LATCH      0x20u /**< 1: held until cleared; 0: 50 us pulse */
 #define MPU_INT_RD_CLEAR   0x10u /**< 1: any read clears the status; 0: only reading INT_STATUS */
+#define MPU_INT_BYPASS_EN  0x02u /**< MPU-9250: the auxiliary bus joined to the host bus while
+                                      the I2C master is off (RM9250 reg 55) */
 #define MPU_INT_DATA_RDY   0x01u /**< INT_ENABLE.DATA_RDY_EN and INT_STATUS.DATA_RDY_INT */
 #define MPU_INT_FIFO_OFLOW 0x10u /**< INT_ENABLE.FIFO_OFLOW_EN and INT_STATUS.FIFO_OFLOW_INT */
 
 #define MPU_USER_FIFO_EN    0x40u
 #define MPU_USER_FIFO_RESET 0x04u
+#define MPU_USER_I2C_MST_EN 0x20u /**< MPU-9250: the auxiliary I2C master on (RM9250 reg 106) */
+
+/* The master's settings (RM9250 reg 36, 37, 39) */
+#define MPU_I2C_MST_WAIT_FOR_ES 0x40u /**< data-ready waits for the slaves' data */
+#define MPU_I2C_MST_CLK_400KHZ  13u   /**< I2C_MST_CLK 13: 400 kHz */
+#define MPU_I2C_SLV_READ        0x80u /**< I2C_SLVx_RNW */
+#define MPU_I2C_SLV_EN          0x80u /**< I2C_SLVx_EN */
 /** FIFO_EN for temperature, gyro X Y Z and accel: 14-byte records laid out as the data
  *  registers 59-72 (written in register order, RM6050 reg 116). */
 #define MPU_FIFO_EN_ALL 0xF8u
@@ -71,6 +91,7 @@
 
 #define MPU6050_WHO_AM_I_VALUE 0x68u /**< RM6050 reg 117 */
 #define MPU6500_WHO_AM_I_VALUE 0x70u /**< RM6500 reg 117 */
+#define MPU9250_WHO_AM_I_VALUE 0x71u /**< RM9250 reg 117 */
 
 /** MPU-6500 GYRO_CONFIG FCHOICE_B bits 1:0: non-zero bypasses the DLPF (RM6500 reg 27). */
 #define MPU6500_FCHOICE_B_MASK 0x03u

@@ -10,6 +10,9 @@ const qimu_sensor_driver *const qimu_sensor_drivers[] = {
     &qimu_sensor_icm42688,
     &qimu_sensor_lsm6dsox,
     &qimu_sensor_lsm6dsox_lis3mdl, /* never detected: the LSM6DSOX alone matches first */
+    &qimu_sensor_mpu9250,
+    /* Last: its identity is at register 0x00, which holds other data on the parts above. */
+    &qimu_sensor_icm20948,
     NULL,
 };
 
@@ -69,6 +72,8 @@ int qimu_sensor_init(qimu_sensor *dev, const qimu_bus *bus, uint8_t addr,
     dev->fifo_packet_bytes = 0;
     dev->mag_addr = drv != NULL ? drv->mag_addr : 0u;
     dev->mag_ut_per_lsb = 0.0f;
+    dev->mag_adjust[0] = dev->mag_adjust[1] = dev->mag_adjust[2] = 1.0f;
+    dev->mag_overflows = 0;
     dev->mag_rate_hz = 0.0f;
     return QIMU_SENSOR_OK;
 }
@@ -95,8 +100,7 @@ int qimu_sensor_probe(qimu_sensor *dev)
         dev->probed = 1;
         return QIMU_SENSOR_OK;
     }
-    /* Every part here keeps WHO_AM_I at 0x75, so one read identifies any of them; a table
-     * with other identity registers would read each. */
+    /* Each driver's identity register is read in turn (most keep WHO_AM_I at 0x75). */
     for (i = 0; qimu_sensor_drivers[i] != NULL; i++) {
         const qimu_sensor_driver *d = qimu_sensor_drivers[i];
         rc = qimu_sensor_rd_(dev, d->whoami_reg, &id, 1);
@@ -261,6 +265,12 @@ int16_t qimu_sensor_be16_(const uint8_t *p)
         v -= 65536;
     }
     return (int16_t)v;
+}
+
+int16_t qimu_sensor_le16_(const uint8_t *p)
+{
+    const uint8_t be[2] = {p[1], p[0]};
+    return qimu_sensor_be16_(be);
 }
 
 float qimu_sensor_powi_(float base, unsigned n)

@@ -82,7 +82,10 @@ typedef enum {
     QIMU_PART_MPU6050,   /**< InvenSense MPU-6050 / MPU-6000 (WHO_AM_I 0x68) */
     QIMU_PART_MPU6500,   /**< InvenSense MPU-6500 (WHO_AM_I 0x70) */
     QIMU_PART_ICM42688P, /**< TDK InvenSense ICM-42688-P (WHO_AM_I 0x47) */
-    QIMU_PART_LSM6DSOX   /**< ST LSM6DSOX (WHO_AM_I 0x6C at 0x0F), optionally with a LIS3MDL */
+    QIMU_PART_LSM6DSOX,  /**< ST LSM6DSOX (WHO_AM_I 0x6C at 0x0F), optionally with a LIS3MDL */
+    QIMU_PART_MPU9250,   /**< InvenSense MPU-9250 (WHO_AM_I 0x71) with its AK8963 magnetometer */
+    QIMU_PART_ICM20948   /**< TDK InvenSense ICM-20948 (WHO_AM_I 0xEA at 0x00, bank 0) with its
+                              AK09916 magnetometer */
 } qimu_sensor_part;
 
 /** What a program asks the part to do (qimu_sensor_config_default() gives the defaults). */
@@ -137,7 +140,8 @@ typedef struct qimu_sensor qimu_sensor;
 /** A driver: the part's identity and its verbs (called through the qimu_sensor_* wrappers). */
 typedef struct {
     const char *name;        /**< "mpu6050", "mpu6500", "icm42688", "lsm6dsox",
-                                  "lsm6dsox+lis3mdl" (for --sensor options) */
+                                  "lsm6dsox+lis3mdl", "mpu9250", "icm20948" (for --sensor
+                                  options) */
     const char *description; /**< e.g. "InvenSense MPU-6050" */
     qimu_sensor_part part;
     uint8_t whoami_reg; /**< register holding the identity */
@@ -167,7 +171,14 @@ struct qimu_sensor {
     uint8_t fifo_packet_bytes; /**< bytes per FIFO record (0: FIFO off) */
     uint8_t mag_addr;          /**< companion magnetometer's address (0: none; from the driver,
                                     may be changed between qimu_sensor_init() and probe) */
-    float mag_ut_per_lsb;      /**< magnetometer scale factor */
+    float mag_ut_per_lsb;      /**< magnetometer scale factor (nominal, before mag_adjust) */
+    /** Per-axis sensitivity adjustment of the magnetometer, in its own axes, already applied
+     *  to mag_ut (the AK8963's fuse-ROM ASA: (ASA - 128) * 0.5 / 128 + 1); 1 when the part
+     *  has none. Set by qimu_sensor_configure(). */
+    float mag_adjust[3];
+    /** Magnetometer readings dropped because the part flagged a magnetic sensor overflow
+     *  (AK8963 / AK09916 ST2.HOFL: the reading is not correct); since qimu_sensor_init(). */
+    uint32_t mag_overflows;
     /** Rate of new magnetometer readings as configured [Hz] when it is below the sample rate
      *  (has_mag set on some samples only): what qimu_cf_config_f32.mag_rate_hz wants. 0 when
      *  there is no magnetometer, the FIFO is on (no magnetometer readings), or it has a new
@@ -181,7 +192,7 @@ extern const qimu_sensor_driver *const qimu_sensor_drivers[];
 
 /**
  * @brief The driver named name ("mpu6050", "mpu6500", "icm42688", "lsm6dsox",
- *        "lsm6dsox+lis3mdl"; "icm42688p" also works).
+ *        "lsm6dsox+lis3mdl", "mpu9250", "icm20948"; "icm42688p" also works).
  * @return the driver, or NULL when there is none by that name (or name is NULL)
  */
 const qimu_sensor_driver *qimu_sensor_driver_find(const char *name);

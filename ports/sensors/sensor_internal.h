@@ -20,6 +20,42 @@ extern const qimu_sensor_driver qimu_sensor_mpu6500;
 extern const qimu_sensor_driver qimu_sensor_icm42688;
 extern const qimu_sensor_driver qimu_sensor_lsm6dsox;
 extern const qimu_sensor_driver qimu_sensor_lsm6dsox_lis3mdl;
+extern const qimu_sensor_driver qimu_sensor_mpu9250;
+extern const qimu_sensor_driver qimu_sensor_icm20948;
+
+/**
+ * An AKM magnetometer behind a 9-axis part's auxiliary I2C bus (akm.c, akm_regs.h): how to
+ * identify, reset and run it, and how its axes map to the part's accelerometer frame.
+ */
+typedef struct {
+    uint8_t id_reg, id;         /**< identity register and value */
+    uint8_t st1_reg, block_len; /**< a reading: block_len bytes from ST1 to ST2 */
+    uint8_t mode_reg, mode_run; /**< mode register; 16-bit continuous at AKM_RATE_HZ */
+    uint8_t srst_reg;           /**< soft reset register (SRST bit 0) */
+    uint8_t asa_reg;            /**< first fuse-ROM sensitivity adjustment register, 0: none */
+    /** Sensor axis k is the magnetometer's axis |axis[k]| - 1 (0 X, 1 Y, 2 Z), negated when
+     *  axis[k] < 0. */
+    int8_t axis[3];
+} qimu_akm_chip;
+
+extern const qimu_akm_chip qimu_akm_ak8963;  /**< in the MPU-9250 */
+extern const qimu_akm_chip qimu_akm_ak09916; /**< in the ICM-20948 */
+
+/**
+ * @brief Sets the magnetometer up over the host bus at dev->mag_addr (the part's I2C bypass
+ *        must be open): identity, soft reset, the fuse-ROM adjustment into dev->mag_adjust
+ *        (1 without one), 16-bit continuous measurement at AKM_RATE_HZ; dev->mag_ut_per_lsb.
+ * @return QIMU_SENSOR_OK, QIMU_SENSOR_ERR_ID when the identity does not match, a bus error
+ */
+int qimu_akm_setup_(qimu_sensor *dev, const qimu_akm_chip *c);
+
+/**
+ * @brief One reading (block: ST1 .. ST2 as the part's I2C master fetched them) into out:
+ *        has_mag when ST1.DRDY is set and ST2.HOFL is not (an overflow is counted in
+ *        dev->mag_overflows), scaled, adjusted and mapped to the accelerometer's axes.
+ */
+void qimu_akm_convert_(qimu_sensor *dev, const qimu_akm_chip *c, const uint8_t *block,
+                       qimu_sensor_sample *out);
 
 /** @brief Reads len bytes from register reg of the device. */
 int qimu_sensor_rd_(const qimu_sensor *dev, uint8_t reg, uint8_t *buf, size_t len);
@@ -39,6 +75,9 @@ void qimu_sensor_delay_(const qimu_sensor *dev, uint32_t us);
 
 /** @brief The big-endian two's complement 16-bit value at p. */
 int16_t qimu_sensor_be16_(const uint8_t *p);
+
+/** @brief The little-endian two's complement 16-bit value at p. */
+int16_t qimu_sensor_le16_(const uint8_t *p);
 
 /** @brief base^n for n >= 0 by repeated multiplication (no libm). */
 float qimu_sensor_powi_(float base, unsigned n);
