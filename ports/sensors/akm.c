@@ -16,15 +16,14 @@
  * (DS-000189 section 10.1, the same pair of figures): sensor x = +mag X, y = -mag Y,
  * z = -mag Z. */
 const qimu_akm_chip qimu_akm_ak8963 = {
-    AK8963_WIA, AK8963_WIA_VALUE, AK8963_ST1, AK8963_BLOCK_BYTES,
-    AK8963_CNTL1, (uint8_t)(AK8963_BIT_16 | AK8963_MODE_CONT2), AK8963_CNTL2, AK8963_ASAX,
-    {2, 1, -3},
+    AK8963_WIA,         AK8963_WIA_VALUE, AK8963_ST1,
+    AK8963_BLOCK_BYTES, AK8963_CNTL1,     (uint8_t)(AK8963_BIT_16 | AK8963_MODE_CONT2),
+    AK8963_CNTL2,       AK8963_ASAX,      {2, 1, -3},
 };
 
 const qimu_akm_chip qimu_akm_ak09916 = {
-    AK09916_WIA2, AK09916_WIA2_VALUE, AK09916_ST1, AK09916_BLOCK_BYTES,
-    AK09916_CNTL2, AK09916_MODE_CONT4, AK09916_CNTL3, 0u,
-    {1, -2, -3},
+    AK09916_WIA2,       AK09916_WIA2_VALUE, AK09916_ST1, AK09916_BLOCK_BYTES, AK09916_CNTL2,
+    AK09916_MODE_CONT4, AK09916_CNTL3,      0u,          {1, -2, -3},
 };
 
 static int akm_wr(const qimu_sensor *dev, uint8_t reg, uint8_t v, uint32_t wait_us)

@@ -26,14 +26,14 @@
 #define AKM_I2C_ADDR 0x0Cu
 
 /* AK8963 */
-#define AK8963_WIA      0x00 /**< device ID 0x48 */
-#define AK8963_ST1      0x02 /**< DOR bit 1, DRDY bit 0 */
-#define AK8963_HXL      0x03 /**< HXL, HXH, HYL, HYH, HZL, HZH */
-#define AK8963_ST2      0x09 /**< BITM bit 4, HOFL bit 3 */
-#define AK8963_CNTL1    0x0A /**< BIT bit 4 (1: 16-bit), MODE bits 3:0 */
-#define AK8963_CNTL2    0x0B /**< SRST bit 0 */
-#define AK8963_ASAX     0x10 /**< ASAX, ASAY, ASAZ: fuse ROM, read in fuse ROM access mode */
-#define AK8963_WIA_VALUE 0x48u
+#define AK8963_WIA         0x00 /**< device ID 0x48 */
+#define AK8963_ST1         0x02 /**< DOR bit 1, DRDY bit 0 */
+#define AK8963_HXL         0x03 /**< HXL, HXH, HYL, HYH, HZL, HZH */
+#define AK8963_ST2         0x09 /**< BITM bit 4, HOFL bit 3 */
+#define AK8963_CNTL1       0x0A /**< BIT bit 4 (1: 16-bit), MODE bits 3:0 */
+#define AK8963_CNTL2       0x0B /**< SRST bit 0 */
+#define AK8963_ASAX        0x10 /**< ASAX, ASAY, ASAZ: fuse ROM, read in fuse ROM access mode */
+#define AK8963_WIA_VALUE   0x48u
 #define AK8963_BLOCK_BYTES 8u /**< ST1 .. ST2 */
 
 #define AK8963_MODE_POWER_DOWN 0x00u
@@ -43,12 +43,12 @@
 #define AK8963_BIT_16          0x10u
 
 /* AK09916 */
-#define AK09916_WIA2    0x01 /**< device ID 0x09 */
-#define AK09916_ST1     0x10 /**< DOR bit 1, DRDY bit 0 */
-#define AK09916_HXL     0x11 /**< HXL .. HZH, then TMPS (dummy) at 0x17 */
-#define AK09916_ST2     0x18 /**< HOFL bit 3 */
-#define AK09916_CNTL2   0x31 /**< MODE bits 4:0 */
-#define AK09916_CNTL3   0x32 /**< SRST bit 0 */
+#define AK09916_WIA2        0x01 /**< device ID 0x09 */
+#define AK09916_ST1         0x10 /**< DOR bit 1, DRDY bit 0 */
+#define AK09916_HXL         0x11 /**< HXL .. HZH, then TMPS (dummy) at 0x17 */
+#define AK09916_ST2         0x18 /**< HOFL bit 3 */
+#define AK09916_CNTL2       0x31 /**< MODE bits 4:0 */
+#define AK09916_CNTL3       0x32 /**< SRST bit 0 */
 #define AK09916_WIA2_VALUE  0x09u
 #define AK09916_BLOCK_BYTES 9u /**< ST1 .. ST2 */
 
@@ -63,7 +63,7 @@
 #define AKM_ST2_BITM 0x10u /**< AK8963: the output width (1: 16-bit) of this reading */
 #define AKM_SRST     0x01u
 
-#define AKM_UT_PER_LSB_16 0.15f /**< [AK8963] table 8.3, [DS20948] table 3 */
+#define AKM_UT_PER_LSB_16 0.15f  /**< [AK8963] table 8.3, [DS20948] table 3 */
 #define AKM_RATE_HZ       100.0f /**< the continuous mode the drivers select */
 
 #endif /* QIMU_AKM_REGS_H */

@@ -130,8 +130,7 @@ static int icm20_mag_setup(qimu_sensor *dev, uint8_t pin)
         };
         rc = bank_write(dev, 3, regs, sizeof regs / sizeof regs[0]);
     }
-    return rc == QIMU_SENSOR_OK ? qimu_sensor_wr_(dev, ICM20_USER_CTRL, ICM20_USER_I2C_MST_EN)
-                                : rc;
+    return rc == QIMU_SENSOR_OK ? qimu_sensor_wr_(dev, ICM20_USER_CTRL, ICM20_USER_I2C_MST_EN) : rc;
 }
 
 static int icm20_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
@@ -145,9 +144,12 @@ static int icm20_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
     if (rc == QIMU_SENSOR_OK) {
         /* Awake, all sensors on, none duty-cycled (LP_CONFIG resets to a cycled master). */
         const uint8_t regs[][2] = {
-            {ICM20_PWR_MGMT_1, ICM20_PWR1_CLKSEL_AUTO}, {ICM20_PWR_MGMT_2, 0x00u},
-            {ICM20_LP_CONFIG, 0x00u},                   {ICM20_INT_PIN_CFG, p.int_pin_cfg},
-            {ICM20_INT_ENABLE_1, ICM20_RAW_DATA_RDY},   {ICM20_USER_CTRL, 0x00u},
+            {ICM20_PWR_MGMT_1, ICM20_PWR1_CLKSEL_AUTO},
+            {ICM20_PWR_MGMT_2, 0x00u},
+            {ICM20_LP_CONFIG, 0x00u},
+            {ICM20_INT_PIN_CFG, p.int_pin_cfg},
+            {ICM20_INT_ENABLE_1, ICM20_RAW_DATA_RDY},
+            {ICM20_USER_CTRL, 0x00u},
         };
         rc = qimu_sensor_write_regs_(dev, dev->addr, regs, sizeof regs / sizeof regs[0]);
     }

@@ -17,19 +17,21 @@
 #define ICM20_REG_BANK_SEL 0x7F /**< USER_BANK bits 5:4 */
 
 /* Bank 0 */
-#define ICM20_WHO_AM_I      0x00
-#define ICM20_USER_CTRL     0x03 /**< I2C_MST_EN bit 5 */
-#define ICM20_LP_CONFIG     0x05 /**< I2C_MST_CYCLE 6, ACCEL_CYCLE 5, GYRO_CYCLE 4 (reset 0x40) */
-#define ICM20_PWR_MGMT_1    0x06 /**< DEVICE_RESET 7, SLEEP 6, CLKSEL 2:0 (reset 0x41) */
-#define ICM20_PWR_MGMT_2    0x07 /**< DISABLE_ACCEL 5:3, DISABLE_GYRO 2:0 */
-#define ICM20_INT_PIN_CFG   0x0F /**< INT1_ACTL 7, INT1_OPEN 6, INT1_LATCH_EN 5,
-                                      INT_ANYRD_2CLEAR 4, BYPASS_EN 1 */
-#define ICM20_INT_ENABLE_1  0x11 /**< RAW_DATA_0_RDY_EN bit 0 */
-#define ICM20_INT_STATUS_1  0x1A /**< RAW_DATA_0_RDY_INT bit 0 */
-#define ICM20_ACCEL_XOUT_H  0x2D
-#define ICM20_GYRO_XOUT_H   0x33
-#define ICM20_TEMP_OUT_H    0x39
-#define ICM20_TEMP_OUT_L    0x3A /**< last data register */
+#define ICM20_WHO_AM_I   0x00
+#define ICM20_USER_CTRL  0x03 /**< I2C_MST_EN bit 5 */
+#define ICM20_LP_CONFIG  0x05 /**< I2C_MST_CYCLE 6, ACCEL_CYCLE 5, GYRO_CYCLE 4 (reset 0x40) */
+#define ICM20_PWR_MGMT_1 0x06 /**< DEVICE_RESET 7, SLEEP 6, CLKSEL 2:0 (reset 0x41) */
+#define ICM20_PWR_MGMT_2 0x07 /**< DISABLE_ACCEL 5:3, DISABLE_GYRO 2:0 */
+#define ICM20_INT_PIN_CFG                                                                          \
+    0x0F                                /**< INT1_ACTL 7, INT1_OPEN 6, INT1_LATCH_EN 5,            \
+                                             INT_ANYRD_2CLEAR 4, BYPASS_EN 1 */
+#define ICM20_INT_ENABLE_1         0x11 /**< RAW_DATA_0_RDY_EN bit 0 */
+#define ICM20_I2C_MST_STATUS       0x17 /**< I2C_SLV0_NACK bit 0 */
+#define ICM20_INT_STATUS_1         0x1A /**< RAW_DATA_0_RDY_INT bit 0 */
+#define ICM20_ACCEL_XOUT_H         0x2D
+#define ICM20_GYRO_XOUT_H          0x33
+#define ICM20_TEMP_OUT_H           0x39
+#define ICM20_TEMP_OUT_L           0x3A /**< last data register */
 #define ICM20_EXT_SLV_SENS_DATA_00 0x3B
 
 /* Bank 1: factory self-test codes */
@@ -65,7 +67,7 @@
 #define ICM20_I2C_MST_CLK_345K  0x07u /**< the value DS20948 recommends (345.6 kHz, max 400) */
 #define ICM20_I2C_SLV_READ      0x80u
 #define ICM20_I2C_SLV_EN        0x80u
-#define ICM20_DATA_BYTES        14u   /**< accel, gyro, temperature */
+#define ICM20_DATA_BYTES        14u /**< accel, gyro, temperature */
 
 #define ICM20_GYRO_RATE_HZ  1100.0f /**< internal rates with the DLPF on (GYRO_SMPLRT_DIV, */
 #define ICM20_ACCEL_RATE_HZ 1125.0f /**< ACCEL_SMPLRT_DIV register descriptions) */

@@ -117,7 +117,9 @@ Test(sensor_api, driver_table_and_names)
     cr_assert_eq(qimu_sensor_driver_find("lsm6dsox+lis3mdl")->mag_addr, 0x1C);
     cr_assert_null(qimu_sensor_driver_find("bmi088"));
     cr_assert_null(qimu_sensor_driver_find(NULL));
-    cr_assert_eq(qimu_sensor_drivers[5], NULL);
+    cr_assert_not_null(qimu_sensor_driver_find("mpu9250"));
+    cr_assert_not_null(qimu_sensor_driver_find("icm20948"));
+    cr_assert_eq(qimu_sensor_drivers[7], NULL);
     cr_assert_str_eq(qimu_sensor_strerror(QIMU_BUS_ERR_NACK), "bus: no ACK from the device");
 }
 
@@ -159,7 +161,7 @@ Test(sensor_probe, wrong_who_am_i)
     cr_assert_eq(qimu_sensor_probe(&r.dev), QIMU_SENSOR_ERR_ID);
     cr_assert_eq(r.dev.probed, 0);
     sensor_rig_init(&r, EMU_PART_MPU6500, EMU_TIME_LOCKSTEP, NULL);
-    r.m.regs[0][MPU_WHO_AM_I] = 0x71; /* an MPU-9250 */
+    r.m.regs[0][MPU_WHO_AM_I] = 0x73; /* an MPU-9255 (no driver) */
     cr_assert_eq(qimu_sensor_probe(&r.dev), QIMU_SENSOR_ERR_ID);
     cr_assert_null(r.dev.drv);
 }

@@ -2,6 +2,7 @@
 /* An I2C bus segment with one emulated part, fault injection and counters (see emu_bus.h). */
 #include "emu_bus.h"
 
+#include "akm_regs.h"
 #include <errno.h>
 #include <inttypes.h>
 #include <stdlib.h>
@@ -21,6 +22,9 @@ void emu_bus_init(emu_bus *b, emu_imu *dev, uint8_t addr)
     memset(b, 0, sizeof *b);
     b->dev = dev;
     b->addr = addr;
+    /* The magnetometer inside a 9-axis part answers at its auxiliary-bus address when the
+     * part's pass-through is open (emu_imu_mag_visible()). */
+    b->mag_addr = dev->ak.type != EMU_AK_NONE ? AKM_I2C_ADDR : 0u;
 }
 
 static int parse_u64(const char **p, uint64_t *out)
@@ -129,7 +133,8 @@ int emu_bus_transfer(emu_bus *b, double now_s, emu_msg *msgs, size_t n)
         emu_imu_reset(b->dev);
     }
     for (i = 0; i < n; i++) {
-        if (msgs[i].addr != b->addr && (b->mag_addr == 0 || msgs[i].addr != b->mag_addr)) {
+        if (msgs[i].addr != b->addr &&
+            (b->mag_addr == 0 || msgs[i].addr != b->mag_addr || !emu_imu_mag_visible(b->dev))) {
             b->n.wrong_addr++;
             return fail(b, -ENXIO);
         }

@@ -86,7 +86,8 @@ typedef struct {
 typedef struct {
     emu_imu *dev;
     uint8_t addr;
-    uint8_t mag_addr; /**< address of the LIS3MDL beside an LSM6DSOX (0: none) */
+    uint8_t mag_addr; /**< address of the LIS3MDL beside an LSM6DSOX, or of the AK inside an
+                           MPU-9250 / ICM-20948 (set by emu_bus_init; 0: none) */
     emu_end_mode end_mode;
     emu_fault faults[EMU_MAX_FAULTS];
     size_t n_faults;

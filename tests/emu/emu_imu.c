@@ -1,10 +1,13 @@
 /* SPDX-License-Identifier: MIT */
-/* Register-level models of the MPU-6050, MPU-6500 and ICM-42688-P (see emu_imu.h). */
+/* Register-level models of the MPU-6050, MPU-6500, MPU-9250, ICM-42688-P, ICM-20948 and
+ * LSM6DSOX (see emu_imu.h). */
 #include "emu_imu.h"
 
 #include <math.h>
 #include <string.h>
 
+#include "akm_regs.h"
+#include "icm20948_regs.h"
 #include "icm42688_regs.h"
 #include "lsm6dsox_regs.h"
 #include "mpu6xxx_regs.h"
@@ -35,15 +38,38 @@ static int is_lsm(const emu_imu *m)
     return m->part == EMU_PART_LSM6DSOX;
 }
 
+static int is_i20(const emu_imu *m)
+{
+    return m->part == EMU_PART_ICM20948;
+}
+
+/* The parts with register banks. */
+static int banked(const emu_imu *m)
+{
+    return is_icm(m) || is_i20(m);
+}
+
+/* The MPU-6500's register map: the MPU-6500 itself and the MPU-9250. */
+static int is_6500(const emu_imu *m)
+{
+    return m->part == EMU_PART_MPU6500 || m->part == EMU_PART_MPU9250;
+}
+
 /* The status register with the data-ready bit, and the last data register, per part. */
 static uint8_t status_reg(const emu_imu *m)
 {
-    return is_icm(m) ? ICM_INT_STATUS : is_lsm(m) ? LSM_STATUS_REG : MPU_INT_STATUS;
+    return is_icm(m)   ? ICM_INT_STATUS
+           : is_lsm(m) ? LSM_STATUS_REG
+           : is_i20(m) ? ICM20_INT_STATUS_1
+                       : MPU_INT_STATUS;
 }
 
 static uint8_t drdy_bit(const emu_imu *m)
 {
-    return is_icm(m) ? ICM_INT_DATA_RDY : is_lsm(m) ? LSM_STATUS_GDA : MPU_INT_DATA_RDY;
+    return is_icm(m)   ? ICM_INT_DATA_RDY
+           : is_lsm(m) ? LSM_STATUS_GDA
+           : is_i20(m) ? ICM20_RAW_DATA_RDY
+                       : MPU_INT_DATA_RDY;
 }
 
 static uint8_t *r0(emu_imu *m, uint8_t reg)
@@ -73,6 +99,12 @@ emu_part emu_part_from_name(const char *name)
     if (strcmp(name, "lsm6dsox") == 0 || strcmp(name, "lsm6dsox+lis3mdl") == 0) {
         return EMU_PART_LSM6DSOX;
     }
+    if (strcmp(name, "mpu9250") == 0) {
+        return EMU_PART_MPU9250;
+    }
+    if (strcmp(name, "icm20948") == 0) {
+        return EMU_PART_ICM20948;
+    }
     return 0;
 }
 
@@ -88,10 +120,15 @@ static void load_otp(emu_imu *m)
             a_low = (uint8_t)(a_low | (m->st_code_accel[k] & 0x03u) << (4u - 2u * k));
         }
         m->regs[0][MPU6050_SELF_TEST_A] = a_low;
-    } else if (m->part == EMU_PART_MPU6500) {
+    } else if (is_6500(m)) {
         for (k = 0; k < 3; k++) {
             m->regs[0][MPU6500_SELF_TEST_X_GYRO + k] = m->st_code_gyro[k];
             m->regs[0][MPU6500_SELF_TEST_X_ACCEL + k] = m->st_code_accel[k];
+        }
+    } else if (is_i20(m)) {
+        for (k = 0; k < 3; k++) {
+            m->regs[1][ICM20_B1_SELF_TEST_X_GYRO + k] = m->st_code_gyro[k];
+            m->regs[1][ICM20_B1_SELF_TEST_X_ACCEL + k] = m->st_code_accel[k];
         }
     } else {
         for (k = 0; k < 3; k++) {
@@ -115,6 +152,9 @@ static void mag_reset(emu_imu *m)
 void emu_imu_reset(emu_imu *m)
 {
     mag_reset(m);
+    if (m->ak.type != EMU_AK_NONE) {
+        emu_ak_reset(&m->ak);
+    }
     memset(m->regs, 0, sizeof m->regs);
     m->bank = 0;
     m->ptr = 0;
@@ -131,10 +171,18 @@ void emu_imu_reset(emu_imu *m)
     } else if (is_lsm(m)) {
         *r0(m, LSM_CTRL3_C) = LSM_CTRL3_IF_INC;
         *r0(m, LSM_WHO_AM_I) = LSM_WHO_AM_I_VALUE;
+    } else if (is_i20(m)) {
+        /* Reset values (DS-000189 section 7): asleep, LP_CONFIG with the master cycled. */
+        *r0(m, ICM20_WHO_AM_I) = ICM20_WHO_AM_I_VALUE;
+        *r0(m, ICM20_PWR_MGMT_1) = ICM20_PWR1_RESET_VALUE;
+        *r0(m, ICM20_LP_CONFIG) = 0x40;
+        m->regs[2][ICM20_B2_GYRO_CONFIG_1] = 0x01;
+        m->regs[2][ICM20_B2_ACCEL_CONFIG] = 0x01;
     } else {
         *r0(m, MPU_PWR_MGMT_1) = MPU_PWR1_RESET_VALUE;
-        *r0(m, MPU_WHO_AM_I) =
-            m->part == EMU_PART_MPU6050 ? MPU6050_WHO_AM_I_VALUE : MPU6500_WHO_AM_I_VALUE;
+        *r0(m, MPU_WHO_AM_I) = m->part == EMU_PART_MPU6050   ? MPU6050_WHO_AM_I_VALUE
+                               : m->part == EMU_PART_MPU9250 ? MPU9250_WHO_AM_I_VALUE
+                                                             : MPU6500_WHO_AM_I_VALUE;
     }
     load_otp(m);
     m->have_cur = 0;
@@ -163,6 +211,9 @@ void emu_imu_init(emu_imu *m, emu_part part, emu_time_mode mode, emu_source_fn s
     m->st_mag_scale = 1.0;
     m->drdy_force = -1;
     m->produce_before_byte = -1;
+    emu_ak_init(&m->ak, part == EMU_PART_MPU9250    ? EMU_AK8963
+                        : part == EMU_PART_ICM20948 ? EMU_AK09916
+                                                    : EMU_AK_NONE);
     for (k = 0; k < 3; k++) {
         /* Mid-range codes, different per axis (MPU-6050 codes are 5 bits). */
         m->st_code_gyro[k] = (uint8_t)(part == EMU_PART_MPU6050 ? 14 + k : 150 + 10 * k);
@@ -170,6 +221,7 @@ void emu_imu_init(emu_imu *m, emu_part part, emu_time_mode mode, emu_source_fn s
     }
     emu_imu_reset(m);
     m->n.resets = 0;
+    m->ak.resets = 0;
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -207,13 +259,20 @@ double emu_imu_odr_hz(const emu_imu *m)
         }
         return icm_accel_on(m) ? icm_odr_code_hz(rd0(m, ICM_ACCEL_CONFIG0)) : 0.0;
     }
+    if (is_i20(m)) {
+        /* Gyro on (PWR_MGMT_2 DISABLE_GYRO clear), awake: 1.1 kHz / (1 + GYRO_SMPLRT_DIV). */
+        if ((rd0(m, ICM20_PWR_MGMT_1) & ICM20_PWR1_SLEEP) || (rd0(m, ICM20_PWR_MGMT_2) & 7u)) {
+            return 0.0;
+        }
+        return 1100.0 / (1.0 + m->regs[2][ICM20_B2_GYRO_SMPLRT_DIV]);
+    }
     if ((rd0(m, MPU_PWR_MGMT_1) & MPU_PWR1_SLEEP) != 0u) {
         return 0.0;
     }
     {
         unsigned dlpf = rd0(m, MPU_CONFIG) & 7u;
         double base = (dlpf == 0u || dlpf == 7u) ? 8000.0 : 1000.0;
-        if (m->part == EMU_PART_MPU6500 && (rd0(m, MPU_GYRO_CONFIG) & MPU6500_FCHOICE_B_MASK)) {
+        if (is_6500(m) && (rd0(m, MPU_GYRO_CONFIG) & MPU6500_FCHOICE_B_MASK)) {
             return 32000.0;
         }
         return base / (1.0 + rd0(m, MPU_SMPLRT_DIV));
@@ -226,8 +285,9 @@ double emu_imu_gyro_scale(const emu_imu *m)
         uint8_t c = rd0(m, LSM_CTRL2_G);
         return ((c & 0x02u) ? 4.375 : lsm_gyro_mdps[(c >> 2) & 3u]) * 1e-3 * DEG_TO_RAD;
     }
-    double lsb = is_icm(m) ? icm_gyro_lsb[(rd0(m, ICM_GYRO_CONFIG0) >> 5) & 7u]
-                           : mpu_gyro_lsb[(rd0(m, MPU_GYRO_CONFIG) >> 3) & 3u];
+    double lsb = is_icm(m)   ? icm_gyro_lsb[(rd0(m, ICM_GYRO_CONFIG0) >> 5) & 7u]
+                 : is_i20(m) ? mpu_gyro_lsb[(m->regs[2][ICM20_B2_GYRO_CONFIG_1] >> 1) & 3u]
+                             : mpu_gyro_lsb[(rd0(m, MPU_GYRO_CONFIG) >> 3) & 3u];
     return DEG_TO_RAD / lsb;
 }
 
@@ -236,8 +296,9 @@ double emu_imu_accel_scale(const emu_imu *m)
     if (is_lsm(m)) {
         return lsm_accel_mg[(rd0(m, LSM_CTRL1_XL) >> 2) & 3u] * 1e-3 * G_M_S2;
     }
-    double lsb = is_icm(m) ? icm_accel_lsb[(rd0(m, ICM_ACCEL_CONFIG0) >> 5) & 3u]
-                           : mpu_accel_lsb[(rd0(m, MPU_ACCEL_CONFIG) >> 3) & 3u];
+    double lsb = is_icm(m)   ? icm_accel_lsb[(rd0(m, ICM_ACCEL_CONFIG0) >> 5) & 3u]
+                 : is_i20(m) ? mpu_accel_lsb[(m->regs[2][ICM20_B2_ACCEL_CONFIG] >> 1) & 3u]
+                             : mpu_accel_lsb[(rd0(m, MPU_ACCEL_CONFIG) >> 3) & 3u];
     return G_M_S2 / lsb;
 }
 
@@ -293,7 +354,9 @@ static void measured(const emu_imu *m, double gyro[3], double accel[3])
         }
         return;
     }
-    if (is_icm(m)) {
+    if (is_i20(m)) {
+        gbits = abits = 0u; /* its self-test is not modelled */
+    } else if (is_icm(m)) {
         uint8_t st = rd0(m, ICM_SELF_TEST_CONFIG);
         gbits = st & 7u;
         /* The accel self-test needs ACCEL_ST_POWER as well. */
@@ -322,6 +385,8 @@ static int temp_counts(const emu_imu *m)
     case EMU_PART_MPU6050:
         return (int)lround((m->temp_c - 36.53) * 340.0);
     case EMU_PART_MPU6500:
+    case EMU_PART_MPU9250:
+    case EMU_PART_ICM20948:
         return (int)lround((m->temp_c - 21.0) * 333.87);
     case EMU_PART_LSM6DSOX:
         return (int)lround((m->temp_c - 25.0) * 256.0);
@@ -352,6 +417,15 @@ static void latch_data(emu_imu *m)
             put16(r0(m, (uint8_t)(ICM_ACCEL_DATA_X1 + 2 * k)), aon ? ac[k] : -32768, be);
             put16(r0(m, (uint8_t)(ICM_GYRO_DATA_X1 + 2 * k)), gon ? gc[k] : -32768, be);
         }
+    } else if (is_i20(m)) {
+        if (!m->have_cur) {
+            return;
+        }
+        for (k = 0; k < 3; k++) {
+            put16(r0(m, (uint8_t)(ICM20_ACCEL_XOUT_H + 2 * k)), ac[k], 1);
+            put16(r0(m, (uint8_t)(ICM20_GYRO_XOUT_H + 2 * k)), gc[k], 1);
+        }
+        put16(r0(m, ICM20_TEMP_OUT_H), temp_counts(m), 1);
     } else if (is_lsm(m)) {
         if (!m->have_cur) {
             return;
@@ -384,6 +458,9 @@ static int fifo_on(const emu_imu *m)
     }
     if (is_icm(m)) {
         return (rd0(m, ICM_FIFO_CONFIG) & 0xC0u) != 0u && (rd0(m, ICM_FIFO_CONFIG1) & 0x03u) != 0u;
+    }
+    if (is_i20(m)) {
+        return 0; /* not modelled */
     }
     return (rd0(m, MPU_USER_CTRL) & MPU_USER_FIFO_EN) != 0u && (rd0(m, MPU_FIFO_EN) & 0xF8u) != 0u;
 }
@@ -473,7 +550,7 @@ static void fifo_push(emu_imu *m)
         m->n.fifo_dropped++;
         if (is_lsm(m)   ? (rd0(m, LSM_FIFO_CTRL4) & 7u) == LSM_FIFO_MODE_FIFO
             : is_icm(m) ? (rd0(m, ICM_FIFO_CONFIG) & 0xC0u) != ICM_FIFO_MODE_STREAM
-                        : m->part == EMU_PART_MPU6500 && (rd0(m, MPU_CONFIG) & 0x40u)) {
+                        : is_6500(m) && (rd0(m, MPU_CONFIG) & 0x40u)) {
             return; /* stop-on-full (ICM) or FIFO_MODE = 1 (MPU-6500): the new record is lost */
         }
         /* Otherwise the oldest bytes make room (the MPU loses bytes, not whole records). */
@@ -486,6 +563,56 @@ static void fifo_push(emu_imu *m)
     }
     m->fifo_len += len;
     m->n.fifo_pushed++;
+}
+
+/* The magnetometer inside an MPU-9250 / ICM-20948: a new field of the source in its own axes,
+ * then slave 0 of the part's I2C master fetches a reading into the external sensor data
+ * registers (before data-ready, as WAIT_FOR_ES has it). */
+static void aux_sample(emu_imu *m, const emu_sample *s)
+{
+    uint8_t *ext, *status;
+    const uint8_t *slv;
+    int nack;
+
+    if (m->ak.type == EMU_AK_NONE) {
+        return;
+    }
+    if (s->has_mag) {
+        /* PS-MPU-9250A-01 9.1: AK8963 X = +Y, Y = +X, Z = -Z of the accelerometer;
+         * DS-000189 10.1: AK09916 X = +X, Y = -Y, Z = -Z. */
+        double f[3];
+        f[0] = is_i20(m) ? s->mag_ut[0] : s->mag_ut[1];
+        f[1] = is_i20(m) ? -s->mag_ut[1] : s->mag_ut[0];
+        f[2] = -s->mag_ut[2];
+        emu_ak_measure(&m->ak, f);
+    }
+    if (is_i20(m)) {
+        if (!(rd0(m, ICM20_USER_CTRL) & ICM20_USER_I2C_MST_EN)) {
+            return;
+        }
+        slv = &m->regs[3][ICM20_B3_I2C_SLV0_ADDR];
+        ext = r0(m, ICM20_EXT_SLV_SENS_DATA_00);
+        status = r0(m, ICM20_I2C_MST_STATUS);
+    } else {
+        if (!(rd0(m, MPU_USER_CTRL) & MPU_USER_I2C_MST_EN)) {
+            return;
+        }
+        slv = r0(m, MPU_I2C_SLV0_ADDR);
+        ext = r0(m, MPU_EXT_SENS_DATA_00);
+        status = r0(m, MPU_I2C_MST_STATUS);
+    }
+    /* I2C_SLV0_ADDR, _REG, _CTRL are consecutive on both parts. */
+    emu_ak_master_read(&m->ak, slv[0], slv[1], slv[2], ext, &nack);
+    if (nack) {
+        *status |= 0x01u; /* I2C_SLV0_NACK */
+    }
+}
+
+/* Whether the part sets its data-ready status (the MPUs only for an enabled interrupt). */
+static int mpu_drdy_enabled(const emu_imu *m)
+{
+    return is_i20(m) ? (rd0(m, ICM20_INT_ENABLE_1) & ICM20_RAW_DATA_RDY) != 0u
+                     : (rd0(m, MPU_INT_ENABLE) & MPU_INT_DATA_RDY) != 0u;
 }
 
 static void produce(emu_imu *m)
@@ -506,6 +633,7 @@ static void produce(emu_imu *m)
     m->cur_announced = is_icm(m) || is_lsm(m);
     m->sample_index++;
     m->n.produced++;
+    aux_sample(m, &s);
     if (s.has_mag && (m->mag_regs[LIS3MDL_CTRL_REG3] & 3u) == 0u) {
         memcpy(m->mag_cur, s.mag_ut, sizeof m->mag_cur);
         m->mag_regs[LIS3MDL_STATUS_REG] |= LIS3MDL_ZYXDA;
@@ -520,8 +648,8 @@ static void produce(emu_imu *m)
         if (rd0(m, ICM_INT_SOURCE0) & ICM_INT_DATA_RDY) {
             m->n.int_pulses++;
         }
-    } else if (rd0(m, MPU_INT_ENABLE) & MPU_INT_DATA_RDY) {
-        *r0(m, MPU_INT_STATUS) |= MPU_INT_DATA_RDY;
+    } else if (mpu_drdy_enabled(m)) {
+        *r0(m, status_reg(m)) |= drdy_bit(m);
         m->cur_announced = 1;
         m->n.int_pulses++;
     }
@@ -558,8 +686,8 @@ void emu_imu_advance(emu_imu *m, double now_s)
         /* A sample produced before data-ready was enabled is announced once it is: in
          * lockstep no later sample would come to do it. */
         if (m->have_cur && !m->cur_consumed && !m->cur_announced && !is_icm(m) && !is_lsm(m) &&
-            (rd0(m, MPU_INT_ENABLE) & MPU_INT_DATA_RDY)) {
-            *r0(m, MPU_INT_STATUS) |= MPU_INT_DATA_RDY;
+            mpu_drdy_enabled(m)) {
+            *r0(m, status_reg(m)) |= drdy_bit(m);
             m->cur_announced = 1;
         }
         if (!m->have_cur || m->cur_consumed || (fifo && m->fifo_len == 0 && m->cur_in_fifo)) {
@@ -582,8 +710,48 @@ void emu_imu_advance(emu_imu *m, double now_s)
 /* ------------------------------------------------------------------------------------------ */
 /* Register writes and reads                                                                  */
 
+/* DEVICE_RESET: the part's registers to their reset values; its magnetometer is another die
+ * and keeps its state. */
+static void device_reset(emu_imu *m)
+{
+    emu_ak ak = m->ak;
+    emu_imu_reset(m);
+    ak.ptr = m->ak.ptr;
+    m->ak = ak;
+}
+
+static void i20_write_reg(emu_imu *m, uint8_t reg, uint8_t v)
+{
+    if (reg == ICM20_REG_BANK_SEL) {
+        m->bank = (uint8_t)((v >> 4) & 3u);
+        m->regs[0][ICM20_REG_BANK_SEL] = (uint8_t)(m->bank << 4);
+        return;
+    }
+    if (m->bank == 1 && ((reg >= ICM20_B1_SELF_TEST_X_GYRO && reg < ICM20_B1_SELF_TEST_X_GYRO + 3) ||
+                         (reg >= ICM20_B1_SELF_TEST_X_ACCEL && reg < ICM20_B1_SELF_TEST_X_ACCEL + 3))) {
+        return; /* factory trim */
+    }
+    if (m->bank != 0) {
+        m->regs[m->bank][reg] = v;
+        return;
+    }
+    if (reg == ICM20_PWR_MGMT_1 && (v & ICM20_PWR1_DEVICE_RESET)) {
+        device_reset(m);
+        return;
+    }
+    if (reg == ICM20_WHO_AM_I || reg == ICM20_INT_STATUS_1 || reg == ICM20_I2C_MST_STATUS ||
+        (reg >= ICM20_ACCEL_XOUT_H && reg < ICM20_EXT_SLV_SENS_DATA_00 + 24)) {
+        return; /* read-only */
+    }
+    m->regs[0][reg] = v;
+}
+
 static void write_reg(emu_imu *m, uint8_t reg, uint8_t v)
 {
+    if (is_i20(m)) {
+        i20_write_reg(m, reg, v);
+        return;
+    }
     if (is_icm(m)) {
         if (reg == ICM_REG_BANK_SEL) {
             m->bank = (uint8_t)(v & 7u) < 5 ? (uint8_t)(v & 7u) : 0;
@@ -645,7 +813,7 @@ static void write_reg(emu_imu *m, uint8_t reg, uint8_t v)
         return;
     }
     if (reg == MPU_PWR_MGMT_1 && (v & MPU_PWR1_DEVICE_RESET)) {
-        emu_imu_reset(m);
+        device_reset(m);
         return;
     }
     if (reg == MPU_USER_CTRL && (v & MPU_USER_FIFO_RESET)) {
@@ -659,8 +827,11 @@ static void write_reg(emu_imu *m, uint8_t reg, uint8_t v)
     if (reg == MPU_WHO_AM_I || reg == MPU_INT_STATUS ||
         (reg >= MPU_ACCEL_XOUT_H && reg <= MPU_GYRO_ZOUT_L) ||
         (m->part == EMU_PART_MPU6050 && reg >= MPU6050_SELF_TEST_X && reg <= MPU6050_SELF_TEST_A) ||
-        (m->part == EMU_PART_MPU6500 && (reg <= MPU6500_SELF_TEST_X_GYRO + 2 ||
-                                         (reg >= MPU6500_SELF_TEST_X_ACCEL && reg <= 0x0F)))) {
+        (is_6500(m) && (reg <= MPU6500_SELF_TEST_X_GYRO + 2 ||
+                        (reg >= MPU6500_SELF_TEST_X_ACCEL && reg <= 0x0F))) ||
+        (m->part == EMU_PART_MPU9250 &&
+         (reg == MPU_I2C_MST_STATUS ||
+          (reg >= MPU_EXT_SENS_DATA_00 && reg < MPU_EXT_SENS_DATA_00 + 24)))) {
         return; /* read-only or factory trim */
     }
     m->regs[0][reg] = v;
@@ -701,16 +872,19 @@ static uint8_t read_status(emu_imu *m, uint8_t reg_val, uint8_t drdy_bit, int po
 void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
 {
     size_t i;
-    int icm = is_icm(m), lsm = is_lsm(m);
-    uint8_t last = icm ? ICM_GYRO_DATA_Z0 : lsm ? LSM_OUTZ_H_A : MPU_GYRO_ZOUT_L;
+    int icm = is_icm(m), lsm = is_lsm(m), i20 = is_i20(m);
+    uint8_t last = icm   ? ICM_GYRO_DATA_Z0
+                   : lsm ? LSM_OUTZ_H_A
+                   : i20 ? ICM20_TEMP_OUT_L
+                         : MPU_GYRO_ZOUT_L;
     uint8_t st_reg = status_reg(m), bit = drdy_bit(m);
-    uint8_t who = lsm ? LSM_WHO_AM_I : icm ? ICM_WHO_AM_I : MPU_WHO_AM_I;
+    uint8_t who = lsm ? LSM_WHO_AM_I : icm ? ICM_WHO_AM_I : i20 ? ICM20_WHO_AM_I : MPU_WHO_AM_I;
     uint8_t lsm_clear = 0;
     int read_last = 0, read_status_reg = 0, icm_data_cleared = 0, mid_burst = 0;
     /* ICM INT_CONFIG0.UI_DRDY_INT_CLEAR: 00, 01 status read; 10 sensor register read; 11 both. */
     uint8_t icm_clear = icm ? (uint8_t)(rd0(m, ICM_INT_CONFIG0) & ICM_DRDY_CLEAR_MASK) : 0u;
     /* A read that also covers the data registers is a sample read, not a status poll. */
-    int with_data = (!icm || m->bank == 0) && m->ptr <= last && (size_t)m->ptr + n > last;
+    int with_data = (!banked(m) || m->bank == 0) && m->ptr <= last && (size_t)m->ptr + n > last;
 
     /* One snapshot for the whole burst, as the part's shadow registers give. */
     latch_data(m);
@@ -723,7 +897,7 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
             *r0(m, LSM_FIFO_STATUS2) =
                 (uint8_t)((rd0(m, LSM_FIFO_STATUS2) & 0xFCu) | ((words >> 8) & 3u));
         }
-        if (!lsm && m->bank == 0 && m->ptr <= ch + 1 && m->ptr + n > ch) {
+        if (!lsm && !i20 && m->bank == 0 && m->ptr <= ch + 1 && m->ptr + n > ch) {
             int be = icm ? (rd0(m, ICM_INTF_CONFIG0) & 0x20u) != 0u : 1;
             put16(r0(m, ch), (int)m->fifo_len, be);
         }
@@ -760,9 +934,9 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
                 *r0(m, (uint8_t)(LSM_FIFO_DATA_OUT_TAG + k)) = v;
             }
         }
-        if (icm && m->bank != 0 && reg != ICM_REG_BANK_SEL) {
+        if (banked(m) && m->bank != 0 && reg != (icm ? ICM_REG_BANK_SEL : ICM20_REG_BANK_SEL)) {
             buf[i] = m->regs[m->bank][reg];
-        } else if (!lsm && reg == (icm ? ICM_FIFO_DATA : MPU_FIFO_R_W)) {
+        } else if (!lsm && !i20 && reg == (icm ? ICM_FIFO_DATA : MPU_FIFO_R_W)) {
             if (m->fifo_len > 0) {
                 m->fifo_last = m->fifo[m->fifo_head];
                 m->fifo_head = (m->fifo_head + 1u) % EMU_FIFO_CAP;
@@ -807,6 +981,11 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
      * read with INT_RD_CLEAR. */
     if (lsm) {
         *r0(m, LSM_STATUS_REG) &= (uint8_t)~lsm_clear;
+    } else if (i20) {
+        /* INT_ANYRD_2CLEAR: any read clears the status (DS-000189 INT_PIN_CFG). */
+        if (read_status_reg || (rd0(m, ICM20_INT_PIN_CFG) & ICM20_INT_ANYRD_2CLEAR)) {
+            *r0(m, ICM20_INT_STATUS_1) = 0;
+        }
     } else if (!icm && (read_status_reg || (rd0(m, MPU_INT_PIN_CFG) & MPU_INT_RD_CLEAR))) {
         *r0(m, MPU_INT_STATUS) = 0;
     }
@@ -819,9 +998,28 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
 /* ------------------------------------------------------------------------------------------ */
 /* LIS3MDL                                                                                    */
 
+int emu_imu_mag_visible(const emu_imu *m)
+{
+    if (m->ak.type == EMU_AK_NONE) {
+        return is_lsm(m);
+    }
+    /* Pass-through: BYPASS_EN with the master off (RM-MPU-9250A-00 reg 55, DS-000189
+     * INT_PIN_CFG). */
+    if (is_i20(m)) {
+        return (rd0(m, ICM20_INT_PIN_CFG) & ICM20_INT_BYPASS_EN) &&
+               !(rd0(m, ICM20_USER_CTRL) & ICM20_USER_I2C_MST_EN);
+    }
+    return (rd0(m, MPU_INT_PIN_CFG) & MPU_INT_BYPASS_EN) &&
+           !(rd0(m, MPU_USER_CTRL) & MPU_USER_I2C_MST_EN);
+}
+
 void emu_imu_mag_write(emu_imu *m, const uint8_t *data, size_t n)
 {
     size_t i;
+    if (m->ak.type != EMU_AK_NONE) {
+        emu_ak_write(&m->ak, data, n);
+        return;
+    }
     if (n == 0) {
         return;
     }
@@ -853,6 +1051,10 @@ void emu_imu_mag_read(emu_imu *m, uint8_t *buf, size_t n)
     static const double st_ut[3] = {200.0, 200.0, 50.0};
     int read_z = 0;
 
+    if (m->ak.type != EMU_AK_NONE) {
+        emu_ak_read(&m->ak, buf, n);
+        return;
+    }
     /* Lockstep: a status read alone that finds no new field moves the source on (the
      * LIS3MDL's clock is the source's magnetometer rate). */
     if (m->time_mode == EMU_TIME_LOCKSTEP && n == 1 && m->mag_ptr == LIS3MDL_STATUS_REG &&

@@ -39,7 +39,25 @@
  *     sample, loaded by reading FIFO_DATA_OUT_TAG, DIFF_FIFO, stop-when-full or continuous,
  *     FIFO_OVR_IA, bypass mode empties it); a LIS3MDL beside it (CTRL_REG3 continuous mode, FS,
  *     SOFT_RST, ZYXDA, self-test +2, +2, +0.5 gauss);
- * Not modelled: noise, bias, filters, the DMP, the auxiliary I2C master, writing the FIFO.
+ *   - the MPU-9250: an MPU-6500 (WHO_AM_I 0x71) with an AK8963 (emu_ak.h) on its auxiliary
+ *     bus at 0x0C: on the host bus in pass-through (INT_PIN_CFG.BYPASS_EN with
+ *     USER_CTRL.I2C_MST_EN clear), else not there (NACK); with I2C_MST_EN, slave 0 of the
+ *     master (I2C_SLV0_ADDR/REG/CTRL) reads the magnetometer into EXT_SENS_DATA_00.. at every
+ *     sample, before data-ready is set (as with I2C_MST_CTRL.WAIT_FOR_ES), I2C_MST_STATUS
+ *     SLV0_NACK when nothing answers; DEVICE_RESET leaves the AK8963 as it is (another die);
+ *   - the ICM-20948: four register banks (REG_BANK_SEL), WHO_AM_I 0xEA at 0x00, PWR_MGMT_1
+ *     (DEVICE_RESET, SLEEP; reset value 0x41), PWR_MGMT_2, gyro rate 1.1 kHz /
+ *     (1 + GYRO_SMPLRT_DIV), full scales of GYRO_CONFIG_1 / ACCEL_CONFIG, big-endian accel,
+ *     gyro, temperature at 0x2D; INT_STATUS_1.RAW_DATA_0_RDY_INT when INT_ENABLE_1 enables
+ *     it, cleared by reading INT_STATUS_1 or, with INT_PIN_CFG.INT_ANYRD_2CLEAR, by any read;
+ *     its AK09916 with bypass and master as for the MPU-9250 (bank 3 slave 0, bank 0
+ *     EXT_SLV_SENS_DATA_00..). The accelerometer's own rate (ACCEL_SMPLRT_DIV) is not modelled:
+ *     each sample has a new accel value.
+ *   The magnetometer of the source's samples (sensor axes) is given to the AK in its own
+ *   axes: AK8963 (x, y, z) = sensor (y, x, -z), AK09916 (x, y, z) = sensor (x, -y, -z)
+ *   (PS-MPU-9250A-01 9.1, DS-000189 10.1).
+ * Not modelled: noise, bias, filters, the DMP, the auxiliary I2C master's slaves 1-4 and
+ * writes, writing the FIFO; the ICM-20948's FIFO, self-test and low-power modes.
  *
  * Time: in EMU_TIME_CLOCKED a sample k >= 1 of a run is due at t_start + k / ODR, where the
  * run starts when the part starts measuring or its rate changes; emu_imu_advance() gives the
@@ -58,11 +76,15 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "emu_ak.h"
+
 typedef enum {
     EMU_PART_MPU6050 = 1,
     EMU_PART_MPU6500,
     EMU_PART_ICM42688P,
-    EMU_PART_LSM6DSOX
+    EMU_PART_LSM6DSOX,
+    EMU_PART_MPU9250,
+    EMU_PART_ICM20948
 } emu_part;
 typedef enum { EMU_TIME_CLOCKED = 0, EMU_TIME_LOCKSTEP } emu_time_mode;
 
@@ -128,16 +150,15 @@ typedef struct {
     uint8_t fifo[EMU_FIFO_CAP];
     size_t fifo_head, fifo_len;
     uint16_t fifo_timestamp;
-    uint8_t fifo_last;
+    uint8_t fifo_last; /**< last byte read from the FIFO */
     /* LIS3MDL beside an LSM6DSOX (emu_imu_mag_read/write): its own register file; it takes
      * the magnetometer values of the source's samples (at the source's magnetometer rate). */
     uint8_t mag_regs[64];
     uint8_t mag_ptr;
     int mag_inc;
     double mag_cur[3];
-    double st_mag_scale;
-    /**< LIS3MDL self-test response / nominal (default 1) */ /**< last byte read from the FIFO
-                                                              */
+    double st_mag_scale; /**< LIS3MDL self-test response / nominal (default 1) */
+    emu_ak ak;           /**< the MPU-9250's AK8963 or the ICM-20948's AK09916 */
     emu_imu_counters n;
 } emu_imu;
 
@@ -176,7 +197,12 @@ double emu_imu_accel_scale(const emu_imu *m);
 void emu_imu_mag_write(emu_imu *m, const uint8_t *data, size_t n);
 void emu_imu_mag_read(emu_imu *m, uint8_t *buf, size_t n);
 
-/** @brief The part for a name ("mpu6050", "mpu6500", "icm42688"), 0 when unknown. */
+/** @brief 1 when the host bus reaches the magnetometer beside or inside the part (the LIS3MDL
+ *         always; an AK only in pass-through). */
+int emu_imu_mag_visible(const emu_imu *m);
+
+/** @brief The part for a name ("mpu6050", "mpu6500", "icm42688", "lsm6dsox", "mpu9250",
+ *         "icm20948"), 0 when unknown. */
 emu_part emu_part_from_name(const char *name);
 
 #endif /* QIMU_EMU_IMU_H */
