@@ -12,7 +12,8 @@
  * ACCEL_XOUT_H is a whole sample.
  *
  * Registers live in four banks: every function leaves bank 0 selected, which is where the
- * part starts after a reset and where data_ready() and read() find their registers.
+ * part starts after a reset and where data_ready() and read() find their registers; probe
+ * selects bank 0 first (prepare), in case a configuration was cut short in another bank.
  * No FIFO and no self-test in this driver (QIMU_SENSOR_ERR_UNSUPPORTED). */
 #include "akm_regs.h"
 #include "icm20948_regs.h"
@@ -218,6 +219,12 @@ static int icm20_read(qimu_sensor *dev, qimu_sensor_sample *out)
 #error "EXT_SLV_SENS_DATA_00 must come just after the data registers"
 #endif
 
+/* Bank 0 before the identity read: REG_BANK_SEL is at 0x7F in every bank. */
+static int icm20_prepare(qimu_sensor *dev)
+{
+    return bank(dev, 0);
+}
+
 static int icm20_self_test(qimu_sensor *dev, qimu_sensor_selftest *r)
 {
     (void)dev;
@@ -239,4 +246,5 @@ const qimu_sensor_driver qimu_sensor_icm20948 = {
     NULL,
     icm20_self_test,
     AKM_I2C_ADDR,
+    icm20_prepare,
 };

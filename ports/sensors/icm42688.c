@@ -279,4 +279,5 @@ const qimu_sensor_driver qimu_sensor_icm42688 = {
     icm_fifo_read,
     icm_self_test,
     0,
+    NULL,
 };

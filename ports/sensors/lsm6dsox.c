@@ -364,6 +364,7 @@ const qimu_sensor_driver qimu_sensor_lsm6dsox = {
     "lsm6dsox", "ST LSM6DSOX", QIMU_PART_LSM6DSOX, LSM_WHO_AM_I, LSM_WHO_AM_I_VALUE, {0x6A, 0x6B},
     1,          lsm_configure, lsm_data_ready,     lsm_read,     lsm_fifo_read,      lsm_self_test,
     0,
+    NULL,
 };
 
 const qimu_sensor_driver qimu_sensor_lsm6dsox_lis3mdl = {
@@ -380,4 +381,5 @@ const qimu_sensor_driver qimu_sensor_lsm6dsox_lis3mdl = {
     lsm_fifo_read,
     lsm_self_test,
     0x1C,
+    NULL,
 };

@@ -442,6 +442,7 @@ const qimu_sensor_driver qimu_sensor_mpu6050 = {
     mpu_fifo_read,
     mpu_self_test,
     0,
+    NULL,
 };
 
 const qimu_sensor_driver qimu_sensor_mpu6500 = {
@@ -458,6 +459,7 @@ const qimu_sensor_driver qimu_sensor_mpu6500 = {
     mpu_fifo_read,
     mpu_self_test,
     0,
+    NULL,
 };
 
 const qimu_sensor_driver qimu_sensor_mpu9250 = {
@@ -474,4 +476,5 @@ const qimu_sensor_driver qimu_sensor_mpu9250 = {
     mpu_fifo_read,
     mpu_self_test,
     AKM_I2C_ADDR,
+    NULL,
 };

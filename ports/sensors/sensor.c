@@ -90,7 +90,10 @@ int qimu_sensor_probe(qimu_sensor *dev)
     dev->probed = 0;
     dev->configured = 0;
     if (dev->drv != NULL) {
-        rc = qimu_sensor_rd_(dev, dev->drv->whoami_reg, &id, 1);
+        rc = dev->drv->prepare != NULL ? dev->drv->prepare(dev) : QIMU_SENSOR_OK;
+        if (rc == QIMU_SENSOR_OK) {
+            rc = qimu_sensor_rd_(dev, dev->drv->whoami_reg, &id, 1);
+        }
         if (rc != QIMU_SENSOR_OK) {
             return rc;
         }
@@ -103,7 +106,12 @@ int qimu_sensor_probe(qimu_sensor *dev)
     /* Each driver's identity register is read in turn (most keep WHO_AM_I at 0x75). */
     for (i = 0; qimu_sensor_drivers[i] != NULL; i++) {
         const qimu_sensor_driver *d = qimu_sensor_drivers[i];
-        rc = qimu_sensor_rd_(dev, d->whoami_reg, &id, 1);
+        /* Only the last driver has a prepare step (a register write): a part that any driver
+         * before it identifies never gets that write. */
+        rc = d->prepare != NULL ? d->prepare(dev) : QIMU_SENSOR_OK;
+        if (rc == QIMU_SENSOR_OK) {
+            rc = qimu_sensor_rd_(dev, d->whoami_reg, &id, 1);
+        }
         if (rc != QIMU_SENSOR_OK) {
             return rc;
         }

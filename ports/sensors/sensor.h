@@ -154,6 +154,10 @@ typedef struct {
     int (*fifo_read)(qimu_sensor *dev, qimu_sensor_sample *out, size_t max, size_t *n);
     int (*self_test)(qimu_sensor *dev, qimu_sensor_selftest *result);
     uint8_t mag_addr; /**< default address of the companion magnetometer (0: none) */
+    /** Called before the identity is read, in probe and in detection, or NULL: puts a part
+     *  with register banks in the bank of its identity (a configuration cut short, or a
+     *  program stopped in the middle of one, can leave it in another). */
+    int (*prepare)(qimu_sensor *dev);
 } qimu_sensor_driver;
 
 /** Device handle (caller-owned; fill with qimu_sensor_init()). */

@@ -468,3 +468,27 @@ Test(sensor_9axis, trace_through_both_parts)
     }
     emu_trace_free(&t);
 }
+
+/* A configuration cut short in bank 2 leaves the ICM-20948 there; probe finds it all the same
+ * (bank 0 selected before WHO_AM_I), by name and by detection. */
+Test(sensor_9axis, icm20948_found_after_a_configuration_cut_short_in_another_bank)
+{
+    int named;
+    for (named = 0; named < 2; named++) {
+        mag9_rig r;
+        char spec[32];
+        mag9_init(&r, EMU_PART_ICM20948, named ? "icm20948" : NULL);
+        cr_assert_eq(qimu_sensor_probe(&r.dev), QIMU_SENSOR_OK);
+        /* Transfer 14 from here (after the two of probe) is a bank-2 register write. */
+        snprintf(spec, sizeof spec, "eio@%llu", (unsigned long long)r.b.n.transfers + 14);
+        cr_assert_eq(emu_bus_add_faults(&r.b, spec, spec, sizeof spec), 0, "%s", spec);
+        cr_assert_eq(mag9_up_keep(&r, 100.0f, 0), QIMU_BUS_ERR_IO);
+        cr_assert_eq(r.m.bank, 2);
+        if (!named) {
+            r.dev.drv = NULL;
+        }
+        cr_assert_eq(mag9_up(&r, 100.0f, 0), QIMU_SENSOR_OK);
+        cr_assert_str_eq(r.dev.drv->name, "icm20948");
+        cr_assert_eq(r.m.bank, 0);
+    }
+}

@@ -8,8 +8,11 @@
  * usage: i2cemu_client --bus N --addr A [--part NAME] --io rdwr|smbus|rw --samples N
  *                      [--trace FILE] [--counters FILE] [--lockstep] [--self-test]
  *                      [--until-gone] [--fifo] [--tol-lsb X] [--expect-stale] [--edges]
+ *                      [--expect-mag] [--rate HZ (default 200)]
  * --edges first checks the error paths of the node (bad addresses, unknown ioctls, oversized
  * transfers, transfer types the adapter lacks) and that other files are untouched.
+ * --expect-mag requires magnetometer samples (at least one per 8 samples), each matching the
+ * trace's field.
  * --expect-stale requires more samples read than the part produced (a data-ready status stuck
  * high in real time: the same sample is read again; samples are not matched to rows then).
  * Each sample must equal a trace row within X LSB (default 0.5: the part's rounding; against
@@ -275,10 +278,10 @@ int main(int argc, char **argv)
     unsigned long funcs = 0;
     long got = 0, nodata = 0, nodata_run = 0, nack_run = 0, reprobes = 0, stalls = 0;
     long attempts = 0, skipped = 0, gone_run = 0, mismatches = 0, mags = 0;
-    int expect_stale = 0, edges = 0;
+    int expect_stale = 0, edges = 0, expect_mag = 0;
     size_t row = 0;
     int need_probe = 1, configured_once = 0, st_rc = 0;
-    double worst_lsb = 0.0, tol_lsb = 0.5;
+    double worst_lsb = 0.0, tol_lsb = 0.5, rate_hz = 200.0;
 
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -294,6 +297,8 @@ int main(int argc, char **argv)
             expect_stale = 1;
         } else if (strcmp(a, "--edges") == 0) {
             edges = 1;
+        } else if (strcmp(a, "--expect-mag") == 0) {
+            expect_mag = 1;
         } else if (v == NULL) {
             usage();
         } else if (strcmp(a, "--bus") == 0) {
@@ -310,6 +315,8 @@ int main(int argc, char **argv)
             trace_path = v, i++;
         } else if (strcmp(a, "--tol-lsb") == 0) {
             tol_lsb = atof(v), i++;
+        } else if (strcmp(a, "--rate") == 0) {
+            rate_hz = atof(v), i++;
         } else if (strcmp(a, "--counters") == 0) {
             counters = v, i++;
         } else {
@@ -349,7 +356,7 @@ int main(int argc, char **argv)
     }
     qimu_sensor_init(&dev, &qb, (uint8_t)addr, part != NULL ? qimu_sensor_driver_find(part) : NULL);
     qimu_sensor_config_default(&cfg);
-    cfg.odr_hz = 200.0f;
+    cfg.odr_hz = (float)rate_hz;
     cfg.fifo = use_fifo;
 
     while (got < samples && attempts < 100000) {
@@ -443,9 +450,13 @@ int main(int argc, char **argv)
                         while (!full->has_mag && back++ < 16) {
                             full = &trace.full[(r0 + trace.n - back) % trace.n];
                         }
+                        /* One LSB of the part: its scale times its largest sensitivity
+                         * adjustment (the AK8963's fuse ROM). */
+                        double mlsb = dev.mag_ut_per_lsb *
+                                      fmax(fmax(dev.mag_adjust[0], dev.mag_adjust[1]),
+                                           dev.mag_adjust[2]);
                         for (int ax = 0; ax < 3 && full->has_mag; ax++) {
-                            em = fmax(em, fabs(s[j].mag_ut[ax] - full->mag_ut[ax]) /
-                                              dev.mag_ut_per_lsb);
+                            em = fmax(em, fabs(s[j].mag_ut[ax] - full->mag_ut[ax]) / mlsb);
                         }
                         check(full->has_mag && em <= tol_lsb + 1e-3, "mag sample matches its row",
                               got, (long long)r0);
@@ -516,6 +527,11 @@ int main(int argc, char **argv)
     }
     if (!until_gone && !self_test) {
         check(got == samples, "samples read", got, samples);
+    }
+    if (expect_mag) {
+        /* The trace's magnetometer rows (a quarter of them in the committed traces) came
+         * through, each matched to its row above. */
+        check(mags >= got / 8 && mags > 0, "magnetometer samples", mags, got);
     }
     emu_trace_free(&trace);
     if (self_test && st_rc != QIMU_SENSOR_OK) {

@@ -19,8 +19,9 @@
  * Environment (read when the node is first opened; a bad value fails that open with EINVAL
  * and a one-line message on stderr):
  *   QIMU_I2CEMU_BUS       N of /dev/i2c-N                               default 1
- *   QIMU_I2CEMU_PART      mpu6050 | mpu6500 | icm42688 | lsm6dsox | lsm6dsox+lis3mdl
- *                                                                       default mpu6050
+ *   QIMU_I2CEMU_PART      mpu6050 | mpu6500 | icm42688 | lsm6dsox | lsm6dsox+lis3mdl |
+ *                         mpu9250 | icm20948 (with their magnetometer at 0x0C, on the host bus
+ *                         only in pass-through)                         default mpu6050
  *   QIMU_I2CEMU_ADDR      7-bit address (0x68 or 104)        default 0x68 (LSM6DSOX: 0x6A)
  *   QIMU_I2CEMU_MAG_ADDR  the LIS3MDL's address with lsm6dsox+lis3mdl   default 0x1C
  *   QIMU_I2CEMU_TRACE     trace file (.csv or .csv.gz); one row per sample of the part
@@ -188,8 +189,8 @@ static int init_once(void)
     v = env("QIMU_I2CEMU_PART", "mpu6050");
     part = emu_part_from_name(v);
     if (part == 0) {
-        return config_error("QIMU_I2CEMU_PART '%s': want mpu6050, mpu6500, icm42688, lsm6dsox "
-                            "or lsm6dsox+lis3mdl",
+        return config_error("QIMU_I2CEMU_PART '%s': want mpu6050, mpu6500, icm42688, lsm6dsox, "
+                            "lsm6dsox+lis3mdl, mpu9250 or icm20948",
                             v);
     }
     v = env("QIMU_I2CEMU_ADDR", part == EMU_PART_LSM6DSOX ? "0x6A" : "0x68");

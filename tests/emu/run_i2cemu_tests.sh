@@ -39,19 +39,25 @@ scenario() {
 
 L="QIMU_I2CEMU_TIME=lockstep"
 ALL="nack@30,eio@40x2,timeout@55,again@62x2,short@70x3,drdy_low@100x20,drdy_high@150x5,vanish@300x25"
-for part in mpu6050 mpu6500 icm42688 lsm6dsox; do
-    a=0x68; [ $part = lsm6dsox ] && a=0x6A
-    scenario "$part-rdwr" "$L QIMU_I2CEMU_PART=$part" "--lockstep --io rdwr --addr $a --samples 400" \
+# The 9-axis parts take about 40 transfers to configure (their magnetometer too), more after
+# each fault in the configuration: the faults of the sample reads come later. (A window of 21
+# for 20 status polls: it may open on a data read.)
+ALL9="nack@30,eio@40x2,timeout@55,again@62x2,short@120x3,drdy_low@150x21,drdy_high@200x5,vanish@350x25"
+for part in mpu6050 mpu6500 icm42688 lsm6dsox mpu9250 icm20948; do
+    a="--addr 0x68"; [ $part = lsm6dsox ] && a="--addr 0x6A"
+    [ $part = icm20948 ] && a="$a --rate 220" # its rates are 1100 / n Hz
+    F=$ALL; case $part in mpu9250 | icm20948) F=$ALL9 ;; esac
+    scenario "$part-rdwr" "$L QIMU_I2CEMU_PART=$part" "--lockstep --io rdwr $a --samples 400" \
         "samples_consumed>=400"
-    scenario "$part-rdwr-faults" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FAULTS=$ALL" \
-        "--lockstep --io rdwr --addr $a --samples 400" \
+    scenario "$part-rdwr-faults" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FAULTS=$F" \
+        "--lockstep --io rdwr $a --samples 400" \
         "injected_nack>=1 injected_eio>=2 injected_timeout>=1 injected_again>=2 injected_short>=1
          injected_drdy_low>=20 injected_drdy_high>=1 injected_vanish>=25 returns>=1"
-    scenario "$part-smbus-only" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FUNCS=smbus QIMU_I2CEMU_FAULTS=$ALL" \
-        "--lockstep --io rdwr --addr $a --samples 400" \
+    scenario "$part-smbus-only" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FUNCS=smbus QIMU_I2CEMU_FAULTS=$F" \
+        "--lockstep --io rdwr $a --samples 400" \
         "ioctl_smbus>=400 eopnotsupp>=1 injected_short>=1 injected_vanish>=25 returns>=1"
-    scenario "$part-read-write" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FAULTS=$ALL" \
-        "--lockstep --io rw --addr $a --samples 400" \
+    scenario "$part-read-write" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FAULTS=$F" \
+        "--lockstep --io rw $a --samples 400" \
         "reads>=400 writes>=400 injected_short>=1 injected_drdy_low>=10 returns>=1"
 done
 # The LSM6DSOX with a LIS3MDL at 0x1C: two devices on the bus, magnetometer samples checked.
@@ -67,7 +73,7 @@ scenario edges-smbus "$L QIMU_I2CEMU_FUNCS=smbus" "--lockstep --io smbus --sampl
 # Periodic faults over a longer run, the ICM-42688-P FIFO, a wrong address.
 scenario periodic "$L QIMU_I2CEMU_FAULTS=eio@7/50,nack@13/97,short@20x2/61,vanish@500x10/900" \
     "--lockstep --io rdwr --samples 2000" "injected_eio>=40 injected_nack>=20 returns>=2"
-for part in mpu6050 mpu6500 icm42688 lsm6dsox; do
+for part in mpu6050 mpu6500 icm42688 lsm6dsox mpu9250; do
     a=0x68; [ $part = lsm6dsox ] && a=0x6A
     scenario "$part-fifo" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FAULTS=eio@40x2,short@70x3,vanish@300x25" \
         "--lockstep --io rdwr --addr $a --fifo --samples 400" "fifo_pushed>=400 injected_short>=1 returns>=1"
@@ -92,9 +98,20 @@ scenario end-nack "$L QIMU_I2CEMU_END=nack" "--lockstep --io rdwr --samples 1000
     "end_nacks>=20 source_ended>=1"
 scenario end-loop "$L QIMU_I2CEMU_END=loop" "--lockstep --io smbus --samples 9000" \
     "samples_consumed>=9000"
+# The 9-axis parts by name: their magnetometer, set up through pass-through and read by the
+# part's I2C master, is checked against the trace rows (with the faults: the set-up repeated
+# after the device came back).
+for part in mpu9250 icm20948; do
+    r=200; [ $part = icm20948 ] && r=220
+    scenario "$part-named" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FAULTS=$ALL9" \
+        "--lockstep --io rdwr --part $part --rate $r --samples 400 --expect-mag" \
+        "injected_short>=1 injected_vanish>=25 returns>=1"
+    scenario "$part-named-smbus" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_FUNCS=smbus" \
+        "--lockstep --io smbus --part $part --rate $r --samples 400 --expect-mag" "ioctl_smbus>=400"
+done
 # Self-test through the preload (the part at rest: no trace): passes with the factory response,
-# fails at 0.3 of it.
-for part in mpu6050 mpu6500 icm42688 lsm6dsox; do
+# fails at 0.3 of it. (The ICM-20948 driver has no self-test.)
+for part in mpu6050 mpu6500 icm42688 lsm6dsox mpu9250; do
     a=0x68; [ $part = lsm6dsox ] && a=0x6A
     TRACE= scenario "$part-self-test" "$L QIMU_I2CEMU_PART=$part" "--lockstep --io rdwr --addr $a --self-test --samples 1" \
         "status_reads>=10"
