@@ -37,7 +37,9 @@ static void usage_sensor(FILE *f)
                "  -s, --sensor NAME    auto, or a driver name:");
     usage_drivers(f);
     fprintf(f, "\n"
-               "                       (default: auto: detected by WHO_AM_I)\n"
+               "                       (default: auto: detected by WHO_AM_I; with a\n"
+               "                       magnetometer (9D): mpu9250, icm20948 (detected) and\n"
+               "                       lsm6dsox+lis3mdl (by name))\n"
                "  -r, --rate HZ        output data rate (default: 100)\n"
                "  --gyro-range DPS     gyro full scale [deg/s] (default: 2000)\n"
                "  --accel-range G      accelerometer full scale [g] (default: 16)\n"
@@ -86,13 +88,15 @@ static void usage(FILE *f)
     qimu_cli_filter_help(f, "sensor", "enu", "the --gyro-range");
     fprintf(f, "                       (mag_rate_hz default: the magnetometer's configured\n"
                "                       rate when it is slower than the part's data rate,\n"
-               "                       e.g. 80 for the LIS3MDL at 104 Hz; else 0)\n");
+               "                       e.g. 80 for the LIS3MDL at 104 Hz, 100 for the\n"
+               "                       MPU-9250's AK8963 at 200 Hz; else 0)\n");
     fprintf(f, "  --fixed-dt           dt = 1 / (the part's data rate) for every sample\n"
                "                       (default: from the sample times)\n");
     usage_output(f);
     fprintf(f, "\n"
                "examples:\n"
                "  " QIMUD_PROG " -b 1 -r 200 -o /dev/ttyUSB0    (stream to a serial port)\n"
+               "  " QIMUD_PROG " -b 1 -s mpu9250 -r 200 -o pty:ttyQIMU   (9D with the AK8963)\n"
                "  " QIMUD_PROG " -b /dev/i2c-1 -o pty:ttyQIMU --raw-trace rec.csv   (then:\n"
                "                       qimu monitor ttyQIMU)\n");
 }

@@ -205,26 +205,31 @@ LSM_RATE_HZ = 104.0
 LIS3MDL_RATE_HZ = 80.0
 
 
-def lis3mdl_source(tmp_path, n):
-    """The first n rows of TRACE as the samples of an LSM6DSOX at LSM_RATE_HZ with a LIS3MDL at
-    LIS3MDL_RATE_HZ beside it: a new field on the samples k at which a LIS3MDL reading j (at
-    j / LIS3MDL_RATE_HZ) is the newest, each the trace's latest field (held between the trace's
-    own magnetometer rows). The emulated LIS3MDL serves the field of the rows that have one, so
-    this is what the real pair delivers. Returns the path and the rows with a reading."""
+def slow_mag_source(tmp_path, n, imu_rate_hz, mag_rate_hz, name="mag-source"):
+    """The first n rows of TRACE as the samples of a part at imu_rate_hz with a magnetometer at
+    mag_rate_hz: a new field on the samples k at which a magnetometer reading j (at
+    j / mag_rate_hz) is the newest, each the trace's latest field (held between the trace's own
+    magnetometer rows). The emulated magnetometer serves the field of the rows that have one, so
+    this is what the real part delivers. Returns the path and the rows with a reading."""
     src = trace.read(TRACE)
     k = np.arange(n)
-    new_reading = np.floor(k * LIS3MDL_RATE_HZ / LSM_RATE_HZ)
+    new_reading = np.floor(k * mag_rate_hz / imu_rate_hz)
     has = np.r_[True, np.diff(new_reading) > 0]
     held = np.maximum.accumulate(np.where(~np.isnan(src.mag[:n, 0]), k, 0))
     mag = np.where(has[:, None], src.mag[held], np.nan)
-    tr = trace.Trace(t=k / LSM_RATE_HZ, gyr=src.gyr[:n], acc=src.acc[:n], mag=mag,
+    tr = trace.Trace(t=k / imu_rate_hz, gyr=src.gyr[:n], acc=src.acc[:n], mag=mag,
                      quat=src.quat[:n], truth_valid=src.truth_valid[:n],
                      evaluate=src.evaluate[:n], at_rest=src.at_rest[:n],
-                     meta=dict(src.meta, rate_hz=f"{LSM_RATE_HZ:g}",
-                               mag_rate_hz=f"{LIS3MDL_RATE_HZ:g}"))
-    path = tmp_path / "lis3mdl-source.csv"
+                     meta=dict(src.meta, rate_hz=f"{imu_rate_hz:g}",
+                               mag_rate_hz=f"{mag_rate_hz:g}"))
+    path = tmp_path / f"{name}.csv"
     trace.write(tr, path)
     return path, has
+
+
+def lis3mdl_source(tmp_path, n):
+    """slow_mag_source() for the LSM6DSOX at LSM_RATE_HZ with the LIS3MDL at LIS3MDL_RATE_HZ."""
+    return slow_mag_source(tmp_path, n, LSM_RATE_HZ, LIS3MDL_RATE_HZ, "lis3mdl-source")
 
 
 def heading_deg(q):
