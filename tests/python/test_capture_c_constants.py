@@ -17,8 +17,12 @@ PARTS = {
     "icm": (icm42688, SRC / "icm42688_regs.h", SRC / "icm42688.c", "ICM_"),
     "lsm": (lsm6dsox, SRC / "lsm6dsox_regs.h", SRC / "lsm6dsox.c", "LSM_"),
 }
-# C drivers capture does not offer.
-C_ONLY_DRIVERS = set()
+# C drivers capture does not offer (of the C sources scanned here): the MPU-9250 (and the
+# ICM-20948 of icm20948.c) need reads during the set-up (the AK8963's fuse ROM), a
+# magnetometer reached only while pass-through is open, per-axis adjustments and, on the
+# ICM-20948, register banks, which capture's list of register writes verified afterwards and
+# one magnetometer scale do not hold.
+C_ONLY_DRIVERS = {"mpu9250"}
 # Names each Python module must share with its C sources (so the comparison cannot pass by
 # matching nothing).
 REQUIRED = {
