@@ -365,9 +365,9 @@ static int mpu_self_test(qimu_sensor *dev, qimu_sensor_selftest *r)
  * pass-through (INT_PIN_CFG.BYPASS_EN with the master off joins the auxiliary bus to the host
  * bus) only to set the AK8963 up, reading its fuse ROM with ordinary host reads; then the
  * part's I2C master reads ST1 .. ST2 into EXT_SENS_DATA_00 .. 07 at every sample (slave 0,
- * PS9250 7.13). So a sample is one burst from INT_STATUS through EXT_SENS_DATA_07, the
+ * PS9250 7.13). So a sample is one burst from I2C_MST_STATUS through EXT_SENS_DATA_07, the
  * magnetometer read in step with the accel and gyro, and the host bus carries one transfer
- * per sample instead of two, on every adapter (an SMBus block read holds the 23 bytes).
+ * per sample instead of two, on every adapter (an SMBus block read holds the 27 bytes).
  * WAIT_FOR_ES holds data-ready until the slave's data is in. */
 
 #if MPU_GYRO_ZOUT_L + 1 != MPU_EXT_SENS_DATA_00
@@ -411,19 +411,31 @@ static int mpu9250_configure(qimu_sensor *dev, const qimu_sensor_config *cfg)
     return rc;
 }
 
+/* I2C_MST_STATUS .. EXT_SENS_DATA_07 in one burst (27 bytes): the master's status (reading it
+ * clears it: RM9250 reg 54), INT_PIN_CFG, INT_ENABLE, INT_STATUS (clears data-ready, as
+ * mpu_read()), the data, the AK8963's ST1 .. ST2. A reading the master got no answer for
+ * (I2C_SLV0_NACK) is an old copy: dropped and counted. With the FIFO on, from ACCEL_XOUT_H (a
+ * read of INT_STATUS would clear FIFO_OFLOW_INT) and without that check. */
+#define MPU9250_BURST_FROM   MPU_I2C_MST_STATUS
+#define MPU9250_STATUS_BYTES (MPU_ACCEL_XOUT_H - MPU9250_BURST_FROM)
+
 static int mpu9250_read(qimu_sensor *dev, qimu_sensor_sample *out)
 {
-    uint8_t b[1 + MPU_DATA_BYTES + AK8963_BLOCK_BYTES];
-    size_t skip = dev->config.fifo ? 1u : 0u; /* as mpu_read() */
+    uint8_t b[MPU9250_STATUS_BYTES + MPU_DATA_BYTES + AK8963_BLOCK_BYTES];
+    size_t skip = dev->config.fifo ? (size_t)MPU9250_STATUS_BYTES : 0u;
     int rc;
 
     if (dev->mag_addr == 0u) {
         return mpu_read(dev, out);
     }
-    rc = qimu_sensor_rd_(dev, (uint8_t)(MPU_INT_STATUS + skip), &b[skip], sizeof b - skip);
+    rc = qimu_sensor_rd_(dev, (uint8_t)(MPU9250_BURST_FROM + skip), &b[skip], sizeof b - skip);
     if (rc == QIMU_SENSOR_OK) {
-        mpu_convert(dev, &b[1], out);
-        qimu_akm_convert_(dev, &qimu_akm_ak8963, &b[1 + MPU_DATA_BYTES], out);
+        mpu_convert(dev, &b[MPU9250_STATUS_BYTES], out);
+        if (skip == 0u && (b[0] & MPU_I2C_SLV0_NACK) != 0u) {
+            dev->mag_read_errors++;
+            return QIMU_SENSOR_OK; /* has_mag 0 from mpu_convert() */
+        }
+        qimu_akm_convert_(dev, &qimu_akm_ak8963, &b[MPU9250_STATUS_BYTES + MPU_DATA_BYTES], out);
     }
     return rc;
 }

@@ -78,6 +78,7 @@
 #define MPU_I2C_MST_CLK_400KHZ  13u   /**< I2C_MST_CLK 13: 400 kHz */
 #define MPU_I2C_SLV_READ        0x80u /**< I2C_SLVx_RNW */
 #define MPU_I2C_SLV_EN          0x80u /**< I2C_SLVx_EN */
+#define MPU_I2C_SLV0_NACK       0x01u /**< I2C_MST_STATUS: slave 0 got no answer (reg 54) */
 /** FIFO_EN for temperature, gyro X Y Z and accel: 14-byte records laid out as the data
  *  registers 59-72 (written in register order, RM6050 reg 116). */
 #define MPU_FIFO_EN_ALL 0xF8u

@@ -74,6 +74,7 @@ int qimu_sensor_init(qimu_sensor *dev, const qimu_bus *bus, uint8_t addr,
     dev->mag_ut_per_lsb = 0.0f;
     dev->mag_adjust[0] = dev->mag_adjust[1] = dev->mag_adjust[2] = 1.0f;
     dev->mag_overflows = 0;
+    dev->mag_read_errors = 0;
     dev->mag_rate_hz = 0.0f;
     return QIMU_SENSOR_OK;
 }

@@ -183,6 +183,9 @@ struct qimu_sensor {
     /** Magnetometer readings dropped because the part flagged a magnetic sensor overflow
      *  (AK8963 / AK09916 ST2.HOFL: the reading is not correct); since qimu_sensor_init(). */
     uint32_t mag_overflows;
+    /** Magnetometer readings dropped because the part's I2C master got no answer from the
+     *  magnetometer (MPU-9250 I2C_MST_STATUS.I2C_SLV0_NACK: the data is an old copy). */
+    uint32_t mag_read_errors;
     /** Rate of new magnetometer readings as configured [Hz] when it is below the sample rate
      *  (has_mag set on some samples only): what qimu_cf_config_f32.mag_rate_hz wants. 0 when
      *  there is no magnetometer, the FIFO is on (no magnetometer readings), or it has a new

@@ -350,6 +350,34 @@ Test(sensor_9axis, magnetic_overflow_is_dropped_and_counted)
     }
 }
 
+/* The MPU-9250's master gets no answer from the AK8963 (I2C_SLV0_NACK): the external sensor
+ * data keep the last reading, DRDY included; the driver drops it and counts it, then reads
+ * again when the magnetometer answers. */
+Test(sensor_9axis, mpu9250_magnetometer_silent_to_the_master)
+{
+    mag9_rig r;
+    qimu_sensor_sample s;
+    int i;
+    mag9_init(&r, EMU_PART_MPU9250, "mpu9250");
+    cr_assert_eq(mag9_up(&r, 100.0f, 0), QIMU_SENSOR_OK);
+    cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+    cr_assert(s.has_mag);
+    r.m.ak.silent = 1;
+    for (i = 0; i < 3; i++) {
+        cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK);
+        cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+        cr_assert_eq(s.has_mag, 0, "an old copy is no reading");
+        cr_assert(r.m.regs[0][MPU_EXT_SENS_DATA_00] & AKM_ST1_DRDY, "the copy says DRDY");
+    }
+    cr_assert_eq(r.dev.mag_read_errors, 3);
+    r.m.ak.silent = 0;
+    cr_assert_eq(qimu_sensor_data_ready(&r.dev), QIMU_SENSOR_OK);
+    cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+    cr_assert(s.has_mag);
+    cr_assert_eq(r.dev.mag_read_errors, 3);
+    cr_assert_eq(r.m.regs[0][MPU_I2C_MST_STATUS], 0, "cleared by the read");
+}
+
 /* A magnetometer that is not there, or not an AK, fails the configuration. */
 Test(sensor_9axis, missing_or_wrong_magnetometer)
 {

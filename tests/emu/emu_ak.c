@@ -156,7 +156,7 @@ void emu_ak_master_read(emu_ak *a, uint8_t slv_addr, uint8_t slv_reg, uint8_t sl
     if (!(slv_ctrl & 0x80u) || !(slv_addr & 0x80u)) {
         return; /* slave 0 off, or a write (not used by the drivers, not modelled) */
     }
-    if (a->type == EMU_AK_NONE || (slv_addr & 0x7Fu) != AKM_I2C_ADDR) {
+    if (a->type == EMU_AK_NONE || a->silent || (slv_addr & 0x7Fu) != AKM_I2C_ADDR) {
         *nack = 1;
         return;
     }

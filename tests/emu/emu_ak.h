@@ -33,6 +33,7 @@ typedef struct {
     uint8_t ptr;
     uint8_t asa[3];     /**< AK8963 fuse ROM (default 176, 177, 165: adj 1.1875, 1.1914, 1.1445) */
     double field_ut[3]; /**< the last field measured, in the magnetometer's axes */
+    int silent;         /**< 1: it does not answer the part's I2C master (a NACK) */
     uint64_t measurements, overruns, overflows, resets, mode_violations, master_reads;
 } emu_ak;
 
@@ -59,7 +60,8 @@ void emu_ak_read(emu_ak *a, uint8_t *buf, size_t n);
 /**
  * @brief What slave 0 of the host part's I2C master does at a sample: with I2C_SLV0_EN and
  *        RNW set in ctrl / addr, LENG bytes read from register reg of 7-bit address addr into
- *        ext; *nack set to 1 when no magnetometer is at that address (ext unchanged).
+ *        ext; *nack set to 1 when no magnetometer is at that address or it is silent (ext
+ *        unchanged: it keeps the last reading).
  */
 void emu_ak_master_read(emu_ak *a, uint8_t slv_addr, uint8_t slv_reg, uint8_t slv_ctrl,
                         uint8_t *ext, int *nack);

@@ -881,6 +881,7 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
     uint8_t who = lsm ? LSM_WHO_AM_I : icm ? ICM_WHO_AM_I : i20 ? ICM20_WHO_AM_I : MPU_WHO_AM_I;
     uint8_t lsm_clear = 0;
     int read_last = 0, read_status_reg = 0, icm_data_cleared = 0, mid_burst = 0;
+    int read_mst_status = 0;
     /* ICM INT_CONFIG0.UI_DRDY_INT_CLEAR: 00, 01 status read; 10 sensor register read; 11 both. */
     uint8_t icm_clear = icm ? (uint8_t)(rd0(m, ICM_INT_CONFIG0) & ICM_DRDY_CLEAR_MASK) : 0u;
     /* A read that also covers the data registers is a sample read, not a status poll. */
@@ -975,6 +976,7 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
                                                    : 0u;
         }
         read_last |= reg == last;
+        read_mst_status |= !lsm && !banked(m) && reg == MPU_I2C_MST_STATUS;
         m->ptr = (uint8_t)(reg + 1u);
     }
     /* Clear-on-read (the ICM-42688-P above, byte by byte): MPU by reading INT_STATUS, or by any
@@ -988,6 +990,9 @@ void emu_imu_read(emu_imu *m, uint8_t *buf, size_t n)
         }
     } else if (!icm && (read_status_reg || (rd0(m, MPU_INT_PIN_CFG) & MPU_INT_RD_CLEAR))) {
         *r0(m, MPU_INT_STATUS) = 0;
+    }
+    if (m->part == EMU_PART_MPU9250 && read_mst_status) {
+        *r0(m, MPU_I2C_MST_STATUS) = 0; /* cleared by reading it (RM-MPU-9250A-00 reg 54) */
     }
     if (read_last && !mid_burst && m->have_cur && !m->cur_consumed) {
         m->cur_consumed = 1;
