@@ -14,7 +14,9 @@
  * Registers live in four banks: every function leaves bank 0 selected, which is where the
  * part starts after a reset and where data_ready() and read() find their registers; probe
  * selects bank 0 first (prepare), in case a configuration was cut short in another bank.
- * No FIFO and no self-test in this driver (QIMU_SENSOR_ERR_UNSUPPORTED). */
+ * No FIFO in this driver (QIMU_SENSOR_ERR_UNSUPPORTED). I2C_MST_STATUS (0x17)
+ * is too far from the data for one 32-byte burst and is not read: an AK09916 that stops
+ * answering the master repeats its last reading (the MPU-9250 driver drops those). */
 #include "akm_regs.h"
 #include "icm20948_regs.h"
 #include "sensor_internal.h"
@@ -225,11 +227,73 @@ static int icm20_prepare(qimu_sensor *dev)
     return bank(dev, 0);
 }
 
+/* Factory self-test responses from the OTP codes of bank 1: ST_OTP = 2620 * 1.01^(code - 1) LSB
+ * at +-250 deg/s and +-2 g, 0 when the code is 0 (the formula of the MPU-6500 family, AN6500
+ * section 3; [DS20948] SELF_TEST_X_GYRO .. SELF_TEST_Z_ACCEL). */
+static int icm20_factory(qimu_sensor *dev, float gyro_dps[3], float accel_g[3])
+{
+    uint8_t g[3], a[3];
+    unsigned k;
+    int rc = bank(dev, 1);
+    if (rc == QIMU_SENSOR_OK) {
+        rc = qimu_sensor_rd_(dev, ICM20_B1_SELF_TEST_X_GYRO, g, 3);
+    }
+    if (rc == QIMU_SENSOR_OK) {
+        rc = qimu_sensor_rd_(dev, ICM20_B1_SELF_TEST_X_ACCEL, a, 3);
+    }
+    rc = rc == QIMU_SENSOR_OK ? bank(dev, 0) : rc;
+    if (rc != QIMU_SENSOR_OK) {
+        return rc;
+    }
+    for (k = 0; k < 3; k++) {
+        gyro_dps[k] = g[k] == 0u ? 0.0f : 2620.0f * qimu_sensor_powi_(1.01f, g[k] - 1u) / 131.0f;
+        accel_g[k] = a[k] == 0u ? 0.0f : 2620.0f * qimu_sensor_powi_(1.01f, a[k] - 1u) / 16384.0f;
+    }
+    return QIMU_SENSOR_OK;
+}
+
+/* Self-test bits of every axis on (on = 1) or off, in bank 2. */
+static int icm20_st_bits(qimu_sensor *dev, int on)
+{
+    const uint8_t regs[][2] = {
+        {ICM20_B2_GYRO_CONFIG_2, on ? 0x38u : 0x00u},
+        {ICM20_B2_ACCEL_CONFIG_2, on ? 0x1Cu : 0x00u},
+    };
+    return bank_write(dev, 2, regs, 2);
+}
+
+/* The MPU-6500 family's procedure (AN6500 sections 2-3): at +-250 deg/s and +-2 g, the mean
+ * of QIMU_SELFTEST_SAMPLES with the self-test off and on (20 ms to settle), the responses
+ * against the factory values; the criteria of qimu_sensor_st_ratio_(). */
+#define ICM20_ST_SETTLE_US 20000u
+
 static int icm20_self_test(qimu_sensor *dev, qimu_sensor_selftest *r)
 {
-    (void)dev;
-    (void)r;
-    return QIMU_SENSOR_ERR_UNSUPPORTED;
+    qimu_sensor_config st = {1100.0f, 250.0f, 2.0f, 0, 0};
+    float g_off[3], a_off[3], g_on[3], a_on[3];
+    int rc = icm20_configure(dev, &st);
+
+    if (rc == QIMU_SENSOR_OK) {
+        rc = qimu_sensor_average_(dev, QIMU_SELFTEST_SAMPLES, g_off, a_off);
+    }
+    if (rc == QIMU_SENSOR_OK) {
+        rc = icm20_st_bits(dev, 1);
+    }
+    if (rc == QIMU_SENSOR_OK) {
+        qimu_sensor_delay_(dev, ICM20_ST_SETTLE_US);
+        rc = qimu_sensor_average_(dev, QIMU_SELFTEST_SAMPLES, g_on, a_on);
+    }
+    if (rc == QIMU_SENSOR_OK) {
+        rc = icm20_st_bits(dev, 0);
+    }
+    if (rc == QIMU_SENSOR_OK) {
+        rc = icm20_factory(dev, r->gyro_factory_dps, r->accel_factory_g);
+    }
+    if (rc != QIMU_SENSOR_OK) {
+        return rc;
+    }
+    qimu_sensor_st_ratio_(r, g_off, g_on, a_off, a_on, 0.225f, 0.675f);
+    return r->gyro_pass && r->accel_pass ? QIMU_SENSOR_OK : QIMU_SENSOR_ERR_SELFTEST;
 }
 
 const qimu_sensor_driver qimu_sensor_icm20948 = {

@@ -41,9 +41,11 @@
 /* Bank 2 */
 #define ICM20_B2_GYRO_SMPLRT_DIV    0x00 /**< gyro ODR = 1.1 kHz / (1 + GYRO_SMPLRT_DIV) */
 #define ICM20_B2_GYRO_CONFIG_1      0x01 /**< GYRO_DLPFCFG 5:3, GYRO_FS_SEL 2:1, FCHOICE 0 */
+#define ICM20_B2_GYRO_CONFIG_2      0x02 /**< XGYRO_CTEN 5, YGYRO_CTEN 4, ZGYRO_CTEN 3 (self-test) */
 #define ICM20_B2_ODR_ALIGN_EN       0x09 /**< ODR_ALIGN_EN bit 0 */
 #define ICM20_B2_ACCEL_SMPLRT_DIV_1 0x10 /**< ACCEL_SMPLRT_DIV[11:8] */
 #define ICM20_B2_ACCEL_SMPLRT_DIV_2 0x11 /**< ACCEL_SMPLRT_DIV[7:0]: 1.125 kHz / (1 + div) */
+#define ICM20_B2_ACCEL_CONFIG_2     0x15 /**< AX_ST_EN 4, AY_ST_EN 3, AZ_ST_EN 2 (self-test) */
 #define ICM20_B2_ACCEL_CONFIG       0x14 /**< ACCEL_DLPFCFG 5:3, ACCEL_FS_SEL 2:1, FCHOICE 0 */
 
 /* Bank 3: the auxiliary I2C master */

@@ -226,7 +226,6 @@ Test(sensor_9axis, icm20948_setup_registers)
     cr_assert_eq(r.m.regs[2][ICM20_B2_GYRO_SMPLRT_DIV], 4);
     cr_assert_float_eq(r.dev.mag_rate_hz, 100.0f, 1e-6f);
     cr_assert_eq(mag9_up(&r, 100.0f, 1), QIMU_SENSOR_ERR_UNSUPPORTED, "no FIFO driver");
-    cr_assert_eq(qimu_sensor_self_test(&r.dev, NULL), QIMU_SENSOR_ERR_UNSUPPORTED);
 }
 
 /* The classic sign mistake, from the datasheets' axis figures: a field along one sensor axis
@@ -519,4 +518,39 @@ Test(sensor_9axis, icm20948_found_after_a_configuration_cut_short_in_another_ban
         cr_assert_str_eq(r.dev.drv->name, "icm20948");
         cr_assert_eq(r.m.bank, 0);
     }
+}
+
+/* The ICM-20948's self-test (the MPU-6500 family's procedure, factory codes in bank 1): passes
+ * with the factory response, fails at 0.3 of it, and leaves the configuration and the
+ * magnetometer as they were. */
+Test(sensor_9axis, icm20948_self_test)
+{
+    mag9_rig r;
+    qimu_sensor_selftest res;
+    double worst = 0.0;
+    int k;
+    mag9_init(&r, EMU_PART_ICM20948, "icm20948");
+    cr_assert_eq(mag9_up(&r, 220.0f, 0), QIMU_SENSOR_OK);
+    cr_assert_eq(qimu_sensor_self_test(&r.dev, &res), QIMU_SENSOR_OK);
+    cr_assert(res.gyro_pass && res.accel_pass && !res.mag_tested);
+    for (k = 0; k < 3; k++) {
+        cr_assert_float_eq(res.gyro_ratio[k], 1.0f, 0.01f, "gyro %d", k);
+        cr_assert_float_eq(res.accel_ratio[k], 1.0f, 0.01f, "accel %d", k);
+        cr_assert_gt(res.gyro_factory_dps[k], 0.0f);
+    }
+    cr_assert_eq(r.m.regs[2][ICM20_B2_GYRO_CONFIG_2], 0, "self-test bits off again");
+    cr_assert_eq(r.m.regs[2][ICM20_B2_GYRO_SMPLRT_DIV], 4, "220 Hz restored");
+    cr_assert_eq(r.m.bank, 0);
+    {
+        qimu_sensor_sample s; /* made while the magnetometer was set up again */
+        cr_assert_eq(qimu_sensor_read(&r.dev, &s), QIMU_SENSOR_OK);
+    }
+    cr_assert_geq(mag9_check(&r, 50, &worst), 49);
+    r.m.st_gyro_scale = 0.3;
+    cr_assert_eq(qimu_sensor_self_test(&r.dev, &res), QIMU_SENSOR_ERR_SELFTEST);
+    cr_assert(!res.gyro_pass && res.accel_pass);
+    r.m.st_gyro_scale = 1.0;
+    r.m.st_accel_scale = 1.6;
+    cr_assert_eq(qimu_sensor_self_test(&r.dev, &res), QIMU_SENSOR_ERR_SELFTEST);
+    cr_assert(res.gyro_pass && !res.accel_pass);
 }

@@ -355,7 +355,9 @@ static void measured(const emu_imu *m, double gyro[3], double accel[3])
         return;
     }
     if (is_i20(m)) {
-        gbits = abits = 0u; /* its self-test is not modelled */
+        /* GYRO_CONFIG_2 X/Y/ZGYRO_CTEN bits 5:3, ACCEL_CONFIG_2 AX/AY/AZ_ST_EN bits 4:2. */
+        gbits = (m->regs[2][ICM20_B2_GYRO_CONFIG_2] >> 3) & 7u;
+        abits = (m->regs[2][ICM20_B2_ACCEL_CONFIG_2] >> 2) & 7u;
     } else if (is_icm(m)) {
         uint8_t st = rd0(m, ICM_SELF_TEST_CONFIG);
         gbits = st & 7u;

@@ -51,13 +51,14 @@
  *     gyro, temperature at 0x2D; INT_STATUS_1.RAW_DATA_0_RDY_INT when INT_ENABLE_1 enables
  *     it, cleared by reading INT_STATUS_1 or, with INT_PIN_CFG.INT_ANYRD_2CLEAR, by any read;
  *     its AK09916 with bypass and master as for the MPU-9250 (bank 3 slave 0, bank 0
- *     EXT_SLV_SENS_DATA_00..). The accelerometer's own rate (ACCEL_SMPLRT_DIV) is not modelled:
- *     each sample has a new accel value.
+ *     EXT_SLV_SENS_DATA_00..); self-test (GYRO_CONFIG_2 / ACCEL_CONFIG_2 bits) with the
+ *     factory codes of bank 1 and the MPU-6500's formula. The accelerometer's own rate
+ *     (ACCEL_SMPLRT_DIV) is not modelled: each sample has a new accel value.
  *   The magnetometer of the source's samples (sensor axes) is given to the AK in its own
  *   axes: AK8963 (x, y, z) = sensor (y, x, -z), AK09916 (x, y, z) = sensor (x, -y, -z)
  *   (PS-MPU-9250A-01 9.1, DS-000189 10.1).
  * Not modelled: noise, bias, filters, the DMP, the auxiliary I2C master's slaves 1-4 and
- * writes, writing the FIFO; the ICM-20948's FIFO, self-test and low-power modes.
+ * writes, writing the FIFO; the ICM-20948's FIFO and low-power modes.
  *
  * Time: in EMU_TIME_CLOCKED a sample k >= 1 of a run is due at t_start + k / ODR, where the
  * run starts when the part starts measuring or its rate changes; emu_imu_advance() gives the

@@ -110,13 +110,14 @@ for part in mpu9250 icm20948; do
         "--lockstep --io smbus --part $part --rate $r --samples 400 --expect-mag" "ioctl_smbus>=400"
 done
 # Self-test through the preload (the part at rest: no trace): passes with the factory response,
-# fails at 0.3 of it. (The ICM-20948 driver has no self-test.)
-for part in mpu6050 mpu6500 icm42688 lsm6dsox mpu9250; do
-    a=0x68; [ $part = lsm6dsox ] && a=0x6A
-    TRACE= scenario "$part-self-test" "$L QIMU_I2CEMU_PART=$part" "--lockstep --io rdwr --addr $a --self-test --samples 1" \
+# fails at 0.3 of it.
+for part in mpu6050 mpu6500 icm42688 lsm6dsox mpu9250 icm20948; do
+    a="--addr 0x68"; [ $part = lsm6dsox ] && a="--addr 0x6A"
+    [ $part = icm20948 ] && a="$a --rate 220"
+    TRACE= scenario "$part-self-test" "$L QIMU_I2CEMU_PART=$part" "--lockstep --io rdwr $a --self-test --samples 1" \
         "status_reads>=10"
     TRACE= scenario "$part-self-test-fail" "$L QIMU_I2CEMU_PART=$part QIMU_I2CEMU_ST_SCALE=0.3,1" \
-        "--lockstep --io rdwr --addr $a --self-test --samples 1" "status_reads>=10" 3
+        "--lockstep --io rdwr $a --self-test --samples 1" "status_reads>=10" 3
 done
 
 TRACE= scenario lsm6dsox+lis3mdl-self-test "$L QIMU_I2CEMU_PART=lsm6dsox+lis3mdl" \
