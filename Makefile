@@ -412,6 +412,8 @@ include ports/linux/linux.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
 TEST_GROUPS += test-kernel
+# Linking qimu into other builds (C++, CMake, PlatformIO, the float-free M0+ configuration).
+include tests/integration/integration.mk
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting

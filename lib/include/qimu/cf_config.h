@@ -31,6 +31,10 @@
 #include "qimu/conventions.h"
 #include "qimu/types.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Status of qimu_cf_init_f32() and the other configuration calls. */
 #define QIMU_CF_OK         0  /**< accepted */
 #define QIMU_CF_BAD_CONFIG -1 /**< a parameter is out of range (nothing was changed) */
@@ -180,5 +184,9 @@ int qimu_cf_config_check(const qimu_cf_config_f32 *cfg);
  * @return QIMU_CF_OK, or QIMU_CF_BAD_CONFIG if x and y are not perpendicular.
  */
 int qimu_cf_alignment_from_axes_f32(qimu_axis body_x, qimu_axis body_y, qimu_quat_f32 *q_sb);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_CF_CONFIG_H */

@@ -30,6 +30,10 @@
 #include "qimu/conventions.h"
 #include "qimu/types.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Per-sample gains of the filter at one time step (private, part of qimu_cf_f32). */
 typedef struct {
     float half_dt_s;                    /* half the time step [s] */
@@ -190,5 +194,9 @@ typedef struct {
  */
 void qimu_cf_get_internals_f32(const qimu_cf_f32 *cf, const qimu_vec3_f32 *mag_ut,
                                qimu_cf_internals_f32 *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_CF_F32_H */

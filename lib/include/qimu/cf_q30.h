@@ -34,6 +34,10 @@
 #include "qimu/fix.h"
 #include "qimu/types.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Fraction bits of the magnetic-field input format Q16.16 [uT]. */
 #define QIMU_MAG_FRAC_Q30 16
 
@@ -200,5 +204,9 @@ typedef struct {
  */
 void qimu_cf_get_internals_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
                                qimu_cf_internals_q30 *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_CF_Q30_H */

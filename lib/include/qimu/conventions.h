@@ -43,6 +43,10 @@
 #ifndef QIMU_CONVENTIONS_H
 #define QIMU_CONVENTIONS_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Earth frames a filter can report in. */
 typedef enum {
     QIMU_EARTH_ENU = 0, /**< x east, y north, z up */
@@ -52,5 +56,9 @@ typedef enum {
 
 /** Standard gravity [m/s^2] (CGPM 1901). */
 #define QIMU_STANDARD_GRAVITY_M_S2 9.80665f
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_CONVENTIONS_H */

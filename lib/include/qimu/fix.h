@@ -30,6 +30,10 @@
 
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Fraction bits of the quaternion / unit-vector format Q2.30. */
 #define QIMU_Q30_FRAC 30
 /** Fraction bits of the angle format Q3.29 [rad]. */
@@ -198,5 +202,9 @@ int32_t qimu_fix_asin_q29(int32_t x_q30);
 
 /** Maximum error of qimu_fix_asin_q29 [LSB of Q3.29] (measured 0.68). */
 #define QIMU_FIX_ASIN_MAX_ERR_LSB 1.0
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_FIX_H */

@@ -36,6 +36,10 @@
 #include "qimu/conventions.h"
 #include "qimu/types.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** |q|^2 - 1 up to which qimu_quat_renormalize_f32() uses one Newton step (2^-11). */
 #define QIMU_RENORM_NEWTON_LIMIT_F32 (1.0f / 2048.0f)
 
@@ -425,5 +429,9 @@ qimu_quat_f32 qimu_quat_nlerp_f32(qimu_quat_f32 a, qimu_quat_f32 b, float t);
  * @return q_es at t + dt, | |q| - 1 | <= QIMU_NORM_BOUND_F32
  */
 qimu_quat_f32 qimu_quat_integrate_gyro_f32(qimu_quat_f32 q, qimu_vec3_f32 gyro_rad_s, float dt_s);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_QUAT_F32_H */

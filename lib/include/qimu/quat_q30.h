@@ -30,6 +30,10 @@
 #include "qimu/fix.h"
 #include "qimu/types.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** qimu_quat_renormalize_q30 uses one Newton step when | 1 - |q|^2 | <=
  * 2^-QIMU_QUAT_Q30_RENORM_SHIFT. */
 #define QIMU_QUAT_Q30_RENORM_SHIFT 15
@@ -230,5 +234,9 @@ qimu_quat_q30 qimu_quat_nlerp_q30(qimu_quat_q30 a, qimu_quat_q30 b, int32_t t_q3
  * result is renormalized (qimu_quat_renormalize_q30).
  */
 qimu_quat_q30 qimu_quat_slerp_q30(qimu_quat_q30 a, qimu_quat_q30 b, int32_t t_q30);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_QUAT_Q30_H */

@@ -16,6 +16,10 @@
 
 #include "qimu/types.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /**
  * @brief Float to a signed raw fixed-point value with frac_bits fraction bits (0..31).
  * @return round(x * 2^frac_bits), saturated to the int32 range; NaN gives 0.
@@ -106,5 +110,9 @@ static inline qimu_vec3_f32 qimu_vec3_i32_to_f32(qimu_vec3_i32 v, unsigned frac_
     r.z = qimu_fix_to_f32(v.z, frac_bits);
     return r;
 }
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_QUAT_Q30_FLOAT_H */

@@ -8,6 +8,10 @@
 
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Quaternion w + x i + y j + z k, float, Hamilton convention, scalar first. */
 typedef struct {
     float w, x, y, z;
@@ -33,5 +37,9 @@ typedef enum {
     QIMU_SLERP_SHORT = 0, /**< through the rotation angle theta <= pi (the usual choice) */
     QIMU_SLERP_LONG = 1   /**< the other way round, through 2 pi - theta */
 } qimu_slerp_path;
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_TYPES_H */

@@ -10,10 +10,18 @@
 
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /**
  * @brief Version of the library linked in (which may differ from the header compiled against).
  * @return (major << 16) | (minor << 8) | patch
  */
 uint32_t qimu_version(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_VERSION_H */

@@ -24,6 +24,10 @@
 
 #include "qimu/types.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* --- Protocol constants (a test checks that host_tools/src/qimu/wire.py agrees) ------------ */
 
 #define QIMU_WIRE_VERSION            1u    /**< protocol version in every header */
@@ -298,5 +302,9 @@ int qimu_wire_parse_status(const qimu_wire_frame *frame, qimu_wire_status *m);
 int qimu_wire_parse_device_info(const qimu_wire_frame *frame, qimu_wire_device_info *m);
 /** @brief Parse a filter internals frame; 1 on success. */
 int qimu_wire_parse_internals(const qimu_wire_frame *frame, qimu_wire_internals *m);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_WIRE_H */
