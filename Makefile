@@ -59,8 +59,9 @@ endif
 # ---------------------------------------------------------------------------------------------
 # The library: every lib/src/*.c is one module with one public header in lib/include/qimu/.
 # Fixed-point modules (fix*.c, *_q30.c) must not use floating point or division at all.
+# The sources are listed once, in lib/sources.txt, which CMakeLists.txt reads too.
 # ---------------------------------------------------------------------------------------------
-LIB_SRC   := $(wildcard lib/src/*.c)
+LIB_SRC   := $(addprefix lib/,$(shell grep -v '^\#' lib/sources.txt))
 FIXED_SRC := $(wildcard lib/src/fix*.c lib/src/*_q30.c)
 LIB_OBJ   := $(patsubst lib/src/%.c,$(OUT)/lib/%.o,$(LIB_SRC))
 LIBQIMU   := $(OUT)/libqimu.a

@@ -5,22 +5,31 @@
 #   make test-cxx             every public header guarded with extern "C" and included by qimu.h;
 #                             both filters from C++ (g++ and clang++) against the C build
 #   make test-readme-example  README.md's "Using the library" program, compiled and run as written
+#   make dist-src             build/qimu-VERSION.tar.gz: the library's source release (CMakeLists.txt,
+#                             cmake/, lib/, library.json, LICENSE), what CMake and PlatformIO take
+#   make test-cmake           CMakeLists.txt by add_subdirectory, FetchContent and find_package from
+#                             that archive, and cross for Cortex-M4F and M0+ with cmake/*.cmake
 # ---------------------------------------------------------------------------------------------
 INT_OUT   := $(BUILD)/integration
 CXX_FLAGS := -std=c++11 -Wall -Wextra -pedantic -Werror
 
+# filter_run.c built as C by the Makefile: what the C++ and CMake builds must print.
+FILTER_RUN_REF := $(INT_OUT)/filter_run_c.out
+$(FILTER_RUN_REF): tests/integration/filter_run.c $(LIBQIMU)
+	@mkdir -p $(@D)
+	$(CC) -std=c99 -pedantic -Wall -Wextra -Werror -Ilib/include $< $(LIBQIMU) -lm -o $(@:.out=)
+	$(@:.out=) > $@
+
 .PHONY: test-cxx test-readme-example
-test-cxx: $(LIBQIMU)
+test-cxx: $(FILTER_RUN_REF)
 	@$(call require,g++,g++); $(call require,clang++,clang); \
 	 tests/integration/check_headers.sh --self-test && \
 	 mkdir -p $(INT_OUT)/cxx && \
-	 $(CC) -std=c99 -pedantic -Wall -Wextra -Werror -Ilib/include tests/integration/filter_run.c \
-	     $(LIBQIMU) -lm -o $(INT_OUT)/cxx/filter_run_c && \
 	 for cxx in g++ clang++; do \
 	     $$cxx $(CXX_FLAGS) -Ilib/include -x c++ tests/integration/filter_run.c -x none $(LIBQIMU) \
 	         -lm -o $(INT_OUT)/cxx/filter_run_$$cxx || exit 1; done && \
-	 for p in c g++ clang++; do $(INT_OUT)/cxx/filter_run_$$p > $(INT_OUT)/cxx/$$p.out || exit 1; done && \
-	 $(PYTHON) tests/integration/compare_runs.py $(INT_OUT)/cxx/c.out $(INT_OUT)/cxx/g++.out \
+	 for p in g++ clang++; do $(INT_OUT)/cxx/filter_run_$$p > $(INT_OUT)/cxx/$$p.out || exit 1; done && \
+	 $(PYTHON) tests/integration/compare_runs.py $(FILTER_RUN_REF) $(INT_OUT)/cxx/g++.out \
 	     $(INT_OUT)/cxx/clang++.out
 
 test-readme-example: $(LIBQIMU)
@@ -33,3 +42,71 @@ test-readme-example: $(LIBQIMU)
 	 $(PYTHON) tests/integration/readme_example.py check README.md using-the-library \
 	     $(INT_OUT)/readme/example.out
 TEST_GROUPS += test-cxx test-readme-example
+
+# The source release: what a CMake or PlatformIO project takes (no tests, ports or tools).
+DIST_SRC  := $(BUILD)/qimu-$(VERSION).tar.gz
+DIST_FILES := CMakeLists.txt cmake lib library.json LICENSE
+.PHONY: dist-src test-cmake test-cmake-cross
+dist-src: $(DIST_SRC)
+$(DIST_SRC): $(shell find $(DIST_FILES) -type f)
+	tar -czf $@ --sort=name --transform 's,^,qimu-$(VERSION)/,' $(DIST_FILES)
+
+# The three ways on the host (tests/integration/cmake_test.sh), then the cross builds; the sources
+# and flags of every CMake build checked against the Makefile's (check_cmake_build.py).
+CMAKE_OUT := $(INT_OUT)/cmake
+test-cmake: $(DIST_SRC) $(FILTER_RUN_REF)
+	@$(call require,cmake,cmake); \
+	 tests/integration/cmake_test.sh $(CMAKE_OUT) $(DIST_SRC) $(FILTER_RUN_REF) && \
+	 $(PYTHON) tests/integration/check_cmake_build.py --make-src '$(LIB_SRC)' \
+	     --flags '$(LIB_WARN)' $(foreach w,subdirectory fetchcontent package,$(CMAKE_OUT)/$(w)/compile_commands.json) && \
+	 $(MAKE) --no-print-directory test-cmake-cross
+
+test-cmake-cross:
+	@$(call require,$(ARM_CC),gcc-arm-none-eabi); \
+	 $(MAKE) --no-print-directory cross > /dev/null && \
+	 for t in $(TARGETS); do \
+	     d=$(CMAKE_OUT)/cross-$$t; rm -rf $$d; \
+	     cmake -S . -B $$d -DCMAKE_TOOLCHAIN_FILE=cmake/arm-none-eabi-$$t.cmake -DQIMU_STRICT_WARNINGS=ON \
+	         -DCMAKE_EXPORT_COMPILE_COMMANDS=ON > $$d.log 2>&1 && cmake --build $$d >> $$d.log 2>&1 || \
+	         { cat $$d.log; echo "test-cmake: the $$t cross build failed"; exit 1; }; \
+	     flags="$$($(MAKE) --no-print-directory -s print-arm-flags T=$$t)"; \
+	     $(PYTHON) tests/integration/check_cmake_build.py --make-src '$(LIB_SRC)' --flags "$$flags" \
+	         --size-tool arm-none-eabi-size --make-objects $(BUILD)/$$t/lib \
+	         --cmake-archive $$d/libqimu.a $$d/compile_commands.json || exit 1; \
+	 done && \
+	 tests/tools/check_symbols.sh --fixed arm-none-eabi-nm \
+	     $(patsubst lib/src/%.c,$(CMAKE_OUT)/cross-cortex-m0plus/CMakeFiles/qimu.dir/lib/src/%.c.obj,$(FIXED_SRC))
+print-arm-flags:
+	@echo $(ARM_FLAGS_$(T)) $(ARM_OPT) $(LIB_WARN)
+TEST_GROUPS += test-cmake
+
+# PlatformIO (PyPI platformio, in a virtual environment of its own: its pins stay out of the host
+# tools'). pio_pack.py runs `pio pkg pack` on library.json (its SPDX licence lookup served from
+# the PyPI package license-expression instead of the network, and the licence checked against
+# LICENSE and pyproject.toml), then `pio pkg install --library` puts the package into a project
+# and the installed library is built as its library.json says and runs the filter program.
+# Not tested: `pio run`, whose platforms and toolchains come from the PlatformIO registry.
+PIO_VENV := $(BUILD)/pio-venv
+PIO_OUT  := $(INT_OUT)/platformio
+PIO_ENV  := PLATFORMIO_CORE_DIR=$(abspath $(PIO_OUT))/core PLATFORMIO_SETTING_ENABLE_TELEMETRY=no
+$(PIO_VENV)/.installed:
+	$(PYTHON) -m venv $(PIO_VENV)
+	$(PIO_VENV)/bin/pip install --quiet 'platformio==6.2.0' 'license-expression==30.4.4'
+	touch $@
+
+.PHONY: pio-pack test-platformio
+pio-pack: $(PIO_VENV)/.installed
+	$(PIO_ENV) $(PIO_VENV)/bin/python tests/integration/pio_pack.py $(PIO_OUT)
+
+test-platformio: $(FILTER_RUN_REF)
+	@set -o pipefail; $(MAKE) --no-print-directory pio-pack | grep -v '^\*\|^- \|^If you like' && \
+	 p=$(PIO_OUT)/project; rm -rf $$p && mkdir -p $$p/src && \
+	 cp tests/integration/platformio/platformio.ini $$p/ && \
+	 cp tests/integration/filter_run.c $$p/src/main.c && \
+	 $(PIO_ENV) $(PIO_VENV)/bin/pio pkg install --project-dir $$p --environment native --no-save \
+	     --library "qimu=file://$(abspath $(PIO_OUT))/qimu-$(VERSION).tar.gz" && \
+	 $(PIO_VENV)/bin/python tests/integration/pio_pack.py build $$p/.pio/libdeps/native/qimu \
+	     $$p/src/main.c $$p/app && \
+	 $$p/app > $$p/app.out && \
+	 $(PYTHON) tests/integration/compare_runs.py $(FILTER_RUN_REF) $$p/app.out
+TEST_GROUPS += test-platformio
