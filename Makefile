@@ -123,6 +123,9 @@ $(TEST_BIN): $(TEST_SRC) $(wildcard tests/c/*.h ports/host/*.h) $(LIBQIMU_HOST) 
 # fails. Use as the first command of a recipe line: $(call require,COMMAND,PACKAGE); ...
 # COMMAND may be pkg:MODULE for a library found by pkg-config, or file:PATH for a file.
 require = tests/tools/require.sh $(1) $(2) || { [ $$? = 77 ] && exit 0; exit 1; }
+# The same for a build target (make cross, make examples): a missing tool is an error naming
+# the Debian package. Use as the first command of a recipe: $(call require_build,COMMAND,PACKAGE)
+require_build = tests/tools/require.sh --build $(1) $(2)
 
 # `make test` runs every group below, one after the other, each as `make GROUP` (usable alone),
 # whatever the earlier groups did; then it prints which passed, failed or skipped, with their
@@ -164,8 +167,10 @@ ARM_FLAGS_cortex-m0plus := -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft
 ARM_OPT  := -O2 -ffunction-sections -fdata-sections
 TARGETS  := cortex-m4f cortex-m0plus
 
-.PHONY: cross
-cross: $(foreach t,$(TARGETS),$(BUILD)/$(t)/libqimu.a)
+.PHONY: cross cross-build
+cross:
+	@$(call require_build,$(ARM_CC),gcc-arm-none-eabi) && $(MAKE) --no-print-directory cross-build
+cross-build: $(foreach t,$(TARGETS),$(BUILD)/$(t)/libqimu.a)
 	@for t in $(TARGETS); do echo "== $$t"; arm-none-eabi-size $(BUILD)/$$t/lib/*.o; done
 
 define cross_target

@@ -224,8 +224,12 @@ $(EXAMPLE_OUT)/$(1)/uart_quat.elf: ports/cortex-m/examples/uart_quat.c ports/cor
 endef
 $(foreach t,$(TARGETS),$(eval $(call example_target,$(t))))
 
-.PHONY: examples test-examples
-examples: $(foreach t,$(TARGETS),$(EXAMPLE_OUT)/$(t)/uart_quat.elf)
+.PHONY: examples examples-build test-examples
+examples:
+	@$(call require_build,$(ARM_CC),gcc-arm-none-eabi) && \
+	 $(call require_build,file:$$($(ARM_CC) -print-file-name=nano.specs),libnewlib-arm-none-eabi) && \
+	 $(MAKE) --no-print-directory examples-build
+examples-build: $(foreach t,$(TARGETS),$(EXAMPLE_OUT)/$(t)/uart_quat.elf)
 
 test-examples:
 	@$(call require,$(QEMU_ARM),qemu-system-arm); $(call require,$(ARM_CC),gcc-arm-none-eabi); \

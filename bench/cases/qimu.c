@@ -154,18 +154,16 @@ static void q30_quat(const void *st, uint32_t out[4])
 #endif
 
 #ifdef BENCH_HAVE_QIMU_CF_Q30
-/* The fixed-point filter (cf_q30.h), default configuration at the bench rate; the float
- * configuration is converted once in init (not measured). */
+/* The fixed-point filter (cf_q30.h), default configuration at the bench rate (BENCH_RATE_HZ),
+ * converted on the host by `qimu config --q30` (cf_q30_config.h, make config-headers), so that
+ * the firmware holds no float code: qimu_cf_config_to_q30() is neither measured nor linked. */
 #include "qimu/cf_q30.h"
+
+#include "cf_q30_config.h"
 
 static void cf_q30_init(void *st)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_q30 cq;
-    qimu_cf_config_default_f32(&cfg);
-    cfg.sample_rate_hz = 1.0f / BENCH_DT_S;
-    (void)qimu_cf_config_to_q30(&cfg, &cq);
-    (void)qimu_cf_init_q30(st, &cq);
+    (void)qimu_cf_init_q30(st, &bench_cf_q30_config);
 }
 
 static void cf_q30_6d(void *st, const bench_sample *s)
@@ -221,13 +219,7 @@ static void cf_q30_9d_rest(void *st, const bench_sample *s)
  * while the rest-phase bias mean still forms (gain dt / t_in, a division per update). */
 static void cf_q30_init_long_mean(void *st)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_q30 cq;
-    qimu_cf_config_default_f32(&cfg);
-    cfg.sample_rate_hz = 1.0f / BENCH_DT_S;
-    cfg.rest_tau_s = 8.0f;
-    (void)qimu_cf_config_to_q30(&cfg, &cq);
-    (void)qimu_cf_init_q30(st, &cq);
+    (void)qimu_cf_init_q30(st, &bench_cf_q30_config_long_mean);
 }
 
 static void cf_q30_quat(const void *st, uint32_t out[4])

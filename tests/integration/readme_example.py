@@ -9,6 +9,8 @@
       the same words, every number within one unit of its last printed decimal (the README
       rounds what a float computation prints, and another libm may round the last digit the
       other way)
+  readme_example.py same-as README NAME FILE      the block NAME is FILE as written, less FILE's
+      first line when that is its SPDX licence line
 
 One-line errors and exit status 1 when a block is missing or the output differs."""
 import re
@@ -46,7 +48,7 @@ def same(expected: str, got: str) -> bool:
 
 
 def main(argv: "list[str]") -> int:
-    if len(argv) != 5 or argv[1] not in ("extract", "check"):
+    if len(argv) != 5 or argv[1] not in ("extract", "check", "same-as"):
         print(__doc__.splitlines()[2].strip(), file=sys.stderr)
         return 2
     cmd, readme, name, path = argv[1:]
@@ -54,6 +56,16 @@ def main(argv: "list[str]") -> int:
     if cmd == "extract":
         with open(path, "w", encoding="utf-8") as f:
             f.write(fenced_block(text, "readme-example", "end readme-example", name))
+        return 0
+    if cmd == "same-as":
+        block = fenced_block(text, "readme-example", "end readme-example", name)
+        lines = open(path, encoding="utf-8").read().splitlines(keepends=True)
+        body = "".join(lines[1:] if lines and "SPDX-License-Identifier" in lines[0] else lines)
+        if block != body:
+            print(f"readme_example: the README's {name} block is not {path} as written",
+                  file=sys.stderr)
+            return 1
+        print(f"readme_example: the README's {name} block is {path}")
         return 0
     expected = fenced_block(text, "readme-example-output", "end readme-example-output", name)
     got = open(path, encoding="utf-8").read()

@@ -9,16 +9,21 @@
  * should report a rotation of 0.5 t rad about z: q = (cos(t/4), 0, 0, sin(t/4)).
  * Builds for mps2-an386 (uart_cmsdk.c) and microbit (uart_nrf51.c). Runs under qemu with
  * `-serial file:OUT` (or stdio); the end is signalled through semihosting so that qemu exits.
+ *
+ * The filter's configuration is the constant uart_quat_config.h, the default configuration at
+ * RATE_HZ converted on the host by `qimu config --q30` (make config-headers), so that the
+ * firmware has no floating point at all: on the Cortex-M0+ it links no soft-float helper
+ * (make test-m0-float-free).
  */
 #include <stdint.h>
 
-#include "qimu/cf_f32.h"
 #include "qimu/cf_q30.h"
 #include "qimu/wire.h"
 #include "semihost.h"
 #include "uart.h"
+#include "uart_quat_config.h"
 
-#define RATE_HZ     100
+#define RATE_HZ     100 /* the sample rate of uart_quat_config.h */
 #define SAMPLES     100
 #define PRINT_EVERY 25
 #define BAUD        115200u
@@ -41,15 +46,10 @@ static uint16_t wire_flags(uint16_t f)
 
 int main(void)
 {
-    qimu_cf_config_f32 cfg;
-    qimu_cf_config_q30 cq;
     if (uart_init(BAUD) != 0) {
         return 1;
     }
-    qimu_cf_config_default_f32(&cfg);
-    cfg.sample_rate_hz = (float)RATE_HZ;
-    if (qimu_cf_config_to_q30(&cfg, &cq) != QIMU_CF_OK ||
-        qimu_cf_init_q30(&filter, &cq) != QIMU_CF_OK) {
+    if (qimu_cf_init_q30(&filter, &uart_quat_config) != QIMU_CF_OK) {
         uart_puts("configuration refused\r\n");
         return 1;
     }
