@@ -110,8 +110,9 @@ def write_report(path, records, notes, peers_status, command, extra):
               "M0+). It includes what the update pulls in from the C library (soft-float "
               "helpers on M0+, sqrtf's errno path). qimu-f32: the float filter and core (all "
               "its cases); qimu-q30: the fixed-point quaternion core (integrate, core6d); "
-              "qimu-q30-cf: the fixed-point filter (6d, 9d), which includes the conversion of "
-              "the float configuration (float code, soft float on M0+) done once at init; "
+              "qimu-q30-cf: the fixed-point filter (6d, 9d), started from a configuration "
+              "made on the host by `qimu config --q30` (bench/cases/cf_q30_config.h), so with "
+              "no float code at all (no soft-float helper on M0+); "
               "qimu-wire: the encoders of the four frame types.", "",
               "| module | impl | .text/.data/.bss M4F | .text/.data/.bss M0+ |",
               "|---|---|---:|---:|"]
