@@ -2,13 +2,15 @@
 # SPDX-License-Identifier: MIT
 """usage: config_q30_test.py QIMU LIBQIMU OUTDIR
 
-`qimu config` (QIMU: the command) against the library (LIBQIMU: libqimu.a built for this host):
+`qimu config` (QIMU: the command, or - for its main() in this Python) against the library (LIBQIMU: libqimu.a built for this host):
 for each case below, its options are given to `qimu config` and `qimu config --q30`, and
 written as C field assignments on top of qimu_cf_config_default_f32() (the C defaults); then
 config_q30_check.c, compiled with what the tool emitted, requires qimu_cf_config_check() and
 qimu_cf_config_to_q30() to accept exactly when the tool did and every field to be equal. A
 refusal must be one line on stderr, `qimu config: error: ...`, with exit status 2; a bad
 number too. Exit status 1 if any case fails."""
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -72,8 +74,20 @@ def assignments(opts: "list[str]") -> "list[str]":
 
 
 def run_tool(qimu: str, args: "list[str]") -> "tuple[int, str]":
-    p = subprocess.run([qimu, "config", *args], capture_output=True, text=True)
-    return p.returncode, p.stderr
+    """`qimu config ARGS`: its exit status and what it wrote on stderr. With QIMU "-", the
+    command line's main() in this process (the same code as the console script, without a
+    Python start per case)."""
+    if qimu != "-":
+        p = subprocess.run([qimu, "config", *args], capture_output=True, text=True)
+        return p.returncode, p.stderr
+    from qimu import cli
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main(["config", *args])
+        except SystemExit as e:
+            rc = e.code if isinstance(e.code, int) else 1
+    return rc, err.getvalue()
 
 
 def one_line_error(rc: int, err: str) -> bool:

@@ -142,8 +142,8 @@ config-headers: $(VENV)/.installed
 	$(call write_config_headers,)
 
 test-config-q30: $(VENV)/.installed $(LIBQIMU)
-	@$(VENV)/bin/python tests/integration/config_q30_test.py $(VENV)/bin/qimu $(LIBQIMU) \
-	     $(INT_OUT)/config && \
+	@$(VENV)/bin/qimu config --q30 > /dev/null && \
+	 $(VENV)/bin/python tests/integration/config_q30_test.py - $(LIBQIMU) $(INT_OUT)/config && \
 	 rm -rf $(INT_OUT)/config/tree && $(call write_config_headers,$(INT_OUT)/config/tree/) && \
 	 for h in $(CONFIG_HEADERS); do \
 	     diff -u $$h $(INT_OUT)/config/tree/$$h || { echo "test-config-q30: $$h is not what" \
