@@ -16,7 +16,9 @@
  *
  * Configuration: fill a qimu_cf_config_f32 (cf_config.h) and convert it once with
  * qimu_cf_config_to_q30() (a float function, lib/src/cf_q30_config.c, not part of the fixed-point
- * object), then qimu_cf_init_q30(). The update path itself uses integers only.
+ * object), then qimu_cf_init_q30(). The update path itself uses integers only. With no float on
+ * the target, `qimu config --q30` (host tools) writes the same qimu_cf_config_q30 as a C
+ * initializer to compile in instead (docs/fixed-point.md).
  *
  * Internal formats: the quaternion Q2.30, the bias Q2.30 rad/s (so bias_limit_rad_s < 2), the
  * gyro low-pass Q7.25, the earth-frame accelerometer low-pass Q10.22 m/s^2, the magnetic
