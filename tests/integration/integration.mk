@@ -91,7 +91,9 @@ TEST_GROUPS += test-cmake
 # Not tested: `pio run`, whose platforms and toolchains come from the PlatformIO registry.
 PIO_VENV := $(BUILD)/pio-venv
 PIO_OUT  := $(INT_OUT)/platformio
-PIO_ENV  := PLATFORMIO_CORE_DIR=$(abspath $(PIO_OUT))/core PLATFORMIO_SETTING_ENABLE_TELEMETRY=no
+# (no telemetry and no upgrade check: nothing of it needs the network)
+PIO_ENV  := PLATFORMIO_CORE_DIR=$(abspath $(PIO_OUT))/core PLATFORMIO_SETTING_ENABLE_TELEMETRY=no \
+            PLATFORMIO_DISABLE_UPGRADE_CHECK=true
 $(PIO_VENV)/.installed:
 	$(PYTHON) -m venv $(PIO_VENV)
 	$(PIO_VENV)/bin/pip install --quiet 'platformio==6.2.0' 'license-expression==30.4.4'
