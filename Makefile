@@ -409,6 +409,8 @@ include tests/accuracy/accuracy.mk
 include ports/sensors/sensors.mk
 # The Linux daemon qimud (i2c-dev, libgpiod): make qimud, make test-linux.
 include ports/linux/linux.mk
+# The Arduino library (make arduino) and the ATmega328P runs in simavr: ports/arduino/arduino.mk.
+include ports/arduino/arduino.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
 TEST_GROUPS += test-kernel

@@ -18,6 +18,12 @@
 #include <stddef.h>
 #include <string.h>
 
+/* C99 7.12 p3; avr-libc 2.0 has neither HUGE_VALF nor HUGE_VAL, only INFINITY (7.12 p4, a float
+ * constant), which is the same value where float has infinities. */
+#ifndef HUGE_VALF
+#define HUGE_VALF INFINITY
+#endif
+
 /* Bias is declared valid once the rest-phase mean spans this many rest_tau_s. */
 #define BIAS_VALID_TAUS 0.5f
 /* At rest the gyro low-pass may deviate from the rest-phase mean by sqrt(this) rest_gyro. */

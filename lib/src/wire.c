@@ -284,7 +284,7 @@ static size_t line_q30(char *out, char label, int32_t raw)
 {
     /* |raw| <= 2^31, so |raw| * 10^6 < 2^52: exact in 64 bits; + 2^29 rounds half away from 0. */
     uint32_t mag = raw < 0 ? (uint32_t)(-(raw + 1)) + 1u : (uint32_t)raw;
-    uint64_t micro = ((uint64_t)mag * 1000000u + (1u << 29)) >> 30;
+    uint64_t micro = ((uint64_t)mag * 1000000u + ((uint64_t)1 << 29)) >> 30;
     uint32_t whole = (uint32_t)(micro / 1000000u);
     uint32_t frac = (uint32_t)(micro % 1000000u);
     size_t n = 0;
