@@ -31,6 +31,13 @@ typedef struct {
     const trace_check_sample *samples;
 } trace_check_trace;
 
+/** Where the generated sample arrays live: nothing (const data) unless the build says otherwise,
+ *  as the ATmega328P replay (ports/arduino/sim) does with PROGMEM, since const data in RAM
+ *  would not fit there. */
+#ifndef TRACE_CHECK_ROM
+#define TRACE_CHECK_ROM
+#endif
+
 /** Generated (build/.../trace_data.c). */
 extern const trace_check_trace trace_check_traces[];
 

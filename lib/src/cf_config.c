@@ -46,8 +46,8 @@ int qimu_cf_config_check(const qimu_cf_config_f32 *c)
     return qimu_cf_gains_at_rate_f32(c, &k, &mag_dt_s);
 }
 
-/* Every float field's offset, in floats, fits the 5 bits ranges_ok() keeps it in. */
-typedef char cf_config_offsets_fit[offsetof(qimu_cf_config_f32, mag_rate_hz) / 4u < 32u ? 1 : -1];
+/* Every field's byte offset fits the byte ranges_ok() keeps it in. */
+typedef char cf_config_offsets_fit[offsetof(qimu_cf_config_f32, mag_rate_hz) < 256u ? 1 : -1];
 
 /* The ranges of every field (cf_config.h); qimu_cf_gains_at_rate_f32() then checks the gains. */
 static int ranges_ok(const qimu_cf_config_f32 *c)
@@ -56,13 +56,15 @@ static int ranges_ok(const qimu_cf_config_f32 *c)
     float n2 = align.w * align.w + align.x * align.x + align.y * align.y + align.z * align.z;
     /* Each field positive (the first ten) or non-negative (the rest), and at most the bound
      * that keeps every product of the update finite for bounded inputs (cf_config.h, "Input
-     * range"): one byte per field, its offset in floats (low 5 bits) and its bound (high 3),
-     * read in one loop. */
+     * range"): per field its byte offset (not a multiple of 4 where an enum is 2 bytes, as
+     * on AVR) and the index of its bound, read in one loop. */
     static const float bound[6] = {
         FLT_MAX, QIMU_CF_RATE_LIMIT_HZ,  QIMU_CF_GYRO_LIMIT_RAD_S, QIMU_CF_ACCEL_LIMIT_M_S2,
         1e3f,    QIMU_CF_MAX_GAP_LIMIT_S};
-#define FIELD(name, b) (unsigned char)(offsetof(qimu_cf_config_f32, name) / 4u | (b) << 5)
-    static const unsigned char field[17] = {
+#define FIELD(name, b) {(unsigned char)offsetof(qimu_cf_config_f32, name), (unsigned char)(b)}
+    static const struct {
+        unsigned char offset, bound;
+    } field[17] = {
         FIELD(sample_rate_hz, 1u),   FIELD(tau_accel_s, 0u),       FIELD(tau_mag_s, 0u),
         FIELD(startup_s, 0u),        FIELD(rest_tau_s, 0u),        FIELD(rest_gyro_rad_s, 2u),
         FIELD(rest_accel_m_s2, 3u),  FIELD(accel_reject_rad, 0u),  FIELD(mag_tol, 4u),
@@ -72,8 +74,8 @@ static int ranges_ok(const qimu_cf_config_f32 *c)
 #undef FIELD
     for (unsigned i = 0; i < 17u; i++) {
         float v;
-        memcpy(&v, (const unsigned char *)c + 4u * (field[i] & 31u), sizeof v);
-        if (!(i < 10u ? v > 0.0f : v >= 0.0f) || !(v <= bound[field[i] >> 5])) {
+        memcpy(&v, (const unsigned char *)c + field[i].offset, sizeof v);
+        if (!(i < 10u ? v > 0.0f : v >= 0.0f) || !(v <= bound[field[i].bound])) {
             return 0;
         }
     }
