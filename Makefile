@@ -411,6 +411,8 @@ include ports/sensors/sensors.mk
 include ports/linux/linux.mk
 # The Arduino library (make arduino) and the ATmega328P runs in simavr: ports/arduino/arduino.mk.
 include ports/arduino/arduino.mk
+# Firmware that streams wire frames from qemu over a pty (make test-stream, make run-example).
+include ports/cortex-m/stream.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
 TEST_GROUPS += test-kernel

@@ -112,8 +112,10 @@ $(SIMAVR_RUN): ports/arduino/sim/simavr_run.c
 	@mkdir -p $(@D)
 	$(CC) -std=gnu11 -O2 -Wall -Wextra -Werror $< -lsimavr -o $@
 
-$(AVR_HOST): bench/check/trace_check.c bench/check/host_main.c bench/check/trace_check.h $(AVR_DATA) \
-             $(BUILD)/host/libqimu.a
+# The host build of bench/check over the samples of a DIR/trace_data.c, for the comparisons
+# here and in ports/cortex-m/stream.mk.
+%/host_check: bench/check/trace_check.c bench/check/host_main.c bench/check/trace_check.h \
+              %/trace_data.c $(BUILD)/host/libqimu.a
 	$(CC) $(BENCH_WARN) $(OPT_host) -Ilib/include -Ibench -Ibench/check $(filter %.c,$^) \
 	    $(BUILD)/host/libqimu.a -lm -o $@
 
