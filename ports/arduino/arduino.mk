@@ -9,8 +9,9 @@
 #   src/qimu/*.h           the public headers, as #include "qimu/..." expects them
 #   src/*.c, src/*.h       lib/src as it is (the private headers beside the sources)
 #   examples/NAME/NAME.ino ports/arduino/examples
-# test-arduino compiles every example for the Uno (ATmega328P) with Debian's arduino-builder
-# and arduino-core-avr, as the IDE would.
+# test-arduino compiles every example, and the sketch in README.md's "Use it in your firmware"
+# (the block after its arduino-snippet marker), for the Uno (ATmega328P) with Debian's
+# arduino-builder and arduino-core-avr, as the IDE would.
 #
 # Debian's AVR core 1.8.7 does not build with Debian's avr-gcc 5.4 as is: WString.cpp sizes a
 # buffer with DECIMAL_DIG, and gcc 5's <float.h> defines DECIMAL_DIG for C99 only (the C++11
@@ -51,11 +52,13 @@ test-arduino:
 	 $(call require,file:/usr/lib/avr/include/avr/io.h,avr-libc); \
 	 $(MAKE) --no-print-directory arduino && \
 	 $(PYTHON) ports/arduino/check_zip.py $(ARDUINO_ZIP) $(ARDUINO_LIB) && \
-	 for ino in $(ARDUINO_EXAMPLES); do \
-	     name=$$(basename $$ino .ino); out=$(ARDUINO_OUT)/build-$$name; \
-	     rm -rf $$out && mkdir -p $$out && echo "arduino-builder $(ARDUINO_FQBN): $$name" && \
-	     nice $(ARDUINO_BUILDER) -build-path $(abspath $(ARDUINO_OUT))/build-$$name \
-	         $(ARDUINO_LIB)/examples/$$name/$$name.ino || exit 1; \
+	 rm -rf $(ARDUINO_OUT)/readme && mkdir -p $(ARDUINO_OUT)/readme && \
+	 sed -n '/^<!-- arduino-snippet/,/^```$$/p' README.md | sed '1,2d;$$d' > $(ARDUINO_OUT)/readme/readme.ino && \
+	 test -s $(ARDUINO_OUT)/readme/readme.ino || { echo "README.md has no arduino-snippet block"; exit 1; }; \
+	 for ino in $(ARDUINO_LIB)/examples/*/*.ino $(ARDUINO_OUT)/readme/readme.ino; do \
+	     name=$$(basename $$ino .ino); out=$(abspath $(ARDUINO_OUT))/build-$$name; \
+	     rm -rf $$out && mkdir -p $$out && echo "arduino-builder $(ARDUINO_FQBN): $$ino" && \
+	     nice $(ARDUINO_BUILDER) -build-path $$out $$ino || exit 1; \
 	 done
 TEST_GROUPS += test-arduino
 
