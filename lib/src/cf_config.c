@@ -61,7 +61,10 @@ static int ranges_ok(const qimu_cf_config_f32 *c)
     static const float bound[6] = {
         FLT_MAX, QIMU_CF_RATE_LIMIT_HZ,  QIMU_CF_GYRO_LIMIT_RAD_S, QIMU_CF_ACCEL_LIMIT_M_S2,
         1e3f,    QIMU_CF_MAX_GAP_LIMIT_S};
-#define FIELD(name, b) {(unsigned char)offsetof(qimu_cf_config_f32, name), (unsigned char)(b)}
+#define FIELD(name, b)                                                                             \
+    {                                                                                              \
+        (unsigned char)offsetof(qimu_cf_config_f32, name), (unsigned char)(b)                      \
+    }
     static const struct {
         unsigned char offset, bound;
     } field[17] = {
