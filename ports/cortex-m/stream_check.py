@@ -101,7 +101,9 @@ def run_board(board, elf, reader_args, interactive):
             wait_open(r, pty)
             q.stdin.write("cont\n")
             q.stdin.flush()
+            t0 = time.monotonic()
             out, _ = r.communicate(timeout=None if interactive else QEMU_TIMEOUT_S)
+            out = f"{out or ''}in {time.monotonic() - t0:.1f} s\n"
         except (subprocess.TimeoutExpired, KeyboardInterrupt):
             r.kill()
             r.communicate()
@@ -228,9 +230,10 @@ def main():
                 if not err <= RECORD_QUAT_TOL:
                     raise CheckError(f"{board}: qimu record wrote {len(got)} rows, quaternions "
                                      f"{err:.2g} from the frames' (tolerance {RECORD_QUAT_TOL:g})")
-                print(f"{board}: {n} frames over the pty, none lost; {a.samples} orientations "
-                      f"equal to the host build's cf_q30 bit for bit; qimu record: "
-                      f"{out.strip().splitlines()[0] if out.strip() else ''}")
+                lines = out.strip().splitlines()
+                print(f"{board}: {n} frames over the pty {lines[-1]} ({a.samples / tr.rate_hz:.1f} s "
+                      f"of samples), none lost; {a.samples} orientations equal to the host "
+                      f"build's cf_q30 bit for bit; qimu record: {lines[0]}")
     except (CheckError, OSError, trace.TraceError, subprocess.CalledProcessError) as e:
         print(f"stream_check.py: {e}", file=sys.stderr)
         return 1

@@ -7,7 +7,10 @@
  *   per sample a raw frame (the sample in 16-bit counts at the full scales below) and an
  *   orientation frame (the filter's Q2.30 quaternion as it is, its flags);
  *   a status frame every second of samples (gyro bias, rejection and invalid-sample counts).
- * Timestamps are the sample index times the nominal period. The samples come from a trace
+ * A sample goes out every nominal period, timed by SysTick on the processor clock (BOARD_CPU_HZ,
+ * from the build), as a device streams at its data rate; with STREAM_PACE 0 as fast as the
+ * UART takes them. Timestamps are the sample index times the nominal period. The samples come
+ * from a trace
  * converted at build time by bench/check/trace_to_c.py and go through the filter exactly as
  * bench/check/trace_check.c (and qimu-replay) put them: the first at the nominal rate, then each
  * with its own dt. Builds for mps2-an386 (uart_cmsdk.c) and microbit (uart_nrf51.c); the end is
@@ -33,6 +36,17 @@
 #define GYRO_RANGE_RAD_S  34.9066f
 #define ACCEL_RANGE_M_S2  156.9064f
 #define MAG_RANGE_UT      1600.0f
+
+#ifndef STREAM_PACE
+#define STREAM_PACE 1
+#endif
+/* SysTick (ARMv7-M ARM B3.3, ARMv6-M ARM B3.3): control and status, reload, current value. */
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+#define SYST_CSR_ENABLE    (1u << 0)
+#define SYST_CSR_CLKSOURCE (1u << 2) /* the processor clock */
+#define SYST_CSR_COUNTFLAG (1u << 16)
 
 static qimu_cf_q30 filter;
 static qimu_wire_encoder encoder;
@@ -107,6 +121,25 @@ static void send_status(uint32_t t_us, uint32_t rate_mhz, uint32_t accel_rej, ui
     send(qimu_wire_encode_status(&encoder, t_us, &st, frame, sizeof frame));
 }
 
+/* SysTick wraps once per sample period (the reload is 24 bits: at least 1.5 Hz at 25 MHz). */
+static void pace_start(uint32_t period_us)
+{
+    if (STREAM_PACE) {
+        SYST_RVR = (uint32_t)((uint64_t)BOARD_CPU_HZ * period_us / 1000000u) - 1u;
+        SYST_CVR = 0u;
+        SYST_CSR = SYST_CSR_ENABLE | SYST_CSR_CLKSOURCE;
+    }
+}
+
+/* Until the next period begins (COUNTFLAG: the counter reached 0 since the last read). */
+static void pace_wait(void)
+{
+    if (STREAM_PACE) {
+        while ((SYST_CSR & SYST_CSR_COUNTFLAG) == 0u) {
+        }
+    }
+}
+
 static int start(const trace_check_trace *t, uint32_t rate_mhz)
 {
     qimu_cf_config_f32 cfg;
@@ -148,8 +181,10 @@ int main(void)
         semihost_puts("uart_stream: configuration refused\n");
         semihost_exit(1);
     }
+    pace_start(period_us);
     for (uint32_t i = 0; i < t->n; i++) {
         const trace_check_sample *s = &t->samples[i];
+        pace_wait();
         qimu_vec3_f32 gf = {s->gyro_rad_s[0], s->gyro_rad_s[1], s->gyro_rad_s[2]};
         qimu_vec3_f32 af = {s->accel_m_s2[0], s->accel_m_s2[1], s->accel_m_s2[2]};
         qimu_vec3_f32 mf = {s->mag_ut[0], s->mag_ut[1], s->mag_ut[2]};
