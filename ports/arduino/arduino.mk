@@ -11,7 +11,8 @@
 #   examples/NAME/NAME.ino ports/arduino/examples
 # test-arduino compiles every example, and the sketch in README.md's "Use it in your firmware"
 # (the block after its arduino-snippet marker), for the Uno (ATmega328P) with Debian's
-# arduino-builder and arduino-core-avr, as the IDE would.
+# arduino-builder and arduino-core-avr, as the IDE would, then runs the MPU6050 example in
+# simavr against an emulated MPU-6050 (test-arduino-run, below).
 #
 # Debian's AVR core 1.8.7 does not build with Debian's avr-gcc 5.4 as is: WString.cpp sizes a
 # buffer with DECIMAL_DIG, and gcc 5's <float.h> defines DECIMAL_DIG for C99 only (the C++11
@@ -59,8 +60,10 @@ test-arduino:
 	     name=$$(basename $$ino .ino); out=$(abspath $(ARDUINO_OUT))/build-$$name; \
 	     rm -rf $$out && mkdir -p $$out && echo "arduino-builder $(ARDUINO_FQBN): $$ino" && \
 	     nice $(ARDUINO_BUILDER) -build-path $$out $$ino || exit 1; \
-	 done
+	 done && \
+	 $(MAKE) --no-print-directory test-arduino-run
 TEST_GROUPS += test-arduino
+
 
 # ---------------------------------------------------------------------------------------------
 # The filter on the ATmega328P, in simavr (cycle-exact; Debian's libsimavr, driven by
@@ -175,3 +178,27 @@ bench-avr:
 bench-avr-measure: $(SIMAVR_RUN) $(AVR_HOST) $(call avr_elves,$(AVR_OWN) fusion)
 	$(AVR_CHECK) $(call avr_args,$(AVR_OWN) fusion) --json $(AVR_OUT)/avr.json \
 	    --markdown $(AVR_REPORT) --command 'make bench-avr'
+
+# The MPU6050 example run on the simulated Uno against an emulated MPU-6050 (simavr's TWI; the
+# part served SKETCH_SAMPLES rows of AVR_TRACE from row AVR_START), in its text build and in
+# its wire build (-DQIMU_STREAM_WIRE=true), both compared with qimu-replay
+# (ports/arduino/sim/sketch_check.py).
+SKETCH_SAMPLES := 400
+SIMAVR_MPU     := $(AVR_OUT)/simavr_mpu6050
+SKETCH_WIRE    := $(abspath $(ARDUINO_OUT))/build-MPU6050-wire
+
+$(SIMAVR_MPU): ports/arduino/sim/simavr_mpu6050.c
+	@mkdir -p $(@D)
+	$(CC) -std=gnu11 -O2 -Wall -Wextra -Werror $< -lsimavr -o $@
+
+.PHONY: test-arduino-run
+test-arduino-run: $(SIMAVR_MPU) $(REPLAY)
+	@$(call require,file:/usr/include/simavr/sim_avr.h,libsimavr-dev); \
+	 rm -rf $(SKETCH_WIRE) $(ARDUINO_OUT)/sketch-run && mkdir -p $(SKETCH_WIRE) $(ARDUINO_OUT)/sketch-run && \
+	 echo "arduino-builder $(ARDUINO_FQBN): MPU6050 with QIMU_STREAM_WIRE=true" && \
+	 nice $(subst $(ARDUINO_PREFS),$(ARDUINO_PREFS) -DQIMU_STREAM_WIRE=true,$(ARDUINO_BUILDER)) \
+	     -build-path $(SKETCH_WIRE) $(ARDUINO_LIB)/examples/MPU6050/MPU6050.ino && \
+	 PYTHONPATH=host_tools/src $(PYTHON) ports/arduino/sim/sketch_check.py --harness $(SIMAVR_MPU) \
+	     --replay $(REPLAY) --wire-elf $(SKETCH_WIRE)/MPU6050.ino.elf \
+	     --text-elf $(abspath $(ARDUINO_OUT))/build-MPU6050/MPU6050.ino.elf --trace $(AVR_TRACE) \
+	     --start $(AVR_START) --samples $(SKETCH_SAMPLES) --tmp $(ARDUINO_OUT)/sketch-run

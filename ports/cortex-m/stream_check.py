@@ -142,10 +142,7 @@ def wire_flags(cf, mag_given, mag_used):
 
 
 def check_stream(board, data, rows, steps, rate_hz):
-    dec = wire.Decoder()
-    frames = dec.feed(data)
-    dec.flush()
-    c = dec.counters
+    frames, c = wire.decode_all(data)
     if c.lost or c.rejected or c.unknown_type:
         raise CheckError(f"{board}: lost {c.lost}, rejected {c.rejected}, unknown {c.unknown_type}")
     msgs = [(f.timestamp_us, wire.parse(f)) for f in frames]

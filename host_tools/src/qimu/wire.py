@@ -489,6 +489,15 @@ class Decoder:
         frames.append(Frame(payload[0], type_, seq, timestamp_us, body))
 
 
+def decode_all(data: bytes) -> "tuple[list[Frame], Counters]":
+    """Every good frame of a complete recording (a partial frame at its end counts as
+    truncated), and the decoder's counters."""
+    dec = Decoder()
+    frames = dec.feed(data)
+    dec.flush()
+    return frames, dec.counters
+
+
 # --- Line mode (secondary) -----------------------------------------------------------------------
 def encode_line(orientation: Orientation) -> bytes:
     """The line mode text of an orientation, as qimu_wire_line_orientation writes it."""

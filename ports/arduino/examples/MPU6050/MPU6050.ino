@@ -10,7 +10,11 @@
 #include <Wire.h>
 #include <qimu.h>
 
-static const bool STREAM_WIRE = false;
+// false: text; true: wire frames. (The build can choose with -DQIMU_STREAM_WIRE=true.)
+#ifndef QIMU_STREAM_WIRE
+#define QIMU_STREAM_WIRE false
+#endif
+static const bool STREAM_WIRE = QIMU_STREAM_WIRE;
 static const unsigned long BAUD = 115200;
 static const uint8_t MPU_ADDR = 0x68;
 static const float RATE_HZ = 100.0f;
