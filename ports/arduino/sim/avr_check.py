@@ -7,10 +7,10 @@ Each --run names an implementation, a mode, the part simavr simulates and two fi
 step of a qimu replay is compared with the host build of bench/check (--host, the same samples):
   qimu-q30  bit for bit: the same integer arithmetic on a 16-bit-int target;
   qimu-f32  within F32_TOL_RAD between the two quaternions, and the same flags. AVR float is
-            IEEE single with correctly rounded + - * / and no fused multiply-add, as the host
-            build (x86-64 SSE, no FMA contraction); avr-libc's sqrt, atan2, sin and cos are
-            not glibc's and may differ in the last bit, and the filter carries such a
-            difference on but contracts it. Measured: 4.2e-8 rad at most (a unit quaternion's
+            the IEEE single format (avr-gcc's double is the same 32 bits) with no fused
+            multiply-add, as in the host build (x86-64 SSE, no FMA contraction); the math functions (sqrt, atan2, sin, cos) are avr-libc's, not
+            glibc's, and may differ in the last bit; the filter carries such a difference on
+            but contracts it. Measured: 4.2e-8 rad at most (a unit quaternion's
             float step is 1.2e-7 per component); the tolerance is 1e-6 rad, some 8 such steps.
 Other implementations (Fusion) are measured only. Flash (text + data) and static RAM (data +
 bss) are the footprint build's minus the build without a filter; stack is the replay's peak
@@ -114,8 +114,8 @@ def markdown(rows, trace, command):
              f"`{command}` runs each filter over {trace} (the float samples qimu-replay "
              "passes, from flash) on the simulated part at 16 MHz with simavr, which counts "
              "cycles exactly, and checks every step against the host build: cf_q30 bit for "
-             f"bit, cf_f32 within {F32_TOL_RAD:g} rad (avr-libc's libm is not glibc's; no FMA on "
-             "either). x-io Fusion (FusionBias + FusionAhrs, the settings of `make bench`) "
+             f"bit, cf_f32 within {F32_TOL_RAD:g} rad (the same IEEE single format and no FMA on "
+             "either; avr-libc's math functions are not glibc's). x-io Fusion (FusionBias + FusionAhrs, the settings of `make bench`) "
              "is measured the same way. avr-gcc 5.4 -Os, sections collected.", "",
              "Flash and static RAM: the smallest program that initialises the filter and runs "
              "one update, minus the same program without a filter. Stack: the peak over the "
