@@ -5,7 +5,10 @@ pseudo-terminal, `qimu record` (or, with --interactive, `qimu monitor`) on the o
 
 qemu starts stopped (-S); once the reader has opened the pty, the monitor's `cont` starts the
 CPU, so that no byte goes out before anyone reads (qemu drops what a pty without a reader is
-sent). The firmware ends through semihosting, which qemu needs (-semihosting-config
+sent). "Opened" means that pyserial's open() has returned, since it discards what the port has
+received so far: `qimu record` says so with its first progress line ("open: ..."); for
+`qimu monitor`, which draws on the terminal, the check is its file descriptor on the pty and
+a second's grace. The firmware ends through semihosting, which qemu needs (-semihosting-config
 enable=on,target=native): without it the semihosting call is an undefined instruction and qemu
 stops with "qemu: fatal: Lockup".
 
@@ -29,6 +32,7 @@ import re
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import numpy as np
@@ -92,32 +96,80 @@ def wait_open(proc, pty):
     raise CheckError(f"the reader did not open {pty} within {OPEN_TIMEOUT_S} s")
 
 
-def run_board(board, elf, reader_args, interactive):
+def watch_output(proc):
+    """The reader's output, collected by a thread; an event set once it reports 'open:' (or
+    ends)."""
+    out, opened = [], threading.Event()
+
+    def pump():
+        for chunk in iter(lambda: os.read(proc.stdout.fileno(), 4096), b""):
+            out.append(chunk)
+            if b"open:" in b"".join(out):
+                opened.set()
+        opened.set()
+
+    t = threading.Thread(target=pump, daemon=True)
+    t.start()
+    return out, opened, t
+
+
+def record_board(board, elf, args):
+    """`qimu record` (args, given the pty) on the board's UART: its output lines (progress lines
+    left out) and the time the stream took."""
     q, pty = start_qemu(board, elf)
+    r = subprocess.Popen(args(pty), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        r = subprocess.Popen(reader_args(pty), stdout=None if interactive else subprocess.PIPE,
-                             stderr=None if interactive else subprocess.STDOUT, text=True)
+        chunks, opened, pump = watch_output(r)
+        wait_open(r, pty)
+        if not opened.wait(OPEN_TIMEOUT_S) or r.poll() is not None:
+            raise CheckError(f"{board}: qimu record did not report the port open: "
+                             f"{b''.join(chunks).decode(errors='replace')[-300:]}")
+        q.stdin.write("cont\n")
+        q.stdin.flush()
+        t0 = time.monotonic()
         try:
-            wait_open(r, pty)
-            q.stdin.write("cont\n")
-            q.stdin.flush()
-            t0 = time.monotonic()
-            out, _ = r.communicate(timeout=None if interactive else QEMU_TIMEOUT_S)
-            out = f"{out or ''}in {time.monotonic() - t0:.1f} s\n"
-        except (subprocess.TimeoutExpired, KeyboardInterrupt):
-            r.kill()
-            r.communicate()
-            if interactive:
-                return ""
-            raise CheckError(f"{board}: the recorder did not finish in {QEMU_TIMEOUT_S} s")
-        if r.returncode != 0 and not interactive:
-            raise CheckError(f"{board}: qimu record failed: {out.strip()[-400:]}")
-        return out or ""
+            r.wait(timeout=QEMU_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            raise CheckError(f"{board}: qimu record did not finish in {QEMU_TIMEOUT_S} s") from None
+        took = time.monotonic() - t0
+        pump.join(OPEN_TIMEOUT_S)
+        text = b"".join(chunks).decode(errors="replace").replace("\r", "\n")
+        lines = [ln for ln in text.splitlines() if ln and not ln.startswith(("open:", "waiting:"))]
+        if r.returncode != 0:
+            raise CheckError(f"{board}: qimu record failed: {' | '.join(lines)[-400:]}")
+        return lines, took
     finally:
-        try:
-            q.communicate(input="quit\n", timeout=QEMU_TIMEOUT_S)
-        except (subprocess.TimeoutExpired, ValueError, OSError):
-            q.kill()
+        if r.poll() is None:
+            r.kill()
+            r.wait()
+        stop_qemu(q)
+
+
+def monitor_board(board, elf, qimu):
+    """`qimu monitor` on the board's UART, on this terminal, until Ctrl-C."""
+    q, pty = start_qemu(board, elf)
+    r = subprocess.Popen([qimu, "monitor", pty])
+    try:
+        wait_open(r, pty)
+        time.sleep(1.0)
+        q.stdin.write("cont\n")
+        q.stdin.flush()
+        r.wait()
+    except KeyboardInterrupt:
+        r.wait()
+    finally:
+        if r.poll() is None:
+            r.kill()
+            r.wait()
+        stop_qemu(q)
+
+
+def stop_qemu(q):
+    try:
+        q.communicate(input="quit\n", timeout=QEMU_TIMEOUT_S)
+    except (subprocess.TimeoutExpired, ValueError, OSError):
+        q.kill()
+        q.wait()
 
 
 def host_steps(host):
@@ -201,7 +253,7 @@ def main():
             board, elf = targets[0]
             print(f"qemu-system-arm -M {board} ... -serial pty -semihosting-config "
                   f"enable=on,target=native -kernel {elf}\n(Ctrl-C ends the monitor)", flush=True)
-            run_board(board, elf, lambda pty: [a.qimu, "monitor", pty], True)
+            monitor_board(board, elf, a.qimu)
             return 0
         tr = trace.read(a.trace)
         sl = slice(a.start, a.start + a.samples)
@@ -216,9 +268,9 @@ def main():
         with tempfile.TemporaryDirectory() as tmp:
             for board, elf in targets:
                 rec, qw = os.path.join(tmp, f"{board}.csv.gz"), os.path.join(tmp, f"{board}.qwire")
-                out = run_board(board, elf, lambda pty: [a.qimu, "record", pty, "-o", rec, "--wire", qw,
-                                                         "--count", str(total), "--no-reopen", "-q"],
-                                False)
+                lines, took = record_board(board, elf, lambda pty: [
+                    a.qimu, "record", pty, "-o", rec, "--wire", qw, "--count", str(total),
+                    "--no-reopen"])
                 with open(qw, "rb") as fh:
                     n = check_stream(board, fh.read(), rows, steps, tr.rate_hz)
                 got = trace.read(rec)
@@ -227,10 +279,9 @@ def main():
                 if not err <= RECORD_QUAT_TOL:
                     raise CheckError(f"{board}: qimu record wrote {len(got)} rows, quaternions "
                                      f"{err:.2g} from the frames' (tolerance {RECORD_QUAT_TOL:g})")
-                lines = out.strip().splitlines()
-                print(f"{board}: {n} frames over the pty {lines[-1]} ({a.samples / tr.rate_hz:.1f} s "
+                print(f"{board}: {n} frames over the pty in {took:.1f} s ({a.samples / tr.rate_hz:.1f} s "
                       f"of samples), none lost; {a.samples} orientations equal to the host "
-                      f"build's cf_q30 bit for bit; qimu record: {lines[0]}")
+                      f"build's cf_q30 bit for bit; qimu record: {lines[0] if lines else ''}")
     except (CheckError, OSError, trace.TraceError, subprocess.CalledProcessError) as e:
         print(f"stream_check.py: {e}", file=sys.stderr)
         return 1
