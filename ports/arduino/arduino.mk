@@ -27,6 +27,9 @@ ARDUINO_ZIP      := $(ARDUINO_OUT)/qimu-$(VERSION).zip
 ARDUINO_EXAMPLES := $(wildcard ports/arduino/examples/*/*.ino)
 ARDUINO_HW       := /usr/share/arduino/hardware
 ARDUINO_FQBN     ?= arduino:avr:uno
+# library.properties' url (required by the specification): the project's home page, which this
+# tree does not name; set it for a release (make arduino ARDUINO_URL=...).
+ARDUINO_URL      ?= https://example.invalid/qimu
 ARDUINO_PREFS    := compiler.cpp.extra_flags=-DDECIMAL_DIG=__DECIMAL_DIG__
 ARDUINO_BUILDER   = arduino-builder -hardware $(ARDUINO_HW) -hardware /usr/share/arduino-builder \
                     -tools /usr/bin -libraries $(abspath $(ARDUINO_OUT)) -fqbn $(ARDUINO_FQBN) \
@@ -39,7 +42,8 @@ $(ARDUINO_ZIP): ports/arduino/arduino.mk ports/arduino/library.properties.in por
                 $(LIB_SRC) $(wildcard lib/src/*.h lib/include/qimu/*.h) $(ARDUINO_EXAMPLES) LICENSE
 	rm -rf $(ARDUINO_LIB) $@
 	mkdir -p $(ARDUINO_LIB)/src/qimu $(ARDUINO_LIB)/examples
-	sed 's|@VERSION@|$(VERSION)|' ports/arduino/library.properties.in > $(ARDUINO_LIB)/library.properties
+	sed -e 's|@VERSION@|$(VERSION)|' -e 's|@URL@|$(ARDUINO_URL)|' ports/arduino/library.properties.in \
+	    > $(ARDUINO_LIB)/library.properties
 	cp LICENSE $(ARDUINO_LIB)/
 	cp ports/arduino/qimu.h $(LIB_SRC) $(wildcard lib/src/*.h) $(ARDUINO_LIB)/src/
 	cp lib/include/qimu/*.h $(ARDUINO_LIB)/src/qimu/
