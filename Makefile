@@ -412,6 +412,8 @@ include ports/linux/linux.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
 TEST_GROUPS += test-kernel
+# qimu view, the live 3D view in the browser, in headless Chromium: make test-view.
+include tests/view/view.mk
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting

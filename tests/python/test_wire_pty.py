@@ -16,7 +16,7 @@ import pytest
 import serial
 
 from qimu import trace, wire
-from wire_model import emit, expected_messages, need, spin_at, EMIT, RAW_SCALES
+from wire_model import emit, expected_messages, has_open, need, spin_at, wait_for, EMIT, RAW_SCALES
 
 QIMU = [sys.executable, "-m", "qimu"]
 
@@ -24,16 +24,6 @@ N_FRAMES = 100_000
 PACED_RATE_HZ = 1000
 QUAT_TOL = 1e-7  # trace quaternion vs the double-precision spin(): Q2.30 and 8 decimals
 GYR_TOL_RAD_S = 1e-6  # trace gyro vs LSB * scale: written with 6 decimals
-
-
-def wait_for(predicate, timeout_s, what):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        got = predicate()
-        if got:
-            return got
-        time.sleep(0.01)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def start_emitter(link, *args):
@@ -47,15 +37,6 @@ def start_emitter(link, *args):
 def go(p):
     p.stdin.write(b"\n")
     p.stdin.flush()
-
-
-def has_open(pid, slave):
-    """True when process pid has the pty slave open (Linux /proc)."""
-    fd_dir = Path(f"/proc/{pid}/fd")
-    try:
-        return any(os.readlink(fd) == slave for fd in fd_dir.iterdir())
-    except (FileNotFoundError, ProcessLookupError):
-        return False
 
 
 def finish(p, timeout=30):

@@ -1,8 +1,10 @@
 # SPDX-License-Identifier: MIT
 """What tests/tools/wire_emit.c sends, regenerated in Python, and helpers for the stream tests."""
 import math
+import os
 import re
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -12,6 +14,25 @@ from qimu import wire
 REPO = Path(__file__).resolve().parents[2]
 EMIT = REPO / "build" / "host" / "qimu-wire-emit"
 DECODE = REPO / "build" / "host" / "qimu-wire-decode"
+
+
+def wait_for(predicate, timeout_s, what):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        got = predicate()
+        if got:
+            return got
+        time.sleep(0.01)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def has_open(pid, slave):
+    """True when process pid has the pty slave open (Linux /proc)."""
+    fd_dir = Path(f"/proc/{pid}/fd")
+    try:
+        return any(os.readlink(fd) == slave for fd in fd_dir.iterdir())
+    except (FileNotFoundError, ProcessLookupError):
+        return False
 
 
 def need(program):

@@ -113,12 +113,8 @@ def render(reader: stream.Reader, stats: "Stats", now: float) -> "Table":
     state = "[green]open[/]" if reader.state == "open" else \
         f"[yellow]waiting for the port to return[/] ({reader.error})"
     t.add_row("port", f"{state}   reopened {reader.reopens}")
-    d = stats.device
-    if d is not None:
-        frame = wire.EARTH_FRAMES[d.earth_frame] if d.earth_frame < 3 else f"#{d.earth_frame}"
-        t.add_row("device", f"{d.sensor or '?'}  qimu {d.version_string}  "
-                            f"{d.sample_rate_mhz / 1000:g} Hz  earth {frame}  "
-                            f"core {wire.CORES.get(d.core, d.core)}")
+    if stats.device is not None:
+        t.add_row("device", device_text(stats.device))
     o = stats.orientation
     if o is not None:
         yaw, pitch, roll = wire.euler_zyx_deg(o.q)
@@ -137,14 +133,24 @@ def render(reader: stream.Reader, stats: "Stats", now: float) -> "Table":
         unknown = " ".join(f"0x{k:02x}:{n}" for k, n in sorted(stats.unknown_types.items()))
         t.add_row("skipped", f"unknown types {c.unknown_type} ({unknown})  other version "
                              f"{c.bad_version}  malformed {c.malformed}")
-    s = stats.status
-    if s is not None:
-        b = s.gyro_bias_urad_s
-        t.add_row("status", f"{s.sample_rate_mhz / 1000:.1f} Hz  bias {b[0]} {b[1]} {b[2]} "
-                            f"urad/s  rejected acc {s.accel_rejected} mag {s.mag_rejected}  "
-                            f"invalid {s.invalid_samples}  bus errors {s.bus_errors}  "
-                            f"dropped {s.dropped_frames}")
+    if stats.status is not None:
+        t.add_row("status", status_text(stats.status))
     return t
+
+
+def device_text(d: wire.DeviceInfo) -> str:
+    """The device info frame in one line: sensor, library version, rate, earth frame, core."""
+    frame = wire.EARTH_FRAMES[d.earth_frame] if d.earth_frame < 3 else f"#{d.earth_frame}"
+    return (f"{d.sensor or '?'}  qimu {d.version_string}  {d.sample_rate_mhz / 1000:g} Hz  "
+            f"earth {frame}  core {wire.CORES.get(d.core, d.core)}")
+
+
+def status_text(s: wire.Status) -> str:
+    """The status frame in one line: rate, gyro bias, rejections and error counts."""
+    b = s.gyro_bias_urad_s
+    return (f"{s.sample_rate_mhz / 1000:.1f} Hz  bias {b[0]} {b[1]} {b[2]} urad/s  rejected "
+            f"acc {s.accel_rejected} mag {s.mag_rejected}  invalid {s.invalid_samples}  "
+            f"bus errors {s.bus_errors}  dropped {s.dropped_frames}")
 
 
 def run(args: argparse.Namespace) -> int:
