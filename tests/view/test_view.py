@@ -158,6 +158,7 @@ def test_page_draws_the_stream_across_a_reopened_port(tools, tmp_path):
         browser.goto(url)
         wait_for(lambda: (page(browser) or {}).get("state"), 30, "the page's first state")
 
+        draws0, t0 = browser.evaluate("window.qimuView.draws"), time.monotonic()
         go(replay)
         worst = sample_while(browser, replay, ref1, "first stream")
         finish(replay, 120)
@@ -197,8 +198,10 @@ def test_page_draws_the_stream_across_a_reopened_port(tools, tmp_path):
         canvas_w = browser.evaluate("document.getElementById('board').clientWidth")
         green = green_fraction(shot, canvas_w)
         assert green > BOARD_GREEN_MIN, f"the screenshot shows no board ({green:.4f} green)"
+        draw_hz = (browser.evaluate("window.qimuView.draws") - draws0) / (time.monotonic() - t0)
         print(f"qimu view: worst drawn vs streamed {worst:.2e} deg over {len(ref1) + len(ref2)} "
-              f"orientations streamed; board {100 * green:.1f} % of the view")
+              f"orientations streamed; the page drew {draw_hz:.1f} times/s; board "
+              f"{100 * green:.1f} % of the view")
         if os.environ.get("QIMU_VIEW_SHOT"):
             shutil.copyfile(shot, os.environ["QIMU_VIEW_SHOT"])
     finally:
@@ -290,3 +293,87 @@ def test_the_page_is_package_data_of_the_wheel(tmp_path):
     for name, _ in view.FILES.values():
         assert f"qimu/view_web/{name}" in names, name
     assert "qimu/view_web/vendor/three/VERSION.md" in names
+
+
+def test_open_starts_the_browser_on_the_url(tmp_path):
+    """--open hands the printed URL to the browser (Python's webbrowser, which takes $BROWSER)."""
+    opened = tmp_path / "opened"
+    browser = tmp_path / "browser"
+    browser.write_text(f'#!/bin/sh\necho "$1" > {opened}\n')
+    browser.chmod(0o755)
+    view = subprocess.Popen([*QIMU, "view", "loop://", "--open"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, BROWSER=str(browser)))
+    try:
+        url = view.stdout.readline().split(" on ", 1)[1].split()[0]
+        wait_for(opened.exists, 20, "the browser to be started")
+        wait_for(lambda: opened.read_text().strip(), 5, "the browser's URL")
+        assert opened.read_text().strip() == url
+    finally:
+        view.terminate()
+        view.communicate(timeout=20)
+    assert view.returncode == 0
+
+
+def test_page_shows_device_status_flags_and_a_ned_earth(tools, tmp_path):
+    """A device on a socket:// URL that reports NED, its status and a fixed orientation with
+    two flags: the page names the frame and draws the quaternion, lights exactly those flags
+    and prints the device and status lines as qimu monitor does."""
+    import socket
+    import threading
+
+    from qimu import monitor
+
+    q = (0.8660254, 0.2886751, -0.2886751, 0.2886751)  # 60 deg about (1, -1, 1)
+    flags = wire.OFLAG_REST | wire.OFLAG_MAG_REJECTED
+    device = wire.DeviceInfo(0x000100, 200000, 1, wire.CORE_Q30, "ICM-42688-P")
+    status = wire.Status(199900, (-120, 40, 3), 5, 7, 1, 2, 0)
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    stop = threading.Event()
+
+    def serve():
+        conn, _ = server.accept()
+        enc = wire.Encoder()
+        k = 0
+        with conn:
+            while not stop.is_set():
+                data = enc.encode(wire.Orientation.from_float(q, flags), k * 5000)
+                if k % 20 == 0:
+                    data += enc.encode(device, k * 5000) + enc.encode(status, k * 5000)
+                try:
+                    conn.sendall(data)
+                except OSError:
+                    return
+                k += 1
+                time.sleep(0.005)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    view = subprocess.Popen([*QIMU, "view", f"socket://127.0.0.1:{server.getsockname()[1]}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    browser = None
+    try:
+        url = view.stdout.readline().split(" on ", 1)[1].split()[0]
+        browser = chromium.Chromium(tmp_path / "profile", tmp_path / "chromium.log")
+        browser.goto(url)
+        shown = wait_for(lambda: browser.evaluate(
+            "window.qimuView && window.qimuView.drawn && window.qimuView.state.status && {"
+            "q: window.qimuView.drawn.q, "
+            "earth: document.getElementById('earth-name').textContent, "
+            "on: [...document.querySelectorAll('#flags span.on')].map(e => e.textContent), "
+            "device: document.getElementById('device').textContent, "
+            "status: document.getElementById('status').textContent}"), 30, "the page")
+    finally:
+        stop.set()
+        if browser is not None:
+            browser.close()
+        view.terminate()
+        view.communicate(timeout=20)
+        server.close()
+    assert angle_deg(shown["q"], wire.Orientation.from_float(q, flags).q) < VIEW_TOL_DEG
+    assert shown["earth"] == "NED"
+    assert shown["on"] == ["mag-rej", "rest"]
+    assert shown["device"] == monitor.device_text(device)
+    assert shown["status"] == monitor.status_text(status)
