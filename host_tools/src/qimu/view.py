@@ -222,22 +222,29 @@ def run(args: argparse.Namespace) -> int:
     thread = threading.Thread(target=server.serve_forever, name="qimu-view-http", daemon=True)
     thread.start()
     signal.signal(signal.SIGTERM, stop_on_sigterm)
-    print(f"qimu view: {args.port} on {url}  (Ctrl-C to stop)", flush=True)
-    if args.open and not webbrowser.open(url):
-        print(f"qimu view: no web browser found; open {url}", file=sys.stderr, flush=True)
     try:
+        print(f"qimu view: {args.port} on {url}  (Ctrl-C to stop)", flush=True)
+        if args.open:
+            # In its own thread: a browser command may not return until the browser closes.
+            threading.Thread(target=open_browser, args=(url,), daemon=True).start()
         loop(reader, stats, hub, limit, 1.0 / args.rate)
     except KeyboardInterrupt:
         pass
     except EOFError as e:
         print(f"qimu view: the port went away: {e}", file=sys.stderr)
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         hub.close()
         server.shutdown()
         server.server_close()
         reader.close()
     print(monitor.summary(reader, stats), flush=True)
     return 0
+
+
+def open_browser(url: str) -> None:
+    if not webbrowser.open(url):
+        print(f"qimu view: no web browser found; open {url}", file=sys.stderr, flush=True)
 
 
 def stop_on_sigterm(signum: int, frame: Any) -> None:
