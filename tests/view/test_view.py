@@ -4,11 +4,11 @@
 The page is read back through the DevTools protocol (chromium.py): the quaternion it drew (from
 the board's world matrix after rendering, with the frame's timestamp) must be the stream's
 orientation at that timestamp within VIEW_TOL_DEG, the yaw/pitch/roll it prints must be those
-of that quaternion (qimu.wire.euler_zyx_deg), and its counters qimu view's. The reference stream is the same replay sent to stdout
-(qimu-replay --stream -), decoded by qimu.wire. Midway the pty is closed (the replay ends) and
-a second replay opens it again: the page must show the wait, then the new stream. A screenshot
-of the paused page must show the board; it is written to QIMU_VIEW_SHOT when that is set
-(`make view-screenshot` copies it to docs/).
+of that quaternion (qimu.wire.euler_zyx_deg), and its counters qimu view's. The reference
+stream is the same replay sent to stdout (qimu-replay --stream -), decoded by qimu.wire. Midway
+the pty is closed (the replay ends) and a second replay opens it again: the page must show the
+wait, then the new stream. A screenshot of the paused page must show the board; it is written
+to QIMU_VIEW_SHOT when that is set (`make view-screenshot` copies it to docs/).
 """
 import json
 import math
@@ -37,6 +37,7 @@ SECOND = ("rotations-rests", 10)
 VIEW_TOL_DEG = 0.5  # the issue's target, drawn vs streamed orientation
 YPR_TOL_DEG = 0.0051  # printed with 2 decimals: half the last digit, and double rounding
 SAMPLES = 4  # readings of the page during each stream
+WAIT_S = 60  # the longest wait for a process or the page, on a loaded machine
 BOARD_GREEN_MIN = 0.01  # fraction of the 3D view's pixels that are the board's green
 
 
@@ -66,7 +67,7 @@ def start_replay(link, trace, pace):
     p = subprocess.Popen([str(REPLAY), "--stream", f"pty:{link}", "--pace", str(pace),
                           "--wait-stdin", str(trace)], stdin=subprocess.PIPE,
                          stderr=subprocess.PIPE)
-    wait_for(lambda: os.path.islink(link), 10, f"qimu-replay to make {link}")
+    wait_for(lambda: os.path.islink(link), WAIT_S, f"qimu-replay to make {link}")
     return p
 
 
@@ -153,10 +154,11 @@ def test_page_draws_the_stream_across_a_reopened_port(tools, tmp_path):
         line = view.stdout.readline()
         assert line.startswith(f"qimu view: {link.name} on http://127.0.0.1:"), line
         url = line.split(" on ", 1)[1].split()[0]
-        wait_for(lambda: has_open(view.pid, os.readlink(link)), 20, "qimu view to open the port")
+        wait_for(lambda: has_open(view.pid, os.readlink(link)), WAIT_S,
+                 "qimu view to open the port")
         browser = chromium.Chromium(tmp_path / "profile", tmp_path / "chromium.log")
         browser.goto(url)
-        wait_for(lambda: (page(browser) or {}).get("state"), 30, "the page's first state")
+        wait_for(lambda: (page(browser) or {}).get("state"), WAIT_S, "the page's first state")
 
         draws0, t0 = browser.evaluate("window.qimuView.draws"), time.monotonic()
         go(replay)
@@ -165,22 +167,23 @@ def test_page_draws_the_stream_across_a_reopened_port(tools, tmp_path):
         last_t = max(ref1)
         view1 = wait_for(lambda: (lambda v: v if v["state"]["state"] == "waiting" and
                                   v["drawn"]["t_us"] == last_t else None)(page(browser)),
-                         20, "the page to show the last frame and the wait for the port")
+                         WAIT_S, "the page to show the last frame and the wait for the port")
         check_drawn(view1, ref1, "after the first stream")
         c = view1["state"]["counters"]
         assert (c["frames"], c["lost"], c["crc_errors"], c["reopened"]) == (n1, 0, 0, 0)
 
         replay = start_replay(link, second, SECOND[1])
-        wait_for(lambda: has_open(view.pid, os.readlink(link)), 20, "qimu view to reopen the port")
+        wait_for(lambda: has_open(view.pid, os.readlink(link)), WAIT_S,
+                 "qimu view to reopen the port")
         go(replay)
         wait_for(lambda: (lambda v: v["state"]["counters"]["reopened"] == 1 and
-                          v["drawn"]["t_us"] != last_t)(page(browser)), 20, "the second stream")
+                          v["drawn"]["t_us"] != last_t)(page(browser)), WAIT_S,
+                 "the second stream")
         # Midway through the second stream: pause, screenshot, check what was drawn.
-        time.sleep(0.3 * max(ref2) * 1e-6 / SECOND[1])
+        time.sleep(0.2 * max(ref2) * 1e-6 / SECOND[1])
         held = browser.evaluate("window.qimuView.pause(true)")
-        time.sleep(0.3)  # a frame already requested may still land
-        held = browser.evaluate("window.qimuView.drawn")
         shot = tmp_path / "qimu-view.png"
+        time.sleep(0.5)  # the stream goes on meanwhile
         browser.screenshot(shot)
         paused = page(browser)
         assert paused["drawn"] == held, "the page drew while paused"
@@ -190,7 +193,7 @@ def test_page_draws_the_stream_across_a_reopened_port(tools, tmp_path):
         finish(replay, 120)
         view2 = wait_for(lambda: (lambda v: v if v["state"]["state"] == "waiting" and
                                   v["drawn"]["t_us"] == max(ref2) else None)(page(browser)),
-                         20, "the end of the second stream")
+                         WAIT_S, "the end of the second stream")
         check_drawn(view2, ref2, "after the second stream")
         c = view2["state"]["counters"]
         assert (c["frames"], c["lost"], c["crc_errors"], c["reopened"]) == (n1 + n2, 0, 0, 1)
@@ -306,8 +309,8 @@ def test_open_starts_the_browser_on_the_url(tmp_path):
                             env=dict(os.environ, BROWSER=str(browser)))
     try:
         url = view.stdout.readline().split(" on ", 1)[1].split()[0]
-        wait_for(opened.exists, 20, "the browser to be started")
-        wait_for(lambda: opened.read_text().strip(), 5, "the browser's URL")
+        wait_for(opened.exists, WAIT_S, "the browser to be started")
+        wait_for(lambda: opened.read_text().strip(), WAIT_S, "the browser's URL")
         assert opened.read_text().strip() == url
     finally:
         view.terminate()
@@ -364,7 +367,7 @@ def test_page_shows_device_status_flags_and_a_ned_earth(tools, tmp_path):
             "earth: document.getElementById('earth-name').textContent, "
             "on: [...document.querySelectorAll('#flags span.on')].map(e => e.textContent), "
             "device: document.getElementById('device').textContent, "
-            "status: document.getElementById('status').textContent}"), 30, "the page")
+            "status: document.getElementById('status').textContent}"), WAIT_S, "the page")
     finally:
         stop.set()
         if browser is not None:

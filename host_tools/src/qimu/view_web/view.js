@@ -114,7 +114,7 @@ function setEarth(name) {
   grid.position.set(0, 0, 1.3 * down);
   earth.add(grid);
   const e = axes(EARTH_AXES[name], [0x9aa3ad, 0x9aa3ad, 0x9aa3ad], 0.8, 0.14, 0.26, false);
-  e.position.set(-1.4, -2.0, 1.3 * down);
+  e.position.set(-2.2, -0.8, 1.3 * down);
   earth.add(e);
   camera.up.set(0, 0, -down);
   camera.position.set(3.6, -4.4, -3.1 * down);
@@ -232,6 +232,7 @@ function receive(state) {
 const pauseButton = document.getElementById("pause");
 view.pause = (on) => {
   paused = on;
+  if (on) pending = null;  // a draw already asked for finds nothing to draw
   pauseButton.textContent = on ? "resume" : "pause";
   pauseButton.classList.toggle("on", on);
   return view.drawn;
