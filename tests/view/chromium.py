@@ -4,7 +4,7 @@
 `chromium --remote-debugging-pipe` reads protocol commands from file descriptor 3 and writes
 replies and events to descriptor 4, each message JSON ended by a NUL byte (Chrome DevTools
 Protocol, "--remote-debugging-pipe"), so no WebSocket client is needed. One page target is
-attached in flat mode; its commands carry the session id.
+attached in flat mode; commands to it carry the id the attachment returns (sessionId).
 """
 import base64
 import fcntl
@@ -53,9 +53,9 @@ class Chromium:
         os.close(from_chrome_w)
         self._next_id = 0
         self._buffer = b""
-        self.session = None
+        self.page_id = None
         target = self.call("Target.createTarget", url="about:blank")["targetId"]
-        self.session = self.call("Target.attachToTarget", targetId=target,
+        self.page_id = self.call("Target.attachToTarget", targetId=target,
                                  flatten=True)["sessionId"]
         self.call("Emulation.setDeviceMetricsOverride", width=width, height=height,
                   deviceScaleFactor=1, mobile=False)
@@ -80,8 +80,8 @@ class Chromium:
         """Send one command (to the page once attached) and return its result."""
         self._next_id += 1
         msg = {"id": self._next_id, "method": method, "params": params}
-        if self.session is not None and not method.startswith("Target."):
-            msg["sessionId"] = self.session
+        if self.page_id is not None and not method.startswith("Target."):
+            msg["sessionId"] = self.page_id
         os.write(self._to_chrome, json.dumps(msg).encode() + b"\0")
         deadline = time.monotonic() + self.timeout_s
         while True:

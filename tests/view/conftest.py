@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 """The Python tests' rule here too (under CI=true a skipped test is a failure), and their
-stream helpers (tests/python/wire_model.py) on the path."""
+stream functions (tests/python/wire_model.py) on the path."""
 import importlib.util
 import sys
 from pathlib import Path
