@@ -424,6 +424,8 @@ include tests/kernel/kernel.mk
 TEST_GROUPS += test-kernel
 # Linking qimu into other builds (C++, CMake, PlatformIO, the float-free M0+ configuration).
 include tests/integration/integration.mk
+# qimu view, the live 3D view in the browser, in headless Chromium: make test-view.
+include tests/view/view.mk
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting
