@@ -172,6 +172,7 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
     cf->mag_ref_h = cf->mag_ref_z = 0.0f;
     cf->acc_lp_x = cf->acc_lp_y = 0.0f;
     cf->t_startup = cf->t_rest = cf->t_accel_rej = cf->t_mag_rej = 0.0f;
+    cf->gyro_range2 = fabsf(cf->gyro_range2); /* no over-range pending */
     cf->skipped.samples = cf->skipped.accel = cf->skipped.mag = 0;
     cf->bits =
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
@@ -336,14 +337,25 @@ COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
     cf->bits = b;
 }
 
-/* A gyro sample that failed the update's combined test (|gyro|^2 below the over-range
- * threshold squared): NaN/Inf skips the sample (BAD_GYRO in the result), an axis at the
- * threshold is over-range; out is the sample saturated at QIMU_CF_GYRO_LIMIT_RAD_S. */
+/* A gyro sample that failed the update's combined test (|gyro|^2 below gyro_range2, the
+ * over-range threshold squared, negative while an over-range is pending): NaN/Inf skips the
+ * sample (BAD_GYRO in the result), an axis at the threshold is over-range; out is the sample
+ * saturated at QIMU_CF_GYRO_LIMIT_RAD_S.
+ * - Over-range: the rotation beyond the full scale is lost, so the orientation is off by an
+ *   unknown angle. The clipped rate is integrated and the filter runs on, flagged; restarting
+ *   with the start-up gains mid-swing would pull the tilt towards the swing's centripetal
+ *   force (docs/filter.md, "Gyro over range").
+ * - Pending (after an over-range, gyro_range2 negated, so that every sample comes here and the
+ *   update's common path pays nothing): the flag is carried while any axis of the rest
+ *   detector's gyro low-pass (time constant rest_tau_s / 4: a swing's turning points do not
+ *   count) exceeds OVERRANGE_CALM_RAD_S; then the start-up phase begins, whose gains and open
+ *   rejection re-converge the orientation. */
 COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_t b, float out[3],
                                 float dt_s)
 {
     const float v[3] = {g->x, g->y, g->z};
-    float lim = sqrtf(cf->gyro_range2);
+    const float calm = OVERRANGE_CALM_RAD_S;
+    float r2 = fabsf(cf->gyro_range2), lim = sqrtf(r2);
     int over = 0;
     /* (a sum beyond the float range, |g| near 1e38, counts as non-finite too) */
     if (!isfinite(v[0] + v[1] + v[2])) {
@@ -356,10 +368,17 @@ COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_
         out[i] = clampf(v[i], QIMU_CF_GYRO_LIMIT_RAD_S);
     }
     if (over) {
-        /* The gyro clipped: the orientation is off by an unknown angle. Integrate what we
-         * have and re-converge with the start-up gains once back in range. */
-        b |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
+        cf->gyro_range2 = -r2;
+        b |= QIMU_CF_FLAG_GYRO_OVERRANGE;
+    } else if (!(cf->gyro_range2 < 0.0f)) {
+        /* (|g| beyond the threshold, no axis at it: in range) */
+    } else if (fabsf(cf->gyro_lp.x) < calm && fabsf(cf->gyro_lp.y) < calm &&
+               fabsf(cf->gyro_lp.z) < calm) {
+        cf->gyro_range2 = r2;
         cf->t_startup = 0.0f;
+        b |= QIMU_CF_FLAG_INITIALIZING;
+    } else {
+        b |= QIMU_CF_FLAG_GYRO_OVERRANGE;
     }
     return b;
 }
@@ -789,7 +808,8 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     float a2 = NORM2(ax, ay, az);
 
     /* Check the inputs: a bad gyro sample skips the whole sample (nothing can be propagated).
-     * gyro_range2 is finite (an unknown full scale stands for QIMU_CF_GYRO_LIMIT_RAD_S), so
+     * gyro_range2 is finite (an unknown full scale stands for QIMU_CF_GYRO_LIMIT_RAD_S; negated
+     * while an over-range is pending), so
      * the squared test also catches NaN and Inf; a norm below the threshold implies every axis
      * is below it. */
     float g2 = NORM2(gx, gy, gz);

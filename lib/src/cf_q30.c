@@ -1087,6 +1087,23 @@ static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t 
     }
 }
 
+/* After an over-range sample: the flag is carried while any axis of the rest detector's gyro
+ * low-pass exceeds OVERRANGE_CALM_Q25, then the start-up phase begins (as cf_f32.c). Returns
+ * the flags. */
+COLD static uint16_t overrange_pending(qimu_cf_q30 *cf, uint16_t bits)
+{
+    const int32_t *g = cf->gyro_lp;
+    if (bits & QIMU_CF_FLAG_GYRO_OVERRANGE) {
+        return bits; /* still clipping */
+    }
+    if (abs32(g[0]) < OVERRANGE_CALM_Q25 && abs32(g[1]) < OVERRANGE_CALM_Q25 &&
+        abs32(g[2]) < OVERRANGE_CALM_Q25) {
+        cf->t_phase = 0u;
+        return (uint16_t)(bits | QIMU_CF_FLAG_INITIALIZING);
+    }
+    return (uint16_t)(bits | QIMU_CF_FLAG_GYRO_OVERRANGE);
+}
+
 /* The start-up phase ends at startup_s (as cf_f32.c). Returns the flags. */
 static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24, uint16_t bits)
 {
@@ -1122,9 +1139,13 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     if (c->gyro_range != 0u) {
         int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
         if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {
-            bits |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
-            cf->t_phase = 0u;
+            /* The rotation beyond the full scale is lost: the filter runs on, flagged, and
+             * re-converges once the motion calms down (overrange_pending(), as cf_f32.c). */
+            bits |= QIMU_CF_FLAG_GYRO_OVERRANGE;
         }
+    }
+    if (cf->bits & QIMU_CF_FLAG_GYRO_OVERRANGE) {
+        bits = overrange_pending(cf, bits);
     }
     if (!first_sample(cf, &a, accel_ok, g, mag_q16, &bits)) {
         return;

@@ -105,11 +105,13 @@
 #define CF_MAG_TILT_TOL_Q30_DEG 0.01
 #define CF_MAG_TILT_TOL_DEG(k)  CFA_PICK(k, CF_MAG_TILT_TOL_F32_DEG, CF_MAG_TILT_TOL_Q30_DEG)
 #define CF_MAG_FOLLOWED_MIN_DEG 10.0
-/* A clipped 0.5 s spin leaves the estimate at least CF_CLIPPED_SPIN_MIN off [deg]; the start-up
- * gains bring it within CF_OVERRANGE_RECOVER_TOL 1.5 s later [deg]. */
+/* A clipped 0.5 s spin leaves the estimate at least CF_CLIPPED_SPIN_MIN off [deg]; once the
+ * rest detector's gyro low-pass is below OVERRANGE_CALM_RAD_S (1.1 s after a clipped 4 rad/s),
+ * the start-up gains bring it within CF_OVERRANGE_RECOVER_TOL 5 s after the spin [deg] (a
+ * 100 deg error: the start-up phase leaves some of it to the running gains). */
 #define CF_CLIPPED_SPIN_MIN_DEG          30.0
-#define CF_OVERRANGE_RECOVER_TOL_F32_DEG 2.0
-#define CF_OVERRANGE_RECOVER_TOL_Q30_DEG 2.0
+#define CF_OVERRANGE_RECOVER_TOL_F32_DEG 4.0
+#define CF_OVERRANGE_RECOVER_TOL_Q30_DEG 4.0
 #define CF_OVERRANGE_RECOVER_TOL_DEG(k)                                                            \
     CFA_PICK(k, CF_OVERRANGE_RECOVER_TOL_F32_DEG, CF_OVERRANGE_RECOVER_TOL_Q30_DEG)
 /* One over-range sample (10 ms at 9.9 rad/s), a gap, skipped samples: back within this [deg]. */
@@ -488,7 +490,7 @@ CF_BOTH(sustained_acceleration_tilt_bounded_and_never_locks_out)
 
     /* A genuine 30 deg tilt error (set by hand) is corrected after accel_recovery_s. */
     cfa_set_quat(&cf, qref_mul(qref_axis_angle(1, 0, 0, 30 * DEG), t.q));
-    cf_run(&cf, &t, 300);
+    cf_run(&cf, &t, 450);
     cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED);
     cf_run(&cf, &t, 3000);
     cr_assert_lt(cfa_incl_deg(&cf, t.q), CF_RECOVER_TOL_DEG(k), "%g deg", cfa_incl_deg(&cf, t.q));
@@ -596,9 +598,13 @@ CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
     }
     t.w.x = 0.0;
     cr_assert_gt(cfa_err_deg(&cf, t.q), CF_CLIPPED_SPIN_MIN_DEG);
-    cf_run(&cf, &t, 150);
+    /* No restart mid-motion: the flag is carried while the low-pass says the gyro is fast. */
+    cf_run(&cf, &t, 50);
+    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, "carried until calm");
+    cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
+    cf_run(&cf, &t, 450);
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, 0);
-    cr_assert_lt(cfa_err_deg(&cf, t.q), CF_OVERRANGE_RECOVER_TOL_DEG(k), "%g deg 1.5 s after",
+    cr_assert_lt(cfa_err_deg(&cf, t.q), CF_OVERRANGE_RECOVER_TOL_DEG(k), "%g deg 5 s after",
                  cfa_err_deg(&cf, t.q));
 }
 
@@ -615,10 +621,13 @@ CF_BOTH(overrange_gap_and_bad_inputs_are_flagged_and_skipped)
     cfa_update(&cf, &big, &a, &m);
     uint16_t f = cfa_flags(&cf);
     cr_assert(f & QIMU_CF_FLAG_GYRO_OVERRANGE);
-    cr_assert(f & QIMU_CF_FLAG_INITIALIZING, "fast gains after over-range");
-    /* The real orientation moved by 9.9 rad/s over 10 ms; it is re-acquired fast. */
+    cr_assert_eq(f & QIMU_CF_FLAG_INITIALIZING, 0, "no restart on the over-range sample");
+    /* The real orientation moved by 9.9 rad/s over 10 ms; the gyro is calm at once (its
+     * low-pass took 2 % of the sample): the start-up gains re-acquire it fast. */
     t.q = qref_normalize(qref_mul(t.q, qref_axis_angle(1, 0, 0, 9.9 * CF_DT)));
-    cf_run(&cf, &t, 150);
+    cf_run(&cf, &t, 1);
+    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, "fast gains after over-range");
+    cf_run(&cf, &t, 149);
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_SKIP_RECOVER_TOL_DEG(k), "%g deg",
                  cfa_err_deg(&cf, t.q));
 

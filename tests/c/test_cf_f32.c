@@ -456,8 +456,12 @@ Test(cf_f32_trace, gap_is_flagged_and_recovered)
  * check it stays large (measured 43 deg at the least). The heading is not restored within the
  * start-up phase: the 25 Hz magnetometer gets the 400 Hz per-sample gain (docs/filter.md,
  * "Known limits"). */
-#define TRACE_CLIP_RAD_S             8.0f
-#define TRACE_CLIP_AFTER_DEG         3.0
+#define TRACE_CLIP_RAD_S 8.0f
+/* After an over-range stretch the filter waits until the gyro low-pass is calm (up to 1.4 s
+ * after an 8 rad/s clip), then re-converges with the start-up gains: within
+ * TRACE_CLIP_AFTER_DEG [deg] TRACE_CLIP_AFTER_S [s] after the stretch (before the next spin). */
+#define TRACE_CLIP_AFTER_S           4.0
+#define TRACE_CLIP_AFTER_DEG         12.0
 #define TRACE_CLIP_UNCHECKED_MIN_DEG 20.0
 
 static int cf_mut_clip(double t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f32 *m, int *has_mag)
@@ -480,7 +484,7 @@ static void cf_trace_after_overrange(const cf_trace_run *r, const cf_trace_run *
     for (long i = 1; i < c->n; i++) {
         if ((c->flags[i - 1] & QIMU_CF_FLAG_GYRO_OVERRANGE) &&
             !(c->flags[i] & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
-            double e = cf_trace_at(r, r->incl_deg, c->t[i] + 2.0);
+            double e = cf_trace_at(r, r->incl_deg, c->t[i] + TRACE_CLIP_AFTER_S);
             *worst = e > *worst ? e : *worst;
             *least = e < *least ? e : *least;
             (*episodes)++;
@@ -501,9 +505,9 @@ Test(cf_f32_trace, clipping_gyro_is_flagged_and_recovered)
     double least, worst, least_unchecked, worst_unchecked;
     cf_trace_after_overrange(&r, &r, &episodes, &least, &worst);
     cf_trace_after_overrange(&n, &r, &same, &least_unchecked, &worst_unchecked);
-    cr_log_info("clipping gyro: %d over-range stretches, inclination 2 s after them up to %.2f "
+    cr_log_info("clipping gyro: %d over-range stretches, inclination %.0f s after them up to %.2f "
                 "deg, at least %.2f deg without the check",
-                episodes, worst, least_unchecked);
+                episodes, TRACE_CLIP_AFTER_S, worst, least_unchecked);
     cr_expect_geq(episodes, 3);
     cr_expect_eq(cf_trace_flag_s(&n, QIMU_CF_FLAG_GYRO_OVERRANGE, 0.0, 1e9), 0.0);
     cr_expect_leq(worst, TRACE_CLIP_AFTER_DEG, "%.2f deg", worst);
