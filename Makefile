@@ -14,6 +14,7 @@
 #   make format         clang-format the C sources
 #   make accuracy       docs/accuracy.md: every estimator on BROAD and the simulated traces
 #   make accuracy-draws docs/accuracy-draws.md: the same on five more draws of each scenario
+#   make accuracy-bank  docs/accuracy-bank.md: every estimator on draws of failure classes
 #   make readme-figures the demo transcripts README.md quotes, rerun and rewritten
 #
 # Build variants (VARIANT=host|o0|asan|m32) go to build/<variant>/; `make test` runs them all.
@@ -406,6 +407,8 @@ accuracy: $(VENV)/.installed $(REPLAY)
 	    --plot $(ACCURACY_OUT)/plots $(ACCURACY_TRACES)
 
 include tests/accuracy/accuracy.mk
+# The scenario bank of failure classes: make accuracy-bank (docs/accuracy-bank.md).
+include tests/accuracy/bank.mk
 include ports/sensors/sensors.mk
 # The Linux daemon qimud (i2c-dev, libgpiod): make qimud, make test-linux.
 include ports/linux/linux.mk

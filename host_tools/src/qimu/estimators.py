@@ -404,16 +404,23 @@ def replay_path() -> str:
         raise EstimatorError(f"qimu-replay: {e}; or set {REPLAY_ENV} to the program") from None
 
 
-def _replay(filt, what):
+FILTER_WHAT = {"f32": "complementary filter, float",
+               "q30": "complementary filter, fixed point (float config converted once)"}
+
+
+def replay_estimator(filt: str, prog: "Any" = replay_path, suffix: str = "") -> Estimator:
+    """qimu's filter `filt` ('f32' or 'q30') through a qimu-replay program (a path, or a
+    callable returning it), named qimu-FILT plus `suffix` (another build: suffix '-alt')."""
     # --frame enu: the evaluation's earth frame whatever the trace's; per-sample dt from the
     # trace's t column and the header's gyro range, as in qimu-replay's defaults.
+    where = "" if prog is replay_path else f", {prog}"
     return external(
-        f"qimu-{filt}", f"qimu {what} (qimu-replay --filter {filt})",
-        [replay_path, "--filter", filt, "--mode", "{mode}", "--frame", "enu", "{trace}"],
+        f"qimu-{filt}{suffix}", f"qimu {FILTER_WHAT[filt]} (qimu-replay --filter {filt}{where})",
+        [prog, "--filter", filt, "--mode", "{mode}", "--frame", "enu", "{trace}"],
         params="defaults (qimu/cf_f32.h)", origin="qimu",
         quat_columns=("qw", "qx", "qy", "qz"), bias_columns=("bias_x", "bias_y", "bias_z"),
         missing_hint=f"run make, or set {REPLAY_ENV}")
 
 
-register(_replay("f32", "complementary filter, float"))
-register(_replay("q30", "complementary filter, fixed point (float config converted once)"))
+register(replay_estimator("f32"))
+register(replay_estimator("q30"))

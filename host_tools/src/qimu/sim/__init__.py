@@ -16,7 +16,7 @@ from qimu.errors import CliError
 from qimu.hints import SubParsers
 from qimu.outputs import check_output_file
 from qimu.quaternion import quat_conj, quat_rotate
-from qimu.sim import scenarios, sensors
+from qimu.sim import bank, scenarios, sensors
 from qimu.trace import Trace
 
 REST_TOL = 1e-12  # |omega| [rad/s] and |a| [m/s^2] below which the truth is at rest
@@ -49,24 +49,45 @@ def mag_rows(t: np.ndarray, mag_rate_hz: float) -> np.ndarray:
     return idx[idx < len(t)]
 
 
+DEFAULT_JITTER = 0.01   # sample periods (sigma)
+DEFAULT_DROP = 0.001    # probability of a dropped row
+
+
+def gap_mask(t: np.ndarray, gaps: "tuple[tuple[float, float], ...]") -> np.ndarray:
+    """False on the rows inside one of the (start, length) gaps [s] (never the first row)."""
+    keep = np.ones(len(t), dtype=bool)
+    for start, length in gaps:
+        keep &= ~((t >= start) & (t < start + length))
+    keep[0] = True
+    return keep
+
+
 def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
              duration_s: Optional[float] = None, rate_hz: Optional[float] = None,
-             mag_rate_hz: Optional[float] = None, jitter: float = 0.01, drop: float = 0.001,
-             raw_mag: bool = False, quantize: bool = True) -> "tuple[Trace, dict[str, Any]]":
-    """Returns (Trace, info dict). name: a scenario (scenarios.SCENARIOS); preset: sensor preset
+             mag_rate_hz: Optional[float] = None, jitter: Optional[float] = None,
+             drop: Optional[float] = None, raw_mag: bool = False,
+             quantize: bool = True) -> "tuple[Trace, dict[str, Any]]":
+    """Returns (Trace, info dict). name: a scenario (scenarios.SCENARIOS) or a family of the
+    scenario bank (bank.FAMILIES, its parameters drawn from the seed); preset: sensor preset
     (sensors.preset_names(); default: the scenario's); jitter in sample periods (sigma); drop:
-    probability of a dropped row. Raises KeyError for an unknown scenario or preset."""
+    probability of a dropped row (both default to the scenario's, else DEFAULT_JITTER and
+    DEFAULT_DROP). Raises KeyError for an unknown scenario or preset."""
     rng = np.random.Generator(np.random.PCG64(seed))
-    sc = scenarios.get(name, rng)
+    sc = bank.get(name, rng) if name in bank.FAMILIES else scenarios.get(name, rng)
     preset_name = preset or sc.preset
     pre = sensors.get_preset(preset_name)
     duration_s = sc.duration_s if duration_s is None else duration_s
     rate_hz = sc.rate_hz if rate_hz is None else rate_hz
     mag_rate_hz = sc.mag_rate_hz if mag_rate_hz is None else mag_rate_hz
-    if not pre.quantize:
+    jitter = _pick(jitter, sc.jitter, DEFAULT_JITTER)
+    drop = _pick(drop, sc.drop, DEFAULT_DROP)
+    faults = pre.quantize  # the ideal presets: the exact truth, no sensor or timing faults
+    if not faults:
         jitter = drop = 0.0
 
     t, keep = sample_times(duration_s, rate_hz, jitter, drop, rng)
+    if faults:
+        keep &= gap_mask(t, sc.gaps)
     m = sc.motion
     q, omega = m.orientation(t)
     acc_true = m.specific_force(t, q)
@@ -75,10 +96,15 @@ def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
     gyr_spec = pre.gyr
     if sc.gyr_bias_rw_factor != 1.0:
         gyr_spec = sensors.replace(gyr_spec, bias_rw=gyr_spec.bias_rw * sc.gyr_bias_rw_factor)
+    if sc.gyr_range_rad_s is not None:  # the part configured to a smaller full scale
+        gyr_spec = sensors.replace(gyr_spec, full_scale=sc.gyr_range_rad_s)
     quantize = quantize and pre.quantize
     gyro = sensors.Triad(gyr_spec, rng, quantize)
     accel = sensors.Triad(pre.acc, rng, quantize)
-    gyr, sat_g = gyro.measure(omega, t, rate_hz, rng)
+    # An added bias enters before the scale and cross-axis errors: those act on the whole
+    # sensed rate, and at 1 % they change a bias of 1 deg/s by 0.01 deg/s.
+    extra = sc.gyr_bias_extra(t) if faults and sc.gyr_bias_extra is not None else 0.0
+    gyr, sat_g = gyro.measure(omega + extra, t, rate_hz, rng)
     acc, sat_a = accel.measure(acc_true, t, rate_hz, rng)
 
     mag = np.full((len(t), 3), np.nan)
@@ -105,7 +131,7 @@ def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
         "scenario": name,
         "seed": str(seed),
         "preset": preset_name,
-        "gyr_range_rad_s": f"{pre.gyr.full_scale:.6f}",
+        "gyr_range_rad_s": f"{gyr_spec.full_scale:.6f}",
         "acc_range_m_s2": f"{pre.acc.full_scale:.6f}",
         "description": sc.description,
         "evaluate_from_s": f"{sc.settle_s:g}",
@@ -121,10 +147,17 @@ def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
     tr = Trace(t=t[keep], gyr=gyr[keep], acc=acc[keep], mag=mag[keep], quat=q[keep],
                truth_valid=truth[keep], evaluate=(t >= sc.settle_s)[keep], at_rest=rest[keep],
                meta=meta)
-    info = {"saturated": {"gyr": sat_g, "acc": sat_a, "mag": sat_m},
+    info = {"saturated": {"gyr": sat_g, "acc": sat_a, "mag": sat_m}, "omega": omega[keep],
             "dropped": int(np.count_nonzero(~keep)), "rows": int(np.count_nonzero(keep)),
             "gyro": gyro, "accel": accel}
     return tr, info
+
+
+def _pick(given, scenario_value, default):
+    """The caller's value if given, else the scenario's, else the default."""
+    if given is not None:
+        return given
+    return default if scenario_value is None else scenario_value
 
 
 # ------------------------------------------------------------------------------------------
@@ -154,10 +187,12 @@ def add_parser(sub: SubParsers) -> None:
                    help="gyro/accel rate [Hz] (default: the scenario's)")
     g.add_argument("--mag-rate", type=float, metavar="HZ",
                    help="magnetometer rate [Hz] (default: the scenario's)")
-    g.add_argument("--jitter", type=float, default=0.01, metavar="PERIODS",
-                   help="sample-time jitter sigma in sample periods (default: %(default)s)")
-    g.add_argument("--drop", type=float, default=0.001, metavar="P",
-                   help="probability of a dropped sample (default: %(default)s)")
+    g.add_argument("--jitter", type=float, metavar="PERIODS",
+                   help="sample-time jitter sigma in sample periods (default: the scenario's, "
+                        f"else {DEFAULT_JITTER:g})")
+    g.add_argument("--drop", type=float, metavar="P",
+                   help="probability of a dropped sample (default: the scenario's, else "
+                        f"{DEFAULT_DROP:g})")
     g = p.add_argument_group("output")
     g.add_argument("-o", "--output", metavar="FILE",
                    help="trace file to write (.csv or .csv.gz); required unless --list")
@@ -168,9 +203,9 @@ def add_parser(sub: SubParsers) -> None:
 def _check_args(a):
     if a.scenario is None:
         raise CliError("give a SCENARIO (see qimu sim --list)")
-    if a.scenario not in scenarios.SCENARIOS:
+    if a.scenario not in scenarios.SCENARIOS and a.scenario not in bank.FAMILIES:
         raise CliError(f"unknown scenario '{a.scenario}' (known: "
-                       f"{', '.join(scenarios.SCENARIOS)})")
+                       f"{', '.join(list(scenarios.SCENARIOS) + list(bank.FAMILIES))})")
     if a.preset is not None:
         try:
             sensors.get_preset(a.preset)
@@ -184,9 +219,9 @@ def _check_args(a):
                             ("--mag-rate", a.mag_rate, 0.0, 1e5)):
         if v is not None and not lo < v <= hi:
             raise CliError(f"{name} must be in ({lo:g}, {hi:g}], got {v:g}")
-    if not 0.0 <= a.jitter <= 0.3:
+    if a.jitter is not None and not 0.0 <= a.jitter <= 0.3:
         raise CliError(f"--jitter must be in [0, 0.3] sample periods, got {a.jitter:g}")
-    if not 0.0 <= a.drop < 0.5:
+    if a.drop is not None and not 0.0 <= a.drop < 0.5:
         raise CliError(f"--drop must be in [0, 0.5), got {a.drop:g}")
     if a.seed < 0:
         raise CliError(f"--seed must be >= 0, got {a.seed}")
@@ -197,6 +232,9 @@ def run(a: argparse.Namespace) -> int:
         print("scenarios:")
         for name, (description, _) in scenarios.SCENARIOS.items():
             print(f"  {name:22s} {description}")
+        print("scenario bank (failure classes; the parameters drawn from --seed):")
+        for name, fam in bank.FAMILIES.items():
+            print(f"  {name:22s} {fam.description}")
         print("presets:")
         for name in sensors.preset_names():
             print(f"  {name}")

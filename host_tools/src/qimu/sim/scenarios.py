@@ -5,7 +5,7 @@ A scenario function takes a numpy Generator (for its random choices) and returns
 Every scenario starts at rest for `settle_s` seconds (rows not evaluated: filters initialise).
 """
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -25,6 +25,14 @@ class Scenario:
     preset: str            # default sensor preset
     settle_s: float = 3.0
     gyr_bias_rw_factor: float = 1.0
+    # The failure-class families of the scenario bank (qimu.sim.bank) set these as well; the
+    # scenarios above leave them at their defaults.
+    gyr_range_rad_s: Optional[float] = None   # gyro full scale configured (default: the part's)
+    # an added gyro bias [rad/s] (n, 3) at times t (n,): a temperature drift, for instance
+    gyr_bias_extra: Optional[Callable[[np.ndarray], np.ndarray]] = None
+    jitter: Optional[float] = None            # sample-time jitter [periods] (default: the caller's)
+    drop: Optional[float] = None              # probability of a dropped row (default: the caller's)
+    gaps: "tuple[tuple[float, float], ...]" = ()  # (start [s], length [s]): no rows at all
 
 
 ScenarioBuilder = Callable[[np.random.Generator], "Scenario"]
