@@ -156,7 +156,9 @@ def test_slow_magnetic_change_moves_the_field_by_several_ut():
     t = np.arange(0.0, 120.0, 0.5)
     b = m.field(t)
     assert np.linalg.norm(b - b[0], axis=1).max() > 5.0
-    assert np.abs(np.diff(b, axis=0)).max() / 0.5 < 5.0  # uT/s: slow
+    # slow: at most 50 uT (from one 25 uT disturbance to the opposite one) over 10 s or more,
+    # STEP_PEAK_SLOPE * 5 uT/s at the steepest; a passing magnet makes hundreds of uT/s
+    assert np.abs(np.diff(b, axis=0)).max() / 0.5 < bank.STEP_PEAK_SLOPE * 5.0
 
 
 def test_temperature_drift_moves_the_gyro_bias_as_drawn():

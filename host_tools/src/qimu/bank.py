@@ -26,6 +26,7 @@ import shlex
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from functools import lru_cache
 from typing import Any, Optional, Sequence
 
 import numpy as np
@@ -144,10 +145,15 @@ def _estimator(name, alt):
     return estimators.get(name)
 
 
+@lru_cache(maxsize=2)
+def _load(path):
+    return inputs.load(path)
+
+
 def _run_one(job):
     """One estimator on one draw in one mode -> (record, quaternions of ours or None)."""
     name, path, mode, alt, meta = job
-    rec = inputs.load(path)
+    rec = _load(path)
     try:
         out = _estimator(name, alt).run(rec, mode)
     except estimators.EstimatorError as e:
@@ -197,7 +203,9 @@ def execute(draws: "Sequence[tuple[str, str, int]]", names: Sequence[str], out_d
                     "file": path}
             for mode in ("6d", "9d") if has_mag else ("6d",):
                 jobs += [(name, path, mode, alt, meta) for name in names]
-        order = sorted(range(len(jobs)), key=lambda i: -_cost(jobs[i], rows))
+        # the slowest draws first, each draw's runs together (a worker's load cache hits)
+        order = sorted(range(len(jobs)), key=lambda i: (-rows[jobs[i][1]], jobs[i][1],
+                                                        -_cost(jobs[i], rows)))
         task = prog.add_task("evaluating", total=len(jobs))
         results = _pool_map(_run_one, [jobs[i] for i in order], n_jobs, prog, task)
     errors = [r["error"] for r, _ in results if "error" in r]
@@ -444,6 +452,7 @@ def markdown(records: Records, summary: Records, agree: Records, names: Sequence
 
 def print_summary(summary: Records, names: Sequence[str]) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console()
@@ -453,7 +462,7 @@ def print_summary(summary: Records, names: Sequence[str]) -> None:
         rows = summary_rows(summary, names, split)
         if not rows:
             continue
-        tab = Table(title=f"{split} draws: RMSE [deg], mean / worst")
+        tab = Table(title=escape(f"{split} draws: RMSE [deg], mean / worst"))
         for h in summary_header(names):
             tab.add_column(h.replace("`", ""), justify="right")
         for row in rows:

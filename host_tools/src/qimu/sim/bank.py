@@ -341,16 +341,21 @@ def _sustained(rng):
     return Scenario("", "", m, duration, 100.0, 25.0, _preset(rng))
 
 
-@family("mag-slow-change", "the magnetic field moves slowly by 5-25 uT at a time over 10-40 s "
-                           "(steel building, vehicle surroundings) during handheld turns")
+@family("mag-slow-change", "the magnetic field moves slowly, over 10-40 s at a time, to "
+                           "another disturbance of 5-25 uT or back to the earth field (steel "
+                           "building, vehicle surroundings) during handheld turns")
 def _mag_slow(rng):
     duration = rng.uniform(120.0, 180.0)
     kw = _handheld(rng, SETTLE_S, duration, 60 * DEG, 0.5, 0.2)
     steps = []
     t = SETTLE_S + rng.uniform(5.0, 15.0)
+    now = np.zeros(3)
     while t < duration - 10.0:
         dur = rng.uniform(10.0, 40.0)
-        steps.append((t, dur, rng.uniform(5.0, 25.0) * _unit(rng)))
+        # to a new disturbance of 5-25 uT, or now and then back to the earth field alone
+        target = np.zeros(3) if rng.random() < 0.3 else rng.uniform(5.0, 25.0) * _unit(rng)
+        steps.append((t, dur, target - now))
+        now = target
         t += dur + rng.uniform(0.0, 20.0)
     m = Motion(mag_disturbances=[SlowField(steps)], **kw)
     return Scenario("", "", m, duration, 100.0, 25.0, _preset(rng))
