@@ -233,6 +233,10 @@ def test_runner_reports_means_worst_draws_targets_and_the_alternative_build(tmp_
     text = md.read_text()
     assert "## Targets, tuning draws" in text and "## Summary, tuning draws" in text
     assert "### mounted-angle" in text and "evaluation draws" not in text.split("## Targets")[1]
+    # the report again from the JSON alone: the same text
+    md2 = tmp_path / "again.md"
+    assert cli.main(["bank", "--from-json", str(js), "--markdown", str(md2), "-q"]) == 0
+    assert md2.read_text() == text
 
 
 def test_catastrophic_needs_twice_the_best_peer_and_5_deg():

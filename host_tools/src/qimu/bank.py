@@ -2,18 +2,19 @@
 """`qimu bank`: every estimator on every draw of the scenario bank (qimu.sim.bank).
 
 Each family of failure classes is simulated with several seeds in two splits kept apart: the
-tuning draws (seed set A, TUNE_SEED_BASE + 1, 2, ...) that a filter may be tuned on, and the
-evaluation draws (seed set B, EVAL_SEED_BASE + 1, 2, ...) that it is only measured on. Every
-estimator of qimu eval runs on every draw, in 6D and, where the draw has a magnetometer, in
-9D. Per family, split, estimator and mode the report gives the mean over the draws and the
-single worst draw of the total and the inclination RMS error, and the issue's targets:
+tuning draws (seed set A: 101, 102, ...) that a filter may be tuned on, and the evaluation
+draws (seed set B: 201, 202, ...) that it is only measured on. Every estimator of qimu eval
+runs on every draw, in 6D and, where the draw has a magnetometer, in 9D. Per family, split,
+estimator and mode the report gives the mean over the draws and the single worst draw of the
+total and the inclination RMS error, and the targets (CATASTROPHIC_*, FAMILY_RATIO, AGREE_DEG):
 
-- catastrophic: a draw on which qimu's total or inclination error is above CATASTROPHIC_RATIO
-  times the best peer's on that draw and above CATASTROPHIC_DEG at once;
+- catastrophic: a draw on which qimu's total or inclination error is above 2x the best
+  peer's on that draw and above 5 deg at once;
 - per family, the 6D inclination and the 9D total of qimu (mean over the draws) at or below
-  FAMILY_RATIO times the best peer's (the peer with the lowest mean);
+  1.1x the best peer's (the peer with the lowest mean), and below the best peer's (better than
+  every peer) on the sustained-acceleration and over-range families;
 - fixed point: on every draw and mode the RMS angle between qimu-q30 and qimu-f32 at most
-  AGREE_DEG.
+  0.1 deg.
 
 --replay-alt adds qimu-f32-alt and qimu-q30-alt from another qimu-replay build, so that a
 filter change is measured before and after in one run.
@@ -47,6 +48,8 @@ DEFAULT_DRAWS = {"tune": 2, "eval": 4}
 CATASTROPHIC_RATIO = 2.0
 CATASTROPHIC_DEG = 5.0
 FAMILY_RATIO = 1.1
+# Families on which qimu must be better than every peer (a ratio below 1).
+STRICT_FAMILIES = ("sustained-accel", "gyro-over-range")
 AGREE_DEG = 0.1
 FIGURES = ("total_deg", "inclination_deg")
 # The family targets: 6D inclination (heading is not observable) and 9D total.
@@ -93,6 +96,8 @@ def add_parser(sub: SubParsers) -> None:
     p.add_argument("--json", metavar="FILE", help="write every run and figure as JSON")
     p.add_argument("--markdown", metavar="FILE",
                    help="write the report (FILE.md, the form of docs/accuracy-bank.md)")
+    p.add_argument("--from-json", metavar="FILE",
+                   help="run nothing: write the tables and reports of an earlier --json FILE")
     p.add_argument("-j", "--jobs", type=qeval._positive_int, default=1, metavar="N",
                    help="parallel processes (default: %(default)s)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -154,12 +159,14 @@ def _run_one(job):
     """One estimator on one draw in one mode -> (record, quaternions of ours or None)."""
     name, path, mode, alt, meta = job
     rec = _load(path)
+    t0 = time.perf_counter()
     try:
         out = _estimator(name, alt).run(rec, mode)
     except estimators.EstimatorError as e:
         return {"error": str(e)}, None
+    runtime = time.perf_counter() - t0
     fig, _ = qeval.figures(rec, out, mode)
-    r = dict(meta, estimator=name, mode=mode, rows=len(rec))
+    r = dict(meta, estimator=name, mode=mode, rows=len(rec), runtime_s=runtime)
     r.update(fig)
     return r, (out.quat if name.startswith(OURS_PREFIX) else None)
 
@@ -312,8 +319,8 @@ def catastrophic(records: Records) -> Records:
 
 
 def family_checks(summary: Records, names: Sequence[str]) -> Records:
-    """qimu's 6D inclination and 9D total against FAMILY_RATIO x the best peer's, per family
-    and split."""
+    """qimu's 6D inclination and 9D total against FAMILY_RATIO x the best peer's (below the
+    best peer's on STRICT_FAMILIES), per family and split."""
     out = []
     for fam, split in dict.fromkeys((s["family"], s["split"]) for s in summary):
         for mode, fig in FAMILY_TARGETS:
@@ -325,10 +332,12 @@ def family_checks(summary: Records, names: Sequence[str]) -> Records:
                 if s is None:
                     continue
                 ratio = s[f"mean_{fig}"] / bp[f"mean_{fig}"] if bp[f"mean_{fig}"] > 0 else math.inf
+                strict = fam in STRICT_FAMILIES
                 out.append({"family": fam, "split": split, "mode": mode, "figure": fig,
                             "estimator": name, "value": s[f"mean_{fig}"],
                             "best_peer": bp["estimator"], "best_peer_value": bp[f"mean_{fig}"],
-                            "ratio": ratio, "met": bool(ratio <= FAMILY_RATIO)})
+                            "ratio": ratio, "bound": 1.0 if strict else FAMILY_RATIO,
+                            "met": bool(ratio < 1.0 if strict else ratio <= FAMILY_RATIO)})
     return out
 
 
@@ -382,7 +391,11 @@ def markdown(records: Records, summary: Records, agree: Records, names: Sequence
     out = ["# Scenario bank: the filters on failure classes", "",
            "Generated by the command below; do not edit by hand (`make accuracy-bank` "
            "regenerates it).", "", "```", command, "```", "",
-           f"{len(records)} runs in {wall_s:.0f} s. Peer packages: {qeval._peer_versions()}.", "",
+           f"{len(records)} runs in {wall_s:.0f} s wall time; the runs themselves took "
+           f"{sum(r['runtime_s'] for r in records):.0f} s, of which "
+           f"{sum(r['runtime_s'] for r in records if r['estimator'].split('-')[0] in SLOW_PEERS):.0f}"
+           " s in Madgwick and Mahony (ahrs, a Python loop per sample). Peer packages: "
+           f"{qeval._peer_versions()}.", "",
            "Each family is a class of motion whose parameters (durations, rates, amplitudes, "
            "sensor preset, ...) are drawn anew from each seed (`qimu sim FAMILY --seed N` "
            "writes one draw; host_tools/src/qimu/sim/bank.py). Tuning draws: seeds "
@@ -413,13 +426,15 @@ def markdown(records: Records, summary: Records, agree: Records, names: Sequence
                          f"{x['best_peer']} {_f(x['best_peer_value'])}"] for x in c]), ""]
         rows = [[x["family"], f"{x['mode'].upper()} {x['figure'].split('_')[0]}",
                  f"`{x['estimator']}`", _f(x["value"]), f"{x['best_peer']} {_f(x['best_peer_value'])}",
-                 _f(x["ratio"]), "met" if x["met"] else "**missed**"]
+                 _f(x["ratio"]), ("< 1" if x["bound"] == 1.0 else f"<= {x['bound']:g}"),
+                 "met" if x["met"] else "**missed**"]
                 for x in checks if x["split"] == split]
         out += [f"Per family, 6D inclination and 9D total (means) at most {FAMILY_RATIO:g}x the "
-                f"best peer's: {sum(x['met'] for x in checks if x['split'] == split)} of "
-                f"{len(rows)} met.", "",
-                md(["family", "figure", "estimator", "mean", "best peer", "ratio", "target"], rows),
-                ""]
+                "best peer's, and below it (better than every peer) on "
+                + " and ".join(STRICT_FAMILIES) + ": "
+                f"{sum(x['met'] for x in checks if x['split'] == split)} of {len(rows)} met.", "",
+                md(["family", "figure", "estimator", "mean", "best peer", "ratio", "bound",
+                    "target"], rows), ""]
         a = [x for x in agree if x["split"] == split]
         if a:
             rows = []
@@ -486,6 +501,16 @@ def command_line(args: argparse.Namespace) -> str:
     return shlex.join(words)
 
 
+def _earlier(path):
+    """(records, agreements, estimator names, wall time, command) of an earlier --json."""
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+        return doc["runs"], doc["agreement"], doc["estimators"], doc["wall_s"], doc["command"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise CliError(f"--from-json {path}: not a qimu bank JSON ({e})") from None
+
+
 def run(args: argparse.Namespace) -> int:
     fams = _family_names(args)
     names = _estimator_names(args)
@@ -496,20 +521,26 @@ def run(args: argparse.Namespace) -> int:
     splits = list(SPLITS) if args.split == "both" else [args.split]
     draws = [(f, sp, s) for f in fams for sp in splits
              for s in seeds(sp, args.draws or DEFAULT_DRAWS[sp])]
-    t0 = time.perf_counter()
-    try:
-        records, agree = execute(draws, names, args.out, args.replay_alt, args.max_duration,
-                                 args.jobs, args.quiet)
-    except OSError as e:
-        raise CliError(f"{args.out}: {e.strerror or e}") from None
-    wall = time.perf_counter() - t0
+    if args.from_json:
+        records, agree, names, wall, command = _earlier(args.from_json)
+        fams = list(dict.fromkeys(r["family"] for r in records))
+        splits = [sp for sp in SPLITS if any(r["split"] == sp for r in records)]
+    else:
+        t0 = time.perf_counter()
+        try:
+            records, agree = execute(draws, names, args.out, args.replay_alt, args.max_duration,
+                                     args.jobs, args.quiet)
+        except OSError as e:
+            raise CliError(f"{args.out}: {e.strerror or e}") from None
+        wall = time.perf_counter() - t0
+        command = command_line(args)
     summary = summarize(records, names)
     print_summary(summary, names)
-    command = command_line(args)
     if args.json:
         doc = {"command": command, "peers": qeval._peer_versions(), "wall_s": wall,
                "families": {f: families.FAMILIES[f].description for f in fams},
                "seeds": {sp: _split_seeds(records, sp) for sp in splits},
+               "estimators": names,
                "runs": records, "summary": summary, "agreement": agree,
                "catastrophic": catastrophic(records),
                "family_checks": family_checks(summary, names)}
@@ -517,5 +548,6 @@ def run(args: argparse.Namespace) -> int:
     if args.markdown:
         qeval._write(args.markdown, markdown(records, summary, agree, names, command, wall))
     if not args.quiet:
-        print(f"{len(records)} runs on {len(draws)} draws in {wall:.1f} s", file=sys.stderr)
+        n_draws = len({r["draw"] for r in records})
+        print(f"{len(records)} runs on {n_draws} draws in {wall:.1f} s", file=sys.stderr)
     return 0
