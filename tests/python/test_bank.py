@@ -102,19 +102,18 @@ def test_car_drive_turns_at_5_to_15_deg_s_with_a_norm_of_about_10_5(seed):
     assert not np.any(np.linalg.norm(omega, axis=1) < 1e-6)  # never at rest
 
 
-def test_over_range_swings_exceed_the_configured_full_scale_for_0_4_to_1_1_s():
-    tr, info = simulate("gyro-over-range", seed=104)
+@pytest.mark.parametrize("seed", [104, 105, 201])
+def test_over_range_swings_exceed_the_configured_full_scale_for_0_4_to_1_1_s(seed):
+    tr, info = simulate("gyro-over-range", seed=seed)
     fs = float(tr.meta["gyr_range_rad_s"])
-    sc = bank.get("gyro-over-range", np.random.Generator(np.random.PCG64(104)))
+    sc = bank.get("gyro-over-range", np.random.Generator(np.random.PCG64(seed)))
     assert fs == pytest.approx(sc.gyr_range_rad_s, abs=1e-6) and fs < np.radians(1001)
-    over = np.abs(info["omega"]).max(axis=1) > fs
-    edges = np.flatnonzero(np.diff(over.astype(int)))
-    spans = np.diff(tr.t[edges])[::2] if not over[0] else np.diff(tr.t[edges])[1::2]
-    assert len(spans) >= 1 and info["saturated"]["gyr"] > 0
-    # the swing's rate norm is above the range for 0.4-1.1 s; an axis clips for part of it
-    norm_over = np.linalg.norm(info["omega"], axis=1) > fs
-    assert np.count_nonzero(norm_over) / float(tr.meta["rate_hz"]) > 0.4
-    assert np.abs(tr.gyr).max() <= fs * (1 + 1e-4)
+    # each swing: the rate above the range for 0.4-1.1 s (the hand's own motion adds a little)
+    over = np.diff(np.concatenate([[0], np.linalg.norm(info["omega"], axis=1) > fs, [0]]).astype(int))
+    spans = tr.t[np.flatnonzero(over == -1) - 1] - tr.t[np.flatnonzero(over == 1)]
+    assert len(spans) >= 2 and np.all((spans > 0.38) & (spans < 1.12)), spans
+    # the part clips at the range it is configured to
+    assert info["saturated"]["gyr"] > 0 and np.abs(tr.gyr).max() <= fs * (1 + 1e-4)
 
 
 def test_over_range_width_is_the_share_above_the_range():
