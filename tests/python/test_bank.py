@@ -262,3 +262,13 @@ def test_runner_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_line_progress_prints_each_tenth_once(capsys):
+    with runner.LineProgress(quiet=False) as prog:
+        task = prog.add_task("evaluating", total=35)
+        for _ in range(35):
+            prog.advance(task)
+    lines = capsys.readouterr().err.splitlines()
+    assert [ln.split(" (")[0] for ln in lines] == [
+        f"evaluating: {k} of 35" for k in (4, 7, 11, 14, 18, 21, 25, 28, 32, 35)]

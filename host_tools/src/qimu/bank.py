@@ -175,6 +175,37 @@ def _cost(job, rows):
     return rows[job[1]] * (15 if job[0].split("-")[0] in SLOW_PEERS else 1)
 
 
+class LineProgress:
+    """The progress as a line per tenth of each task on stderr, where no bar can be drawn (a
+    log file, CI); the same add_task / advance calls as rich's Progress."""
+
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+        self.tasks: "list[list[Any]]" = []
+        self.t0 = time.perf_counter()
+
+    def __enter__(self) -> "LineProgress":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        return None
+
+    def add_task(self, description: str, total: int) -> int:
+        self.tasks.append([description, total, 0])
+        return len(self.tasks) - 1
+
+    def advance(self, task: int) -> None:
+        t = self.tasks[task]
+        t[2] += 1
+        if not self.quiet and (t[2] == t[1] or t[2] * 10 // t[1] > (t[2] - 1) * 10 // t[1]):
+            print(f"{t[0]}: {t[2]} of {t[1]} ({time.perf_counter() - self.t0:.0f} s)",
+                  file=sys.stderr, flush=True)
+
+
+def _progress(quiet):
+    return qeval._progress(quiet, 2) if sys.stderr.isatty() else LineProgress(quiet)
+
+
 def _pool_map(fn, jobs, n_jobs, prog, task):
     """fn over jobs, in n_jobs processes (in this one for 1), advancing the progress task;
     results in the order of the jobs."""
@@ -200,7 +231,7 @@ def execute(draws: "Sequence[tuple[str, str, int]]", names: Sequence[str], out_d
     os.makedirs(out_dir, exist_ok=True)
     sim_jobs = [(f, s, os.path.join(out_dir, draw_name(f, sp, s) + ".csv.gz"), max_duration)
                 for f, sp, s in draws]
-    with qeval._progress(quiet, 2) as prog:
+    with _progress(quiet) as prog:
         task = prog.add_task("simulating", total=len(sim_jobs))
         made = _pool_map(_simulate_one, sim_jobs, n_jobs, prog, task)
         rows = {path: n for path, n, _ in made}
