@@ -13,13 +13,13 @@ import sys
 from types import ModuleType
 from typing import NoReturn, Optional, Sequence
 
-from qimu import (__version__, broad, capture, config, demo, eval, monitor, plot, sim,
+from qimu import (__version__, bank, broad, capture, config, demo, eval, monitor, plot, sim,
                   stream_record, view)
 from qimu.errors import run_command
 
 # The modules that provide a subcommand, in the order `--help` lists them.
-COMMANDS: "list[ModuleType]" = [demo, sim, broad, eval, monitor, view, stream_record, capture,
-                               plot, config]
+COMMANDS: "list[ModuleType]" = [demo, sim, broad, eval, bank, monitor, view, stream_record,
+                               capture, plot, config]
 VERSION = f"qimu {__version__}"
 
 
