@@ -122,6 +122,11 @@ static void trace_failed(FILE *in, int piped, const char *trace, const char *msg
 static void trace_failed(FILE *in, int piped, const char *trace, const char *msg)
 {
     if (piped) {
+        /* Read what gzip still writes, so that it is not cut off by a closed pipe: its exit
+         * status then says whether the .gz itself is at fault. */
+        char drain[4096];
+        while (fread(drain, 1, sizeof drain, in) == sizeof drain) {
+        }
         int status = pclose(in);
         if (status == -1 || (WIFEXITED(status) && WEXITSTATUS(status) != 0)) {
             die("cannot read trace '%s': gzip -dc failed (a corrupt or cut-off .gz?)", trace);

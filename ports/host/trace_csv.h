@@ -27,7 +27,7 @@
 #define QIMU_TRACE_MAX_LINE  1024 /**< longest line accepted, newline not counted */
 #define QIMU_TRACE_MAX_META  32   /**< header keys kept */
 #define QIMU_TRACE_MAX_KEY   32
-#define QIMU_TRACE_MAX_VALUE 160
+#define QIMU_TRACE_MAX_VALUE 512
 #define QIMU_TRACE_MAX_ERROR 320
 /** Allowed |norm - 1| of a truth quaternion (same as the Python reader). */
 #define QIMU_TRACE_QUAT_NORM_TOL 1e-5

@@ -91,6 +91,28 @@ def test_a_crlf_trace_is_named(tmp_path):
         f"{dos}:1: the line ends with CR LF; traces have \\n line ends (convert with dos2unix)")
 
 
+def test_a_gz_trace_names_its_own_fault_not_gzip(tmp_path):
+    """The reader stops at a bad header line of a .gz trace: its message is the one given,
+    although gzip is cut off there (a corrupt .gz is still named as such)."""
+    text = small_trace(tmp_path / "t.csv", rows=20000).read_text()
+    bad = tmp_path / "bad.csv.gz"
+    bad.write_bytes(gzip.compress(text.replace("# rate_hz: 100", "# rate_hz: fast").encode()))
+    assert "rate_hz" in one_error(replay(bad, text=True))
+    cut = tmp_path / "cut.csv.gz"
+    cut.write_bytes(gzip.compress(text.encode())[:-400])
+    assert "gzip -dc failed" in one_error(replay(cut, text=True))
+
+
+def test_a_long_header_value_is_read(tmp_path):
+    """A free-text value of 400 characters (a scenario's description) is kept."""
+    text = small_trace(tmp_path / "t.csv").read_text()
+    long = tmp_path / "long.csv"
+    described = "# source: sim\n# description: " + "x" * 400 + "\n"
+    long.write_text(text.replace("# source: sim\n", described))
+    r = replay(long, text=True)
+    assert r.returncode == 0, r.stderr
+
+
 def test_a_nul_byte_is_named_with_its_line(tmp_path):
     data = small_trace(tmp_path / "t.csv").read_bytes().split(b"\n")
     data[8] = data[8][:3] + b"\0" + data[8][3:]
