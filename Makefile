@@ -214,10 +214,12 @@ test-install:
 # ---------------------------------------------------------------------------------------------
 VENV := $(BUILD)/venv
 
-$(VENV)/.installed: host_tools/pyproject.toml
+# Every extra (peers, plot, capture) and the test tools, through host_tools/constraints.txt (the
+# versions the tests need exactly); the install compiles the C extension qimu._core from lib/.
+$(VENV)/.installed: host_tools/pyproject.toml host_tools/constraints.txt host_tools/setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
-	$(VENV)/bin/pip install --quiet -e 'host_tools[test]'
+	$(VENV)/bin/pip install --quiet -c host_tools/constraints.txt -e 'host_tools[all,test]'
 	touch $@
 
 .PHONY: venv demo
