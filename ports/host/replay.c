@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: MIT */
 /*
  * qimu-replay: run the qimu filter over a trace (docs/trace-format.md) and write the estimate
- * as CSV. The output quaternion is in the trace's earth frame unless --frame says otherwise;
- * the gyro full scale of the trace header enables the over-range handling.
+ * as a trace (version 2: the input's rows and header, the estimate in its own columns). The
+ * estimate quaternion is in the trace's earth frame unless --frame says otherwise; the gyro
+ * full scale of the trace header enables the over-range handling.
  */
 #include <errno.h>
 #include <math.h>
@@ -27,8 +28,9 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: qimu-replay [options] TRACE.csv[.gz]\n"
                "\n"
-               "Run the qimu complementary filter over a trace; write t,qw,qx,qy,qz,flags,\n"
-               "bias_x,bias_y,bias_z (quaternion body -> earth, bias in rad/s) as CSV.\n"
+               "Run the qimu complementary filter over a trace; write the trace with the\n"
+               "estimate beside the truth (trace format version 2: columns est_qw..est_qz,\n"
+               "quaternion sensor -> earth, est_flags, est_bias_x..z in rad/s).\n"
                "\n"
                "filter:\n");
     qimu_cli_filter_help(f, "trace", "the trace's", "the trace header's gyr_range_rad_s");
@@ -37,7 +39,7 @@ static void usage(FILE *f)
                "  --rate HZ            fixed sample rate (default: per-sample dt from column t;\n"
                "                       the header's rate_hz for the first sample)\n"
                "output:\n"
-               "  -o, --output FILE    write the CSV here, - for stdout (default: stdout, or\n"
+               "  -o, --output FILE    write the trace here, - for stdout (default: stdout, or\n"
                "                       none with --stream)\n"
                "  --stream PORT        send the estimate as wire frames (docs/wire-protocol.md)\n"
                "                       to an existing serial device, to pty:LINK (a new\n"
@@ -54,6 +56,7 @@ static void usage(FILE *f)
                "\n"
                "examples:\n"
                "  qimu-replay tests/data/vehicle.csv.gz -o vehicle-est.csv\n"
+               "                       (then `qimu plot vehicle-est.csv`, `qimu eval ...`)\n"
                "  qimu-replay --mode 6d --filter q30 trace.csv > est.csv\n"
                "  qimu-replay trace.csv --stream pty:ttyQIMU --wait-stdin\n"
                "                       (then `qimu monitor ttyQIMU` elsewhere, and Enter here)\n");
@@ -251,8 +254,36 @@ static void config_from_header(const replay_options *o, const qimu_trace_reader 
     }
 }
 
-/* The CSV output (NULL: none) with its header line; *name is what a write error names. */
-static FILE *open_csv(const replay_options *o, const char **name)
+static const char *const FRAME_NAME[] = {"ENU", "NED", "NWU"};
+
+/* The output trace's header: the input's keys (but those of an earlier estimate), then what
+ * the estimate is (docs/trace-format.md, version 2). */
+static void write_header(FILE *out, const replay_options *o, const qimu_trace_reader *rd,
+                         const qimu_cf_config_f32 *cfg)
+{
+    qimu_trace_write_start_estimate(out);
+    const char *key;
+    for (int i = 0; (key = qimu_trace_meta_key(rd, i)) != NULL; i++) {
+        if (strcmp(key, "estimator") != 0 && strcmp(key, "estimate_earth_frame") != 0 &&
+            strcmp(key, "estimate_mode") != 0) {
+            qimu_trace_write_meta(out, key, "%s", qimu_trace_meta(rd, key));
+        }
+    }
+    const char *mode = o->fopt.use_mag ? "9d" : "6d";
+    char rate[32] = "";
+    if (o->rate_hz > 0.0f) {
+        snprintf(rate, sizeof rate, " --rate %g", (double)o->rate_hz);
+    }
+    qimu_trace_write_meta(out, "estimator", "qimu-replay %s --filter %s --mode %s%s",
+                          QIMU_VERSION_STRING, o->fopt.use_q30 ? "q30" : "f32", mode, rate);
+    qimu_trace_write_meta(out, "estimate_earth_frame", "%s", FRAME_NAME[cfg->earth_frame]);
+    qimu_trace_write_meta(out, "estimate_mode", "%s", mode);
+    qimu_trace_write_columns_estimate(out);
+}
+
+/* The trace output (NULL: none) with its header; *name is what a write error names. */
+static FILE *open_csv(const replay_options *o, const qimu_trace_reader *rd,
+                      const qimu_cf_config_f32 *cfg, const char **name)
 {
     const char *path = o->out_path;
     *name = "stdout";
@@ -275,7 +306,7 @@ static FILE *open_csv(const replay_options *o, const char **name)
         }
     }
     if (out != NULL) {
-        fprintf(out, "t,qw,qx,qy,qz,flags,bias_x,bias_y,bias_z\n");
+        write_header(out, o, rd, cfg);
     }
     return out;
 }
@@ -405,10 +436,13 @@ static int replay_rows(qimu_trace_reader *rd, qimu_filter_run *filt, const repla
         t_prev = row.t_s;
         n++;
         if (out != NULL) {
-            fprintf(out, "%.6f,%.7f,%.7f,%.7f,%.7f,%u,%.7g,%.7g,%.7g\n", row.t_s, (double)fo.q.w,
-                    (double)fo.q.x, (double)fo.q.y, (double)fo.q.z, fo.flags,
-                    (double)fo.bias_rad_s.x, (double)fo.bias_rad_s.y, (double)fo.bias_rad_s.z);
-            if (ferror(out)) {
+            qimu_trace_estimate est = {{(double)fo.q.w, (double)fo.q.x, (double)fo.q.y,
+                                        (double)fo.q.z},
+                                       (long)fo.flags,
+                                       {(double)fo.bias_rad_s.x, (double)fo.bias_rad_s.y,
+                                        (double)fo.bias_rad_s.z},
+                                       1};
+            if (qimu_trace_write_row_estimate(out, &row, &est) != 0) {
                 write_failed(out_name);
             }
         }
@@ -444,7 +478,7 @@ int main(int argc, char **argv)
                                  : "the configuration is out of range (see qimu/cf_f32.h)");
     }
     const char *out_name;
-    FILE *out = open_csv(&o, &out_name);
+    FILE *out = open_csv(&o, &rd, &cfg, &out_name);
     static replay_stream st;
     if (o.stream_port != NULL) {
         open_stream(&st, &o, &rd, &cfg);

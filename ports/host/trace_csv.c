@@ -15,6 +15,8 @@ static const char MAGIC[] = "# qimu-trace";
 static const char UNITS_LINE[] =
     "# units: t s; gyr rad/s; acc m/s^2; mag uT; quat wxyz sensor->earth";
 static const char COLUMN_LINE[] = "t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz,truth,eval,rest";
+static const char EST_COLUMNS[] =
+    ",est_qw,est_qx,est_qy,est_qz,est_flags,est_bias_x,est_bias_y,est_bias_z";
 static const char *const COLUMN[QIMU_TRACE_COLUMNS] = {"t",  "gx", "gy",    "gz",   "ax",  "ay",
                                                        "az", "mx", "my",    "mz",   "qw",  "qx",
                                                        "qy", "qz", "truth", "eval", "rest"};
@@ -168,11 +170,11 @@ int qimu_trace_open(qimu_trace_reader *r, FILE *f, const char *name)
     if (rc == 0)
         return fail(r, 1, "empty file: not a qimu trace");
     if (strncmp(r->buf, MAGIC, sizeof MAGIC - 1) != 0)
-        return fail(r, 1, "not a qimu trace (line 1 must be '%s %d')", MAGIC, QIMU_TRACE_VERSION);
+        return fail(r, 1, "not a qimu trace (line 1 must be '%s N', N one of 1, 2)", MAGIC);
     const char *version = strip(r->buf + sizeof MAGIC - 1);
-    if (strcmp(version, "1") != 0)
-        return fail(r, 1, "unknown format version '%s' (this reader knows %d)", version,
-                    QIMU_TRACE_VERSION);
+    int v2 = strcmp(version, "2") == 0;
+    if (strcmp(version, "1") != 0 && !v2)
+        return fail(r, 1, "unknown format version '%s' (this reader knows 1, 2)", version);
     rc = read_line(r);
     if (rc < 0)
         return -1;
@@ -208,8 +210,18 @@ int qimu_trace_open(qimu_trace_reader *r, FILE *f, const char *name)
     for (size_t i = 0; i < sizeof REQUIRED / sizeof REQUIRED[0]; i++)
         if (qimu_trace_meta(r, REQUIRED[i]) == NULL)
             return fail(r, here, "header lacks the required key '%s'", REQUIRED[i]);
-    if (rc == 0 || strcmp(r->buf, COLUMN_LINE) != 0)
-        return fail(r, here, "expected the column line '%s'", COLUMN_LINE);
+    size_t n_col = sizeof COLUMN_LINE - 1;
+    r->with_estimate = v2 && rc != 0 && strncmp(r->buf, COLUMN_LINE, n_col) == 0 &&
+                       strcmp(r->buf + n_col, EST_COLUMNS) == 0;
+    if (rc == 0 || (strcmp(r->buf, COLUMN_LINE) != 0 && !r->with_estimate))
+        return fail(r, here, "expected the column line '%s'%s%s%s", COLUMN_LINE,
+                    v2 ? " (version 2: or with '" : "", v2 ? EST_COLUMNS : "", v2 ? "')" : "");
+    const char *frame = qimu_trace_meta(r, "estimate_earth_frame");
+    if (r->with_estimate && frame == NULL)
+        return fail(r, here, "the estimate columns need the header key 'estimate_earth_frame'");
+    if (r->with_estimate && strcmp(frame, "ENU") != 0 && strcmp(frame, "NED") != 0 &&
+        strcmp(frame, "NWU") != 0)
+        return fail(r, here, "estimate_earth_frame '%s' is not one of ENU, NED, NWU", frame);
     return 0;
 }
 
@@ -279,13 +291,15 @@ static int check_row(qimu_trace_reader *r, const qimu_trace_row *w)
     return 0;
 }
 
-/* Cuts r->buf at its commas into field; the number of fields (more than QIMU_TRACE_COLUMNS
- * are counted, not kept). */
-static int split_fields(qimu_trace_reader *r, char *field[QIMU_TRACE_COLUMNS])
+#define MAX_FIELDS (QIMU_TRACE_COLUMNS + QIMU_TRACE_EST_COLUMNS)
+
+/* Cuts r->buf at its commas into field; the number of fields (more than MAX_FIELDS are
+ * counted, not kept). */
+static int split_fields(qimu_trace_reader *r, char *field[MAX_FIELDS])
 {
     int n = 0;
     for (char *p = r->buf;; p++) {
-        if (n < QIMU_TRACE_COLUMNS)
+        if (n < MAX_FIELDS)
             field[n] = p;
         n++;
         p = strchr(p, ',');
@@ -296,23 +310,74 @@ static int split_fields(qimu_trace_reader *r, char *field[QIMU_TRACE_COLUMNS])
     return n;
 }
 
+/* A number field into *v (empty: NaN), or the error naming the column. */
+static int parse_number(qimu_trace_reader *r, const char *name, const char *s, double *v)
+{
+    if (s[0] == '\0') {
+        *v = (double)NAN;
+    } else if (is_number(s)) {
+        *v = strtod(s, NULL);
+    } else if (is_nan_or_inf_word(s)) {
+        return fail(r, r->line, "%s is '%s': NaN/Inf not allowed (leave the field empty for no value)",
+                    name, s);
+    } else {
+        return fail(r, r->line, "%s is '%s', not a number", name, s);
+    }
+    return 0;
+}
+
+static const char *const EST_NAME[QIMU_TRACE_EST_COLUMNS] = {
+    "est_qw", "est_qx", "est_qy", "est_qz", "est_flags", "est_bias_x", "est_bias_y", "est_bias_z"};
+
+/* The estimate columns (fields 17..24) into w->est, with their rules (trace.py's order). */
+static int parse_estimate(qimu_trace_reader *r, char *const field[MAX_FIELDS], qimu_trace_row *w)
+{
+    char *const *e = field + QIMU_TRACE_COLUMNS;
+    double b[3];
+    for (int i = 0; i < 4; i++)
+        if (parse_number(r, EST_NAME[i], e[i], &w->est.quat[i]) != 0)
+            return -1;
+    w->est.flags = -1;
+    if (e[4][0] != '\0') {
+        char *end;
+        errno = 0;
+        w->est.flags = strtol(e[4], &end, 10);
+        if (!isdigit((unsigned char)e[4][0]) || *end != '\0' || errno != 0)
+            return fail(r, r->line, "est_flags is '%s', not a non-negative integer", e[4]);
+    }
+    for (int i = 0; i < 3; i++)
+        if (parse_number(r, EST_NAME[5 + i], e[5 + i], &b[i]) != 0)
+            return -1;
+    memcpy(w->est.bias_rad_s, b, sizeof b);
+    w->est.has_bias = !isnan(b[0]) || !isnan(b[1]) || !isnan(b[2]);
+    w->has_estimate = 1;
+    return 0;
+}
+
+/* The rules of the estimate columns. */
+static int check_estimate(qimu_trace_reader *r, const qimu_trace_estimate *e)
+{
+    const double *q = e->quat;
+    if (!all_finite(q, 4))
+        return fail(r, r->line, "the estimate quaternion is missing or not finite");
+    double norm = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (fabs(norm - 1.0) > QIMU_TRACE_EST_NORM_TOL)
+        return fail(r, r->line, "estimate quaternion norm differs from 1 by more than %g",
+                    QIMU_TRACE_EST_NORM_TOL);
+    if (e->has_bias && any_nan(e->bias_rad_s, 3))
+        return fail(r, r->line, "est_bias is partly empty: give all 3 values or none");
+    if (any_inf(e->bias_rad_s, 3))
+        return fail(r, r->line, "est_bias is not finite");
+    return 0;
+}
+
 /* The numbers (an empty field is NaN) and the flags of a row of fields, into w. */
-static int parse_fields(qimu_trace_reader *r, char *const field[QIMU_TRACE_COLUMNS],
-                        qimu_trace_row *w)
+static int parse_fields(qimu_trace_reader *r, char *const field[MAX_FIELDS], qimu_trace_row *w)
 {
     double num[N_NUMBERS];
     for (int i = 0; i < N_NUMBERS; i++) {
-        if (field[i][0] == '\0') {
-            num[i] = (double)NAN;
-        } else if (is_number(field[i])) {
-            num[i] = strtod(field[i], NULL);
-        } else if (is_nan_or_inf_word(field[i])) {
-            return fail(r, r->line,
-                        "%s is '%s': NaN/Inf not allowed (leave the field empty for no value)",
-                        COLUMN[i], field[i]);
-        } else {
-            return fail(r, r->line, "%s is '%s', not a number", COLUMN[i], field[i]);
-        }
+        if (parse_number(r, COLUMN[i], field[i], &num[i]) != 0)
+            return -1;
     }
     int flag[3];
     for (int i = 0; i < 3; i++) {
@@ -331,7 +396,7 @@ static int parse_fields(qimu_trace_reader *r, char *const field[QIMU_TRACE_COLUM
     w->truth = flag[0];
     w->eval = flag[1];
     w->rest = flag[2];
-    return 0;
+    return r->with_estimate ? parse_estimate(r, field, w) : 0;
 }
 
 int qimu_trace_next(qimu_trace_reader *r, qimu_trace_row *row)
@@ -349,13 +414,15 @@ int qimu_trace_next(qimu_trace_reader *r, qimu_trace_row *row)
         r->at_end = 1;
         return 0;
     }
-    char *field[QIMU_TRACE_COLUMNS];
+    char *field[MAX_FIELDS];
     int n = split_fields(r, field);
-    if (n != QIMU_TRACE_COLUMNS)
-        return fail(r, r->line, "%d fields, expected %d", n, QIMU_TRACE_COLUMNS);
+    int want = QIMU_TRACE_COLUMNS + (r->with_estimate ? QIMU_TRACE_EST_COLUMNS : 0);
+    if (n != want)
+        return fail(r, r->line, "%d fields, expected %d", n, want);
     qimu_trace_row w;
     memset(&w, 0, sizeof w); /* all set by parse_fields(); zeroed for the compiler's sake */
-    if (parse_fields(r, field, &w) != 0 || check_row(r, &w) != 0)
+    if (parse_fields(r, field, &w) != 0 || check_row(r, &w) != 0 ||
+        (w.has_estimate && check_estimate(r, &w.est) != 0))
         return -1;
     r->last_t = w.t_s;
     r->rows++;
@@ -369,6 +436,11 @@ const char *qimu_trace_meta(const qimu_trace_reader *r, const char *key)
         if (strcmp(r->key[i], key) == 0)
             return r->value[i];
     return NULL;
+}
+
+const char *qimu_trace_meta_key(const qimu_trace_reader *r, int i)
+{
+    return i >= 0 && i < r->n_meta ? r->key[i] : NULL;
 }
 
 const char *qimu_trace_error(const qimu_trace_reader *r)
@@ -385,7 +457,13 @@ static int written(FILE *f)
 
 int qimu_trace_write_start(FILE *f)
 {
-    fprintf(f, "%s %d\n%s\n", MAGIC, QIMU_TRACE_VERSION, UNITS_LINE);
+    fprintf(f, "%s 1\n%s\n", MAGIC, UNITS_LINE);
+    return written(f);
+}
+
+int qimu_trace_write_start_estimate(FILE *f)
+{
+    fprintf(f, "%s 2\n%s\n", MAGIC, UNITS_LINE);
     return written(f);
 }
 
@@ -408,6 +486,12 @@ int qimu_trace_write_columns(FILE *f)
     return written(f);
 }
 
+int qimu_trace_write_columns_estimate(FILE *f)
+{
+    fprintf(f, "%s%s\n", COLUMN_LINE, EST_COLUMNS);
+    return written(f);
+}
+
 /* ",v" for each of the n values with %.9g, or n empty fields. */
 static void write_values(FILE *f, const double *v, int n, int present)
 {
@@ -419,13 +503,34 @@ static void write_values(FILE *f, const double *v, int n, int present)
     }
 }
 
-int qimu_trace_write_row(FILE *f, const qimu_trace_row *row)
+/* The v1 fields of a row, without the line end. */
+static void write_fields(FILE *f, const qimu_trace_row *row)
 {
     fprintf(f, "%.9f", row->t_s);
     write_values(f, row->gyr_rad_s, 3, 1);
     write_values(f, row->acc_m_s2, 3, 1);
     write_values(f, row->mag_ut, 3, row->has_mag);
     write_values(f, row->quat, 4, row->has_quat);
-    fprintf(f, ",%d,%d,%d\n", row->truth != 0, row->eval != 0, row->rest != 0);
+    fprintf(f, ",%d,%d,%d", row->truth != 0, row->eval != 0, row->rest != 0);
+}
+
+int qimu_trace_write_row(FILE *f, const qimu_trace_row *row)
+{
+    write_fields(f, row);
+    fputc('\n', f);
+    return written(f);
+}
+
+int qimu_trace_write_row_estimate(FILE *f, const qimu_trace_row *row,
+                                  const qimu_trace_estimate *est)
+{
+    write_fields(f, row);
+    write_values(f, est->quat, 4, 1);
+    if (est->flags >= 0)
+        fprintf(f, ",%ld", est->flags);
+    else
+        fputc(',', f);
+    write_values(f, est->bias_rad_s, 3, est->has_bias);
+    fputc('\n', f);
     return written(f);
 }

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /**
  * @file trace_csv.h
- * @brief Reader and writer of qimu traces (docs/trace-format.md, version 1) on stdio streams:
+ * @brief Reader and writer of qimu traces (docs/trace-format.md, versions 1 and 2) on stdio streams:
  *        the one place in C that knows the format's lines.
  *
  * Host code (stdio, not for lib/). Reads plain CSV only: give it a compressed trace through a
@@ -22,8 +22,9 @@
 
 #include <stdio.h>
 
-#define QIMU_TRACE_VERSION   1
-#define QIMU_TRACE_COLUMNS   17
+#define QIMU_TRACE_VERSION   2  /**< the newest version; the reader reads 1 and 2 */
+#define QIMU_TRACE_COLUMNS   17 /**< the columns of every version */
+#define QIMU_TRACE_EST_COLUMNS 8 /**< version 2: the estimate columns after them, or none */
 #define QIMU_TRACE_MAX_LINE  1024 /**< longest line accepted, newline not counted */
 #define QIMU_TRACE_MAX_META  32   /**< header keys kept */
 #define QIMU_TRACE_MAX_KEY   32
@@ -31,6 +32,16 @@
 #define QIMU_TRACE_MAX_ERROR 320
 /** Allowed |norm - 1| of a truth quaternion (same as the Python reader). */
 #define QIMU_TRACE_QUAT_NORM_TOL 1e-5
+/** Allowed |norm - 1| of an estimate quaternion (float arithmetic; same as the Python reader). */
+#define QIMU_TRACE_EST_NORM_TOL 1e-3
+
+/** The estimate columns of a version 2 row: what an estimator gave for the sample. */
+typedef struct {
+    double quat[4];       /**< w x y z, sensor -> the header's estimate_earth_frame */
+    long flags;           /**< the estimator's flags (qimu: QIMU_CF_FLAG_*), -1 when empty */
+    double bias_rad_s[3]; /**< gyro bias estimate, sensor frame [rad/s]; NaN when has_bias 0 */
+    int has_bias;
+} qimu_trace_estimate;
 
 /** One row. Absent magnetometer or truth values are NaN, with has_mag / has_quat 0. */
 typedef struct {
@@ -41,6 +52,8 @@ typedef struct {
     double quat[4];        /**< truth w x y z, sensor -> earth; NaN when has_quat is 0 */
     int has_mag, has_quat; /**< 1 when the row has the values */
     int truth, eval, rest; /**< flags: truth valid, evaluate here, at rest (0 or 1) */
+    int has_estimate;      /**< 1 when the trace has the estimate columns (version 2) */
+    qimu_trace_estimate est; /**< the estimate columns when has_estimate */
 } qimu_trace_row;
 
 /** Reader state (members are private; use the functions). */
@@ -51,6 +64,7 @@ typedef struct {
     long rows;  /**< data rows read */
     int failed; /**< 1 after an error */
     int at_end; /**< 1 after the end of the data */
+    int with_estimate; /**< 1 when the rows have the estimate columns */
     double last_t;
     int n_meta;
     char key[QIMU_TRACE_MAX_META][QIMU_TRACE_MAX_KEY];
@@ -79,6 +93,9 @@ int qimu_trace_next(qimu_trace_reader *r, qimu_trace_row *row);
 /** @brief The value of a header key (`earth_frame`, `rate_hz`, ...), or NULL when absent. */
 const char *qimu_trace_meta(const qimu_trace_reader *r, const char *key);
 
+/** @brief The i-th header key in file order (0 first), or NULL past the last. */
+const char *qimu_trace_meta_key(const qimu_trace_reader *r, int i);
+
 /** @brief The last error message `NAME:LINE: problem`, or "" when there was none. */
 const char *qimu_trace_error(const qimu_trace_reader *r);
 
@@ -99,6 +116,9 @@ const char *qimu_trace_error(const qimu_trace_reader *r);
 /** @brief The first two lines: `# qimu-trace 1` and the units line. */
 int qimu_trace_write_start(FILE *f);
 
+/** @brief The same for a trace with the estimate columns: `# qimu-trace 2`, the units line. */
+int qimu_trace_write_start_estimate(FILE *f);
+
 /** @brief One header line `# key: value`, the value formatted by printf's fmt. */
 int qimu_trace_write_meta(FILE *f, const char *key, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -106,11 +126,23 @@ int qimu_trace_write_meta(FILE *f, const char *key, const char *fmt, ...)
 /** @brief The column-name line that ends the header. */
 int qimu_trace_write_columns(FILE *f);
 
+/** @brief The column-name line of a version 2 trace with the estimate columns (the header
+ *         needs the key estimate_earth_frame). */
+int qimu_trace_write_columns_estimate(FILE *f);
+
 /**
  * @brief One row: t with 9 decimals, every other number with %.9g (9 significant digits: a
  *        float written and read back is the same float), mag and quat empty unless
  *        has_mag / has_quat, then the flags truth, eval, rest as 0 or 1.
  */
 int qimu_trace_write_row(FILE *f, const qimu_trace_row *row);
+
+/**
+ * @brief One row of a version 2 trace: the row as qimu_trace_write_row() writes it, then the
+ *        estimate columns: quat and bias with %.9g (a float estimate read back and rounded to
+ *        float is the same float), the bias empty unless has_bias, the flags empty when -1.
+ */
+int qimu_trace_write_row_estimate(FILE *f, const qimu_trace_row *row,
+                                  const qimu_trace_estimate *est);
 
 #endif /* QIMU_TRACE_CSV_H */

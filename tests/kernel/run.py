@@ -30,7 +30,6 @@ import json
 import os
 import re
 import signal
-import io
 import socket
 import subprocess
 import sys
@@ -249,12 +248,13 @@ def check(args, out, console):
     # The recording through qimu-replay: the same filter (6D, the daemon's gyro range) on the
     # same samples and timestamps gives the same quaternions.
     gyro_range = np.radians(GYRO_RANGE_DPS[gyro_fs])
+    rep_out = os.path.join(out, "replay.csv")
     rep = subprocess.run([args.replay, "--mode", "6d", "--set", f"gyro_range_rad_s={gyro_range:.9g}",
-                          os.path.join(out, "record.csv.gz")], capture_output=True, text=True)
+                          os.path.join(out, "record.csv.gz"), "-o", rep_out],
+                         capture_output=True, text=True)
     if rep.returncode != 0:
         raise TestFailure(f"qimu-replay failed: {rep.stderr.strip()}")
-    a = np.genfromtxt(io.StringIO(rep.stdout), delimiter=",", names=True)
-    q_rep = np.stack([a["qw"], a["qx"], a["qy"], a["qz"]], axis=1)
+    q_rep = trace.read(rep_out).estimate.quat
     if len(q_rep) != n:
         raise TestFailure(f"qimu-replay gave {len(q_rep)} rows for {n} samples")
     diff = np.degrees(metrics.error_angles(metrics.error_quat(q_rep, q_est))[0])

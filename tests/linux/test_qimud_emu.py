@@ -372,8 +372,8 @@ def replay_quats(raw_trace, tmp_path, *args):
     out = tmp_path / "replay.csv"
     subprocess.run([need(REPLAY), *args, str(raw_trace), "-o", str(out)], check=True,
                    timeout=60)
-    data = np.loadtxt(out, delimiter=",", skiprows=1)
-    return data[:, 0], data[:, 1:5]
+    est = trace.read(out)
+    return est.t, est.estimate.quat
 
 
 N_E2E = 600

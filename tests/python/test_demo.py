@@ -93,8 +93,8 @@ def test_demo_streams_every_sample_and_tracks_the_truth(replay, tmp_path):
     truth = trace.read(TRACE)
     assert len(rec) == len(truth)
     # What crossed the wire is what qimu-replay computes (Q2.30 on the wire: 1e-9 resolution).
-    csv = subprocess.run([str(replay), str(TRACE)], capture_output=True, text=True, check=True)
-    est = np.loadtxt(csv.stdout.splitlines()[1:], delimiter=",", usecols=(1, 2, 3, 4))
+    subprocess.run([str(replay), str(TRACE), "-o", str(tmp_path / "est.csv")], check=True)
+    est = trace.read(tmp_path / "est.csv").estimate.quat
     assert np.max(np.abs(rec.quat - est)) < 1e-6
     assert (tmp_path / "orientation.png").stat().st_size > 10000
 

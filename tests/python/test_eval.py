@@ -46,7 +46,7 @@ def synthetic(seconds=30.0, rate=100.0, name="synthetic", mag_every=1):
 
 # qimu's filters pass this constant-rate rotation too since their rest detector declares no
 # rest while the gyro low-pass is beyond the bias limit (lib/src/cf_f32.c, cf_q30.c).
-@pytest.mark.parametrize("name", sorted(estimators.ESTIMATORS))
+@pytest.mark.parametrize("name", sorted(set(estimators.ESTIMATORS) - {estimators.STORED}))
 @pytest.mark.parametrize("mode", ["6d", "9d"])
 def test_peer_output_is_sensor_to_enu(name, mode):
     rec = synthetic()

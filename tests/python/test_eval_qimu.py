@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: MIT
-"""qimu's own filters in `qimu eval` (qimu-f32, qimu-q30 through qimu-replay), the metrics added
-for them (error after convergence, bias error after rests) and the target checks."""
+"""qimu's own filters in `qimu eval` (qimu-f32, qimu-q30 through the bindings, qimu.Filter), the
+stored estimate of a version 2 trace, the metrics added for them (error after convergence, bias
+error after rests) and the target checks."""
+import json
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -38,12 +39,11 @@ def rests():
 def test_our_filters_are_registered():
     for name in OURS:
         est = estimators.get(name)
-        assert est.modes == ("6d", "9d") and "qimu-replay" in est.description
+        assert est.modes == ("6d", "9d") and "qimu.Filter" in est.description
     r = qimu("eval", "--list")
     assert all(name in r.stdout for name in OURS)
 
 
-@needs_replay
 @pytest.mark.parametrize("name", OURS)
 @pytest.mark.parametrize("mode", ["6d", "9d"])
 def test_our_filters_follow_recorded_motion_in_enu(rests, name, mode):
@@ -54,7 +54,6 @@ def test_our_filters_follow_recorded_motion_in_enu(rests, name, mode):
     assert r.total_deg < FRAME_TOL_DEG, r
 
 
-@needs_replay
 def test_fixed_point_agrees_with_float(rests):
     a = estimators.get("qimu-f32").run(rests, "9d").quat
     b = estimators.get("qimu-q30").run(rests, "9d").quat
@@ -62,26 +61,30 @@ def test_fixed_point_agrees_with_float(rests):
     assert diff.total_deg < AGREE_DEG
 
 
-@needs_replay
-def test_a_recording_not_from_a_file_goes_through_a_temporary_trace(rests):
+def test_a_cropped_recording_gives_the_same_floats_as_the_whole(rests):
     cropped = rests.crop(None, 40.0)
     assert cropped.source == ""
-    out = estimators.get("qimu-f32").run(cropped, "9d").quat
-    full = estimators.get("qimu-f32").run(rests, "9d").quat[: len(cropped)]
-    # the same samples (a trace keeps 6 decimals, as the file has) and the header's gyro range
-    diff = metrics.evaluate(out, full, np.ones(len(full), bool), six_d=False)
-    assert diff.max_total_deg < 1e-3
+    for name in OURS:
+        out = estimators.get(name).run(cropped, "9d").quat
+        full = estimators.get(name).run(rests, "9d").quat[: len(cropped)]
+        np.testing.assert_array_equal(out, full)  # the same samples, the header's config
 
 
-def test_missing_replay_is_a_clear_error(tmp_path, monkeypatch, rests):
-    monkeypatch.setenv(estimators.REPLAY_ENV, str(tmp_path / "qimu-replay"))
-    with pytest.raises(estimators.EstimatorError, match="qimu-f32: .*qimu-replay not found .*run make"):
-        estimators.get("qimu-f32").run(rests, "6d")
-    env = dict(os.environ, **{estimators.REPLAY_ENV: str(tmp_path / "qimu-replay")})
-    r = qimu("eval", "-q", "-e", "qimu-q30", DATA / "translations.csv.gz", env=env)
-    assert r.returncode == 2
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "run make" in lines[0]
+@needs_replay
+def test_eval_of_a_replay_output_measures_the_stored_estimate(tmp_path):
+    """qimu-replay's output is a trace: `qimu eval` reads it and, by default, measures the
+    estimate it carries beside the filters it runs; that estimate is the one qimu-q30 gives."""
+    out = tmp_path / "est.csv"
+    subprocess.run([str(REPLAY), "--filter", "q30", "--mode", "6d", DATA / "translations.csv.gz",
+                    "-o", str(out)], check=True)
+    r = qimu("eval", "-q", "-e", "qimu-q30", "-e", "estimate", "--json", tmp_path / "r.json", out)
+    assert r.returncode == 0, r.stderr
+    runs = {(x["estimator"], x["mode"]): x for x in json.loads((tmp_path / "r.json").read_text())["runs"]}
+    assert set(runs) == {("qimu-q30", "6d"), ("qimu-q30", "9d"), ("estimate", "6d")}
+    assert runs["estimate", "6d"]["total_deg"] == pytest.approx(runs["qimu-q30", "6d"]["total_deg"],
+                                                               abs=1e-5)  # 9 digits stored
+    r = qimu("eval", "-q", "-e", "estimate", DATA / "translations.csv.gz")
+    assert r.returncode == 2 and "no input has estimate columns" in r.stderr
 
 
 def test_replay_path_defaults_to_the_build_tree(monkeypatch):

@@ -122,7 +122,10 @@ def test_help_and_version_on_a_full_disk_are_errors(arg):
 def test_dash_output_is_stdout(tmp_path):
     r = replay(small_trace(tmp_path / "t.csv"), "-o", "-", text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("t,qw,qx,qy,qz,") and len(r.stdout.splitlines()) == 51
+    assert r.stdout.startswith("# qimu-trace 2\n")
+    lines = r.stdout.splitlines()
+    assert lines[-51].endswith(",est_qw,est_qx,est_qy,est_qz,est_flags,est_bias_x,est_bias_y,"
+                               "est_bias_z") and len(lines) == 51 + 8
     assert not (tmp_path / "-").exists()
 
 

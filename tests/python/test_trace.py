@@ -137,7 +137,7 @@ def test_bad_row_names_its_line_and_problem(tmp_path, row, problem):
 BAD_HEADERS = [
     ("", 1, "empty file"),
     ("t,gx\n", 1, "not a qimu trace"),
-    ("# qimu-trace 2\n", 1, "unknown format version '2'"),
+    ("# qimu-trace 3\n", 1, "unknown format version '3'"),
     (HEADER.replace("rad/s", "deg/s"), 2, "line 2 must be"),
     (HEADER.replace("ENU", "XYZ"), 3, "earth_frame 'XYZ' is not one of"),
     (HEADER.replace("rate_hz: 100", "rate_hz: fast"), 4, "rate_hz 'fast' is not a positive"),

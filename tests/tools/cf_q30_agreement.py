@@ -13,10 +13,12 @@ import tempfile
 
 
 def quats(path):
+    """The estimate quaternions of a qimu-replay output trace (columns est_qw..est_qz)."""
     with open(path, newline="") as f:
-        rows = csv.reader(f)
-        next(rows)
-        return [tuple(float(v) for v in r[1:5]) for r in rows]
+        rows = csv.reader(line for line in f if not line.startswith("#"))
+        col = {name: i for i, name in enumerate(next(rows))}
+        idx = [col[f"est_q{c}"] for c in "wxyz"]
+        return [tuple(float(r[i]) for i in idx) for r in rows]
 
 
 def angle_deg(p, q):

@@ -6,9 +6,12 @@ returns an Estimate: one quaternion per sample, w x y z, orientation of the sens
 relative to ENU (v_earth = q v_sensor q*), the frame of the truth. Estimators that work in
 another earth frame are converted here, and only here.
 
-Adding an estimator is one `register(...)` call. An estimator that is an external program (the C
-replay tool, for instance) is one entry made by `external(...)`: the program gets the trace file
-and prints one quaternion per sample as CSV (see `external`).
+Adding an estimator is one `register(...)` call. An estimator that is an external program is one
+entry made by `external(...)`: the program gets the trace file and prints one quaternion per
+sample as CSV (see `external`). qimu's own filters run in this process, through the bindings
+(qimu.filter), with qimu-replay's conventions (qimu.replay): the same floats as qimu-replay.
+`estimate` is the estimate a trace carries in its estimate columns (version 2, e.g. the output
+of qimu-replay or `qimu replay`).
 
 Peers (PyPI packages; parameters as documented by each, and as tuned for BROAD in
 D. Laidig et al., "BROAD - A Benchmark for Robust Inertial Orientation Estimation", Data 6(7):72,
@@ -36,11 +39,11 @@ import os
 import subprocess
 import tempfile
 from dataclasses import dataclass
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence, cast
 
 import numpy as np
 
-from qimu import repo, trace
+from qimu import extras, repo, trace
 from qimu.hints import Array, ArrayLike
 from qimu.imu_data import Recording
 from qimu.quaternion import (quat_conj, quat_from_axis_angle, quat_from_matrix, quat_mul,
@@ -139,6 +142,14 @@ def _first_mag(rec):
     return rec.mag[ok[0]] if ok.size else None
 
 
+def _peer(module, name):
+    """The peer's module, or an EstimatorError naming the extra to install."""
+    try:
+        return extras.need(module, name)
+    except extras.MissingExtra as e:
+        raise EstimatorError(str(e)) from None
+
+
 def _need_mag(rec, mode):
     if mode == "9d" and rec.mag is None:
         raise EstimatorError(f"{rec.name}: 9d needs a magnetometer and the recording has none")
@@ -148,7 +159,7 @@ def _need_mag(rec, mode):
 # VQF
 # ---------------------------------------------------------------------------------------------
 def _run_vqf(rec, mode):
-    from vqf import VQF
+    VQF = _peer("vqf", "vqf").VQF
 
     _need_mag(rec, mode)
     gyr = np.ascontiguousarray(rec.gyr)
@@ -171,7 +182,7 @@ register(Estimator("vqf", "VQF (vqf)", "tauAcc=3 s, tauMag=9 s", "documented def
 # x-io Fusion
 # ---------------------------------------------------------------------------------------------
 def _run_fusion(rec, mode, tuned):
-    import imufusion
+    imufusion = _peer("imufusion", "fusion")
 
     _need_mag(rec, mode)
     settings = imufusion.AhrsSettings()
@@ -253,6 +264,7 @@ def _loop_ahrs(filt, rec, mode, to_filter, from_filter, bias_attr=None):
 
 
 def _run_madgwick(rec, mode, beta=None):
+    _peer("ahrs", "madgwick")
     from ahrs.filters import Madgwick
 
     filt = Madgwick(frequency=rec.rate_hz)
@@ -264,6 +276,7 @@ def _run_madgwick(rec, mode, beta=None):
 
 
 def _run_mahony(rec, mode, kp=None, ki=None):
+    _peer("ahrs", "mahony")
     from ahrs.filters import Mahony
 
     kwargs = {}
@@ -384,8 +397,59 @@ def external(name: str, description: str, argv: "Sequence[Any]",
 
 
 # ---------------------------------------------------------------------------------------------
-# qimu's own filters, through the C replay tool (ports/host/replay.c, built by `make`)
+# qimu's own filters, through the bindings (qimu.filter), as qimu-replay runs them
 # ---------------------------------------------------------------------------------------------
+def qimu_config(rec: Recording) -> "dict[str, Any]":
+    """The filter's keywords for a recording, as qimu-replay takes them from a trace header
+    (header values read as C reads them), the earth frame ENU (the evaluation's)."""
+    from qimu.filter import parse_f32
+
+    meta = rec.meta
+    cfg: "dict[str, Any]" = {"earth_frame": "ENU"}
+    if meta.get("gyr_range_rad_s"):
+        cfg["gyro_range_rad_s"] = parse_f32(meta["gyr_range_rad_s"])
+    elif rec.gyro_range_rad_s:
+        cfg["gyro_range_rad_s"] = float(rec.gyro_range_rad_s)
+    if meta.get("mag_rate_hz"):
+        cfg["mag_rate_hz"] = parse_f32(meta["mag_rate_hz"])
+    cfg["sample_rate_hz"] = (parse_f32(meta["rate_hz"]) if meta.get("rate_hz")
+                             else float(cast(float, rec.rate_hz)))
+    return cfg
+
+
+def _run_qimu(rec, mode, arithmetic):
+    from qimu.replay import filter_samples
+
+    _need_mag(rec, mode)
+    mag = rec.mag if mode == "9d" else None
+    try:
+        out = filter_samples(rec.t, rec.gyr, rec.acc, mag, arithmetic, qimu_config(rec))
+    except ValueError as e:
+        raise EstimatorError(f"qimu-{arithmetic}: {rec.name}: {e}") from None
+    return Estimate(quat=out.quat, gyro_bias=out.bias_rad_s)
+
+
+register(Estimator("qimu-f32", "qimu complementary filter, float (qimu.Filter)",
+                   "defaults (qimu/cf_f32.h)", "qimu", lambda rec, mode: _run_qimu(rec, mode, "f32")))
+register(Estimator("qimu-q30", "qimu complementary filter, fixed point (qimu.Filter, float "
+                   "config converted once)", "defaults (qimu/cf_f32.h)", "qimu",
+                   lambda rec, mode: _run_qimu(rec, mode, "q30")))
+
+
+def _run_stored(rec, mode):
+    if rec.est_quat is None:
+        raise EstimatorError(f"estimate: {rec.name} has no estimate columns (a trace written by "
+                             "qimu-replay or qimu replay has them)")
+    return Estimate(quat=rec.est_quat, gyro_bias=rec.est_bias)
+
+
+STORED = "estimate"  # the estimator that reads the estimate columns of a trace
+register(Estimator(STORED, "the estimate stored in the trace (its estimator header key)",
+                   "as recorded", "the trace", _run_stored))
+
+
+# qimu-replay, the C program (ports/host/replay.c, built by `make`): where it is, for the
+# tools that compare with it or run it.
 REPLAY_REL = os.path.join("build", "host", "bin", "qimu-replay")
 REPLAY_ENV = "QIMU_REPLAY"
 
@@ -403,17 +467,3 @@ def replay_path() -> str:
     except repo.RepoNotFound as e:
         raise EstimatorError(f"qimu-replay: {e}; or set {REPLAY_ENV} to the program") from None
 
-
-def _replay(filt, what):
-    # --frame enu: the evaluation's earth frame whatever the trace's; per-sample dt from the
-    # trace's t column and the header's gyro range, as in qimu-replay's defaults.
-    return external(
-        f"qimu-{filt}", f"qimu {what} (qimu-replay --filter {filt})",
-        [replay_path, "--filter", filt, "--mode", "{mode}", "--frame", "enu", "{trace}"],
-        params="defaults (qimu/cf_f32.h)", origin="qimu",
-        quat_columns=("qw", "qx", "qy", "qz"), bias_columns=("bias_x", "bias_y", "bias_z"),
-        missing_hint=f"run make, or set {REPLAY_ENV}")
-
-
-register(_replay("f32", "complementary filter, float"))
-register(_replay("q30", "complementary filter, fixed point (float config converted once)"))

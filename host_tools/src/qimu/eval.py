@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, Optional, Sequence, cast
 
 import numpy as np
 
-from qimu import broad, estimators, inputs, metrics, targets
+from qimu import broad, estimators, extras, inputs, metrics, targets
 from qimu.errors import CliError
 from qimu.hints import Array, SubParsers
 from qimu.imu_data import Recording
@@ -112,8 +112,10 @@ def add_parser(sub: SubParsers) -> None:
 
 
 def _estimator_names(args):
+    """The estimators asked for; by default all but the stored estimate, which _plan adds
+    for the traces that carry one."""
     if not args.estimator:
-        return list(estimators.ESTIMATORS)
+        return [n for n in estimators.ESTIMATORS if n != estimators.STORED]
     names = []
     for item in args.estimator:
         for name in item.split(","):
@@ -209,6 +211,12 @@ def _plan(args, names):
         if rec.name in seen:
             raise CliError(f"two inputs named {rec.name!r}: {seen[rec.name]} and {f}")
         seen[rec.name] = f
+    stored = estimators.STORED
+    if stored in names and not any(rec.est_quat is not None for _, rec in recs):
+        raise CliError(f"-e {stored}: no input has estimate columns (a trace written by "
+                       "qimu-replay or qimu replay has them)")
+    if not args.estimator and any(rec.est_quat is not None for _, rec in recs):
+        names.append(stored)
     jobs = []
     for f, rec in recs:
         modes = ["6d", "9d"] if args.mode == "both" else [args.mode]
@@ -216,6 +224,8 @@ def _plan(args, names):
             if mode == "9d" and not rec.has_mag:
                 continue
             for name in names:
+                if name == stored and (rec.est_quat is None or rec.est_mode != mode):
+                    continue  # the stored estimate is of one mode
                 jobs.append((name, f, args.crop, mode, args.converge_deg, bool(args.plot)))
     return recs, jobs
 
@@ -467,8 +477,7 @@ def _safe(name):
 
 def plot(runs: Records, series: "Sequence[Optional[tuple[Array, Array, Array]]]", groups: Records,
          names: Sequence[str], outdir: str) -> "list[str]":
-    import matplotlib
-
+    matplotlib = extras.need("matplotlib", "qimu eval --plot")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

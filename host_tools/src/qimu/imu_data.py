@@ -11,7 +11,9 @@ BROAD trial). Every array has one row per sample; frames and units are fixed:
 - evaluate: the samples where errors are measured; at_rest: samples known to be at rest,
 - gyro_bias: true gyroscope bias [rad/s] per sample when the source knows it (else None),
 - gyro_range_rad_s: the gyroscope's full scale [rad/s] when known (the trace key
-  gyr_range_rad_s); deg/s only where a peer's API takes it so.
+  gyr_range_rad_s); deg/s only where a peer's API takes it so,
+- est_quat, est_bias: an estimate the file carries (a version 2 trace's estimate columns),
+  sensor -> ENU, with the mode it was made in (est_mode) and what made it (estimator).
 """
 from dataclasses import dataclass, field
 from typing import Any, Optional, cast
@@ -38,14 +40,18 @@ class Recording:
     dataset: str = ""  # the collection it belongs to (a data set name, "simulated", ...)
     gyro_range_rad_s: Optional[float] = None  # gyroscope full scale [rad/s], when known
     meta: dict = field(default_factory=dict)  # header keys of a trace file
+    est_quat: Optional[np.ndarray] = None  # stored estimate, sensor -> ENU
+    est_bias: Optional[np.ndarray] = None  # its gyro bias [rad/s] (NaN rows: none)
+    est_mode: str = ""  # 6d or 9d
+    estimator: str = ""
 
     def __post_init__(self):
         n = len(self.t)
-        for key in ("gyr", "acc", "mag", "quat", "gyro_bias"):
+        for key in ("gyr", "acc", "mag", "quat", "gyro_bias", "est_quat", "est_bias"):
             a = getattr(self, key)
             if a is not None:
                 a = np.asarray(a, dtype=float)
-                width = 4 if key == "quat" else 3
+                width = 4 if key in ("quat", "est_quat") else 3
                 if a.shape != (n, width):
                     raise ValueError(f"{self.name}: {key} has shape {a.shape}, expected ({n}, {width})")
                 setattr(self, key, a)
@@ -115,12 +121,14 @@ class Recording:
             raise ValueError(f"{self.name}: fewer than 2 samples {crop_range(start_s, stop_s)} "
                              f"(the recording lasts {rel[-1]:g} s)")
         kw: "dict[str, Any]" = {}
-        for key in ("t", "gyr", "acc", "mag", "quat", "evaluate", "at_rest", "gyro_bias"):
+        for key in ("t", "gyr", "acc", "mag", "quat", "evaluate", "at_rest", "gyro_bias",
+                    "est_quat", "est_bias"):
             a = getattr(self, key)
             kw[key] = a[keep] if a is not None else None
         return Recording(name=self.name, groups=list(self.groups), rate_hz=self.rate_hz,
                          source="", dataset=self.dataset, gyro_range_rad_s=self.gyro_range_rad_s,
-                         meta=dict(self.meta), **kw)
+                         meta=dict(self.meta), est_mode=self.est_mode,
+                         estimator=self.estimator, **kw)
 
 
 def crop_range(start_s: Optional[float], stop_s: Optional[float]) -> str:

@@ -79,6 +79,19 @@ def from_trace(tr: trace.Trace, path: PathLike) -> Recording:
         if name.endswith(suffix):
             name = name[: -len(suffix)]
             break
+    est = tr.estimate
+    est_quat = est_bias = None
+    est_mode = ""
+    if est is not None:
+        est_quat = np.asarray(est.quat, dtype=float)
+        est_frame = meta.get("estimate_earth_frame", "ENU")
+        if est_frame != "ENU":
+            est_quat = quat_mul(_TO_ENU[est_frame], est_quat)
+        bias = np.asarray(est.bias_rad_s, dtype=float)
+        est_bias = bias if np.isfinite(bias).all() else None
+        est_mode = meta.get("estimate_mode") or ("9d" if tr.has_mag else "6d")
+        if not tr.has_mag:
+            est_mode = "6d"
     return Recording(
         name=meta.get("trial", name),
         t=tr.t,
@@ -94,6 +107,10 @@ def from_trace(tr: trace.Trace, path: PathLike) -> Recording:
         dataset=dataset,
         gyro_range_rad_s=rng if rng else None,
         meta=meta,
+        est_quat=est_quat,
+        est_bias=est_bias,
+        est_mode=est_mode,
+        estimator=meta.get("estimator", ""),
     )
 
 

@@ -13,7 +13,7 @@ from typing import Optional
 
 import numpy as np
 
-from qimu import stream_record, trace, wire
+from qimu import extras, stream_record, trace, wire
 from qimu.errors import CliError
 from qimu.hints import Array, PathLike, SubParsers
 from qimu.outputs import check_output_file
@@ -172,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
     check_output_file(args.output, FORMATS)
     t, q, flags, restarts = load(args.file)
     internals = None if _is_trace(args.file) else load_internals(args.file)
-    import matplotlib
+    matplotlib = extras.need("matplotlib", "qimu plot")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -52,17 +52,24 @@ def run(tr: trace.Trace, arithmetic: str = "f32", mode: str = "9d",
         overrides: Optional[Mapping[str, Any]] = None) -> Any:
     """The filter over every row of tr: a qimu.filter.Batch (quat in earth_frame, by default
     the trace's)."""
-    from qimu.filter import Batch, Filter
-
     if mode not in MODES:
         raise ValueError(f"mode must be 6d or 9d, got {mode!r}")
-    f = Filter(arithmetic=arithmetic, **config_for(tr, earth_frame, rate_hz, overrides))
     mag = tr.mag if mode == "9d" and tr.has_mag else None
-    if rate_hz is not None:
-        return f.update_batch(tr.gyr, tr.acc, mag)
-    first = f.update_batch(tr.gyr[:1], tr.acc[:1], None if mag is None else mag[:1])
-    rest = f.update_batch(tr.gyr[1:], tr.acc[1:], None if mag is None else mag[1:],
-                          dt=np.diff(tr.t))
+    return filter_samples(tr.t, tr.gyr, tr.acc, mag, arithmetic,
+                          config_for(tr, earth_frame, rate_hz, overrides), rate_hz is not None)
+
+
+def filter_samples(t: Any, gyr: Any, acc: Any, mag: Any, arithmetic: str,
+                   config: Mapping[str, Any], fixed_rate: bool = False) -> Any:
+    """A new qimu.filter.Filter(arithmetic, **config) over samples at times t, with
+    qimu-replay's time steps (module docstring): a Batch."""
+    from qimu.filter import Batch, Filter
+
+    f = Filter(arithmetic=arithmetic, **config)
+    if fixed_rate:
+        return f.update_batch(gyr, acc, mag)
+    first = f.update_batch(gyr[:1], acc[:1], None if mag is None else mag[:1])
+    rest = f.update_batch(gyr[1:], acc[1:], None if mag is None else mag[1:], dt=np.diff(t))
     return Batch(*(np.concatenate([a, b]) for a, b in zip(first, rest)))
 
 

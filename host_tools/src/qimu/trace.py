@@ -3,6 +3,7 @@
 
     tr = read("tests/data/slow-rotations.csv.gz")
     tr.t, tr.gyr, tr.acc, tr.mag, tr.quat, tr.truth_valid, tr.evaluate, tr.at_rest, tr.meta
+    tr.estimate            # version 2: an estimator's output beside the truth, or None
 
 Every problem in a file raises TraceError naming the file, the line and the problem; a file is
 read whole or not at all. The reader streams: it keeps the rows read so far and one line, each
@@ -23,7 +24,8 @@ from qimu.hints import PathLike
 if TYPE_CHECKING:
     from qimu.imu_data import Recording
 
-VERSION = 1
+VERSION = 2  # the newest version; a file is written in the oldest version that holds it
+VERSIONS = (1, 2)  # the versions this reader knows
 SUFFIXES = (".csv", ".csv.gz")  # the names of trace files: plain, gzip compressed
 MAGIC = "# qimu-trace"
 UNITS = "t s; gyr rad/s; acc m/s^2; mag uT; quat wxyz sensor->earth"
@@ -32,6 +34,12 @@ COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz",
 EARTH_FRAMES = ("ENU", "NED", "NWU")
 SOURCES = ("sim", "recorded")
 REQUIRED_KEYS = ("earth_frame", "rate_hz", "source")
+# Version 2: the estimate columns after the v1 columns, all of them or none.
+ESTIMATE_COLUMNS = ("est_qw", "est_qx", "est_qy", "est_qz", "est_flags",
+                    "est_bias_x", "est_bias_y", "est_bias_z")
+# Header keys of the estimate: estimate_earth_frame is required with the estimate columns.
+ESTIMATE_KEYS = ("estimator", "estimate_earth_frame", "estimate_mode")
+ESTIMATE_NORM_TOL = 1e-3  # |norm - 1| allowed for an estimate quaternion (float arithmetic)
 MAX_LINE = 1024  # characters of a line, its newline not counted
 QUAT_NORM_TOL = 1e-5  # |norm - 1| allowed for a truth quaternion [1]
 
@@ -41,6 +49,8 @@ DECIMALS = {"t": 6, "gyr": 6, "acc": 6, "mag": 4, "quat": 8}
 _KEY_RE = re.compile(r"[a-z0-9_]+")
 _NUM = r"-?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
 _ROW_RE = re.compile(",".join([f"({_NUM})?"] * 14 + ["([01])"] * 3))
+_EST_ROW_RE = re.compile(",".join([f"({_NUM})?"] * 14 + ["([01])"] * 3 + [f"({_NUM})?"] * 4
+                                  + ["([0-9]+)?"] + [f"({_NUM})?"] * 3))
 _NUM_RE = re.compile(_NUM)
 
 
@@ -51,6 +61,15 @@ class TraceError(ValueError):
         self.path, self.line, self.problem = str(path), line, problem
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: {problem}")
+
+
+@dataclass
+class Estimate:
+    """The estimate columns of a version 2 trace: what an estimator gave for each row."""
+
+    quat: np.ndarray        # (n, 4) w x y z, sensor -> meta["estimate_earth_frame"]
+    flags: np.ndarray       # (n,) int64, the estimator's flags (qimu: QIMU_CF_FLAG_*); -1: none
+    bias_rad_s: np.ndarray  # (n, 3) gyro bias estimate [rad/s], sensor frame; NaN rows: none
 
 
 @dataclass
@@ -66,6 +85,7 @@ class Trace:
     evaluate: np.ndarray          # (n,) bool
     at_rest: np.ndarray           # (n,) bool
     meta: dict = field(default_factory=dict)  # header keys -> str values
+    estimate: Optional[Estimate] = None  # version 2 estimate columns, when the file has them
 
     def __len__(self):
         return len(self.t)
@@ -172,7 +192,7 @@ class _LineReader:
                          "(truncated file?)")
 
 
-_NOT_A_TRACE = f"not a qimu trace (line 1 must be '{MAGIC} {VERSION}')"
+_NOT_A_TRACE = f"not a qimu trace (line 1 must be '{MAGIC} N', N one of 1, 2)"
 
 
 def _check_text(path, lineno, line):
@@ -188,7 +208,8 @@ def _check_text(path, lineno, line):
 
 
 def _parse_header(path, lines):
-    """Reads the header from a _LineReader; returns (meta, line number of the first row)."""
+    """Reads the header from a _LineReader; returns (meta, line number of the first row,
+    whether the rows have the estimate columns)."""
     first = lines.header_line()
     if first is None:
         raise TraceError(path, 1, "empty file: not a qimu trace")
@@ -196,8 +217,9 @@ def _parse_header(path, lines):
         raise TraceError(path, 1, _NOT_A_TRACE)
     _check_text(path, 1, first)
     version = first[len(MAGIC):].strip()
-    if version != str(VERSION):
-        raise TraceError(path, 1, f"unknown format version '{version}' (this reader knows {VERSION})")
+    if version not in [str(v) for v in VERSIONS]:
+        raise TraceError(path, 1, f"unknown format version '{version}' (this reader knows "
+                         f"{', '.join(map(str, VERSIONS))})")
     line = lines.header_line()
     if line is not None:
         _check_text(path, 2, line)
@@ -224,19 +246,40 @@ def _parse_header(path, lines):
             raise TraceError(path, at, f"header lacks the required key '{key}'")
     if line is not None:
         _check_text(path, at, line)
-    if line != ",".join(COLUMNS):
-        raise TraceError(path, at, f"expected the column line '{','.join(COLUMNS)}'")
-    return meta, at + 1
+    with_estimate = version != "1" and line == ",".join(COLUMNS + ESTIMATE_COLUMNS)
+    if line != ",".join(COLUMNS) and not with_estimate:
+        also = f" (version 2: or with ',{','.join(ESTIMATE_COLUMNS)}')" if version != "1" else ""
+        raise TraceError(path, at, f"expected the column line '{','.join(COLUMNS)}'{also}")
+    if with_estimate:
+        _check_estimate_keys(path, at, meta)
+    return meta, at + 1, with_estimate
 
 
-def _diagnose_row(path: PathLike, lineno: int, line: str) -> NoReturn:
+def _check_estimate_keys(path, line, meta):
+    frame = meta.get("estimate_earth_frame")
+    if frame is None:
+        raise TraceError(path, line, "the estimate columns need the header key "
+                         "'estimate_earth_frame'")
+    if frame not in EARTH_FRAMES:
+        raise TraceError(path, line, f"estimate_earth_frame '{frame}' is not one of "
+                         f"{', '.join(EARTH_FRAMES)}")
+    if meta.get("estimate_mode", "6d") not in ("6d", "9d"):
+        raise TraceError(path, line, f"estimate_mode '{meta['estimate_mode']}' is not 6d or 9d")
+
+
+def _diagnose_row(path: PathLike, lineno: int, line: str,
+                  columns: "tuple[str, ...]" = COLUMNS) -> NoReturn:
     """The precise problem of a row that failed the row pattern."""
     _check_text(path, lineno, line)
     fields = line.split(",")
-    if len(fields) != len(COLUMNS):
-        raise TraceError(path, lineno, f"{len(fields)} fields, expected {len(COLUMNS)}")
-    for name, value in zip(COLUMNS, fields):
-        if name in ("truth", "eval", "rest"):
+    if len(fields) != len(columns):
+        raise TraceError(path, lineno, f"{len(fields)} fields, expected {len(columns)}")
+    for name, value in zip(columns, fields):
+        if name == "est_flags":
+            if value and not value.isdigit():
+                raise TraceError(path, lineno, f"est_flags is '{value}', not a non-negative "
+                                 "integer")
+        elif name in ("truth", "eval", "rest"):
             if value not in ("0", "1"):
                 raise TraceError(path, lineno, f"flag {name} is '{value}', expected 0 or 1")
         elif value and not _NUM_RE.fullmatch(value):
@@ -283,6 +326,8 @@ def _validate(path, tr, first_line):
                   f"truth quaternion norm differs from 1 by more than {QUAT_NORM_TOL}"))
     rules.append((tr.truth_valid & ~has_q, lambda i: "truth = 1 but the quaternion is empty"))
     rules.append((tr.evaluate & ~tr.truth_valid, lambda i: "eval = 1 needs truth = 1"))
+    if tr.estimate is not None:
+        rules += _estimate_rules(path, tr.estimate, n)
     first = None
     for bad, message in rules:
         if np.any(bad):
@@ -296,6 +341,28 @@ def _validate(path, tr, first_line):
         raise TraceError(path, first_line + i, message(i))
 
 
+def _estimate_rules(path, est, n):
+    """The rules of the estimate columns, as (bad rows, message) like _validate's."""
+    for name, shape in (("quat", (n, 4)), ("flags", (n,)), ("bias_rad_s", (n, 3))):
+        if np.shape(getattr(est, name)) != shape:
+            raise TraceError(path, None, f"estimate.{name} has shape "
+                             f"{np.shape(getattr(est, name))}, expected {shape}")
+    q = np.asarray(est.quat, dtype=float)
+    finite = np.all(np.isfinite(q), axis=1)
+    norm = np.sqrt(np.sum(np.where(finite[:, None], q, 0.0) ** 2, axis=1))
+    b = np.asarray(est.bias_rad_s, dtype=float)
+    nan_b = np.isnan(b)
+    return [
+        (~finite, lambda i: "the estimate quaternion is missing or not finite"),
+        (finite & (np.abs(norm - 1.0) > ESTIMATE_NORM_TOL), lambda i:
+         f"estimate quaternion norm differs from 1 by more than {ESTIMATE_NORM_TOL}"),
+        (np.asarray(est.flags) < -1, lambda i: "est_flags is negative"),
+        (np.any(nan_b, axis=1) & ~np.all(nan_b, axis=1), lambda i:
+         "est_bias is partly empty: give all 3 values or none"),
+        (np.any(np.isinf(b), axis=1), lambda i: "est_bias is not finite"),
+    ]
+
+
 CHUNK_ROWS = 4096  # rows parsed into one block of the arrays
 
 
@@ -306,9 +373,11 @@ def read(path: PathLike) -> Trace:
     path = Path(path)
     with _opener(path) as f:
         lines = _LineReader(path, f)
-        meta, first = _parse_header(path, lines)
+        meta, first, with_est = _parse_header(path, lines)
+        width = 14 + (len(ESTIMATE_COLUMNS) if with_est else 0)  # numbers per row
+        columns = COLUMNS + ESTIMATE_COLUMNS if with_est else COLUMNS
         blocks: "list[tuple[np.ndarray, np.ndarray]]" = []  # (num, flags) of full blocks
-        num = np.empty((CHUNK_ROWS, 14))
+        num = np.empty((CHUNK_ROWS, width))
         flags = np.empty((CHUNK_ROWS, 3), dtype=bool)
         k = 0  # rows in the current block
 
@@ -322,7 +391,7 @@ def read(path: PathLike) -> Trace:
             blocks.clear()  # the blocks go before the columns are copied out of all_num
             return _rows(all_num, all_flags, meta)
 
-        match = _ROW_RE.fullmatch
+        match = (_EST_ROW_RE if with_est else _ROW_RE).fullmatch
         nan = math.nan
         while True:
             line = lines.next()
@@ -334,14 +403,14 @@ def read(path: PathLike) -> Trace:
                     _validate(path, so_far(), first)
                 if lines.partial:
                     lines.last_line_error(line)
-                _diagnose_row(path, lines.lineno, line)
+                _diagnose_row(path, lines.lineno, line, columns)
             g = m.groups()
-            num[k] = [float(x) if x is not None else nan for x in g[:14]]
-            flags[k] = [x == "1" for x in g[14:]]
+            num[k] = [float(x) if x is not None else nan for x in g[:14] + g[17:]]
+            flags[k] = [x == "1" for x in g[14:17]]
             k += 1
             if k == CHUNK_ROWS:
                 blocks.append((num, flags))
-                num = np.empty((CHUNK_ROWS, 14))
+                num = np.empty((CHUNK_ROWS, width))
                 flags = np.empty((CHUNK_ROWS, 3), dtype=bool)
                 k = 0
         tr = all_rows()
@@ -350,10 +419,16 @@ def read(path: PathLike) -> Trace:
 
 
 def _rows(num, flags, meta):
+    est = None
+    if num.shape[1] > 14:
+        fl = num[:, 18]
+        est = Estimate(quat=num[:, 14:18].copy(),
+                       flags=np.where(np.isnan(fl), -1, np.nan_to_num(fl)).astype(np.int64),
+                       bias_rad_s=num[:, 19:22].copy())
     return Trace(t=num[:, 0].copy(), gyr=num[:, 1:4].copy(), acc=num[:, 4:7].copy(),
                  mag=num[:, 7:10].copy(), quat=num[:, 10:14].copy(),
                  truth_valid=flags[:, 0].copy(), evaluate=flags[:, 1].copy(),
-                 at_rest=flags[:, 2].copy(), meta=meta)
+                 at_rest=flags[:, 2].copy(), meta=meta, estimate=est)
 
 
 def _column_text(values, decimals):
@@ -366,11 +441,22 @@ def _column_text(values, decimals):
     return out
 
 
+def _significant_text(values):
+    """Text of a float column with 9 significant digits (%.9g: a float32 value written and read
+    back is the same float), '' for NaN; -0 is written as 0."""
+    out = np.char.mod("%.9g", values).astype(object)
+    out[np.isnan(values)] = ""
+    out[out == "-0"] = "0"
+    return out
+
+
 def format_text(tr: Trace, name: str = "<trace>") -> str:
     """The file content of a trace, as a str (validated first)."""
     for key in REQUIRED_KEYS:
         if key not in tr.meta:
             raise TraceError(name, None, f"meta lacks the required key '{key}'")
+    if tr.estimate is not None:
+        _check_estimate_keys(name, None, {k: str(v) for k, v in tr.meta.items()})
     for key, value in tr.meta.items():
         value = str(value)
         if not _KEY_RE.fullmatch(key) or "\n" in value or value != value.strip():
@@ -380,7 +466,7 @@ def format_text(tr: Trace, name: str = "<trace>") -> str:
                acc=np.asarray(tr.acc, float), mag=np.asarray(tr.mag, float),
                quat=np.asarray(tr.quat, float), truth_valid=np.asarray(tr.truth_valid, bool),
                evaluate=np.asarray(tr.evaluate, bool), at_rest=np.asarray(tr.at_rest, bool),
-               meta={k: str(v) for k, v in tr.meta.items()})
+               meta={k: str(v) for k, v in tr.meta.items()}, estimate=tr.estimate)
     _validate(name, tr, None)
     cols = [_column_text(tr.t, DECIMALS["t"])]
     for name_, width in (("gyr", 3), ("acc", 3), ("mag", 3), ("quat", 4)):
@@ -388,9 +474,20 @@ def format_text(tr: Trace, name: str = "<trace>") -> str:
         cols += [_column_text(a[:, k], DECIMALS[name_]) for k in range(width)]
     for flag in (tr.truth_valid, tr.evaluate, tr.at_rest):
         cols.append(np.where(flag, "1", "0").astype(object))
-    head = [f"{MAGIC} {VERSION}", f"# units: {UNITS}"]
+    columns = COLUMNS
+    if tr.estimate is not None:
+        est = tr.estimate
+        q = np.asarray(est.quat, dtype=float)
+        b = np.asarray(est.bias_rad_s, dtype=float)
+        fl = np.asarray(est.flags, dtype=np.int64)
+        cols += [_significant_text(q[:, k]) for k in range(4)]
+        cols.append(np.where(fl < 0, "", fl.astype(str)).astype(object))
+        cols += [_significant_text(b[:, k]) for k in range(3)]
+        columns = COLUMNS + ESTIMATE_COLUMNS
+    version = 2 if tr.estimate is not None else 1
+    head = [f"{MAGIC} {version}", f"# units: {UNITS}"]
     head += [f"# {k}: {v}" for k, v in tr.meta.items()]
-    head.append(",".join(COLUMNS))
+    head.append(",".join(columns))
     body = [",".join(r) for r in zip(*cols)]
     return "\n".join(head + body) + "\n"
 

@@ -8,6 +8,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Optional
 
+from qimu import extras
 from qimu.errors import CliError
 
 BACKOFF_FIRST_S = 0.001    # the first retry waits this long, each further one twice as long
@@ -48,7 +49,7 @@ class Bus:
     SensorLost when nothing good has come back for lost_after seconds."""
 
     def __init__(self, number, lost_after_s, counters, stop):
-        import smbus2
+        smbus2 = extras.need("smbus2", "qimu capture")
         self.smbus2 = smbus2
         self.path = f"/dev/i2c-{number}"
         try:
