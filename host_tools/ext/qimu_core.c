@@ -143,6 +143,76 @@ static PyObject *parse_f32(PyObject *self, PyObject *arg)
     return PyFloat_FromDouble((double)v);
 }
 
+/* n numbers of a sequence (a tuple, a list, a numpy array) into v as doubles, or as int32
+ * for the fixed-point functions (ints only); 0 with an exception set. */
+static int seq_numbers(PyObject *o, Py_ssize_t n, double *v, int32_t *iv, const char *what)
+{
+    PyObject *t = PySequence_Fast(o, what);
+    if (t == NULL) {
+        return 0;
+    }
+    int ok = PySequence_Fast_GET_SIZE(t) == n;
+    if (!ok) {
+        PyErr_Format(PyExc_ValueError, "%s", what);
+    }
+    PyObject **it = PySequence_Fast_ITEMS(t);
+    for (Py_ssize_t i = 0; ok && i < n; i++) {
+        if (iv != NULL) {
+            long x = PyLong_AsLong(it[i]);
+            ok = !(x == -1 && PyErr_Occurred()) && x >= INT32_MIN && x <= INT32_MAX;
+            if (!ok && !PyErr_Occurred()) {
+                PyErr_Format(PyExc_OverflowError, "%s: a value is beyond int32", what);
+            }
+            iv[i] = (int32_t)x;
+        } else {
+            v[i] = PyFloat_AsDouble(it[i]);
+            ok = !(v[i] == -1.0 && PyErr_Occurred());
+        }
+    }
+    Py_DECREF(t);
+    return ok;
+}
+
+static int quat_arg(PyObject *o, qimu_quat_f32 *q)
+{
+    double v[4];
+    if (!seq_numbers(o, 4, v, NULL, "a quaternion is 4 numbers w x y z")) {
+        return 0;
+    }
+    *q = (qimu_quat_f32){(float)v[0], (float)v[1], (float)v[2], (float)v[3]};
+    return 1;
+}
+
+static int vec_arg(PyObject *o, qimu_vec3_f32 *v)
+{
+    double d[3];
+    if (!seq_numbers(o, 3, d, NULL, "a vector is 3 numbers x y z")) {
+        return 0;
+    }
+    *v = (qimu_vec3_f32){(float)d[0], (float)d[1], (float)d[2]};
+    return 1;
+}
+
+static int quatq_arg(PyObject *o, qimu_quat_q30 *q)
+{
+    int32_t v[4];
+    if (!seq_numbers(o, 4, NULL, v, "a Q2.30 quaternion is 4 ints w x y z")) {
+        return 0;
+    }
+    *q = (qimu_quat_q30){v[0], v[1], v[2], v[3]};
+    return 1;
+}
+
+static int vecq_arg(PyObject *o, qimu_vec3_i32 *v)
+{
+    int32_t d[3];
+    if (!seq_numbers(o, 3, NULL, d, "a fixed-point vector is 3 ints x y z")) {
+        return 0;
+    }
+    *v = (qimu_vec3_i32){d[0], d[1], d[2]};
+    return 1;
+}
+
 /* ---- the filter --------------------------------------------------------------------------- */
 
 typedef struct {
@@ -177,38 +247,21 @@ static int Filter_init(FilterObject *self, PyObject *args, PyObject *kwds)
     return 0;
 }
 
-static int vec3_from_seq(PyObject *o, qimu_vec3_f32 *v, const char *what)
-{
-    double x, y, z;
-    PyObject *t = PySequence_Fast(o, what);
-    if (t == NULL) {
-        return -1;
-    }
-    int ok = PySequence_Fast_GET_SIZE(t) == 3;
-    if (ok) {
-        PyObject **it = PySequence_Fast_ITEMS(t);
-        x = PyFloat_AsDouble(it[0]);
-        y = PyFloat_AsDouble(it[1]);
-        z = PyFloat_AsDouble(it[2]);
-        ok = !PyErr_Occurred();
-    } else {
-        PyErr_Format(PyExc_ValueError, "%s must have 3 values", what);
-    }
-    Py_DECREF(t);
-    if (!ok) {
-        return -1;
-    }
-    v->x = (float)x;
-    v->y = (float)y;
-    v->z = (float)z;
-    return 0;
-}
-
 static PyObject *out_tuple(const qimu_filter_out *o)
 {
     return Py_BuildValue("(dddd)I(ddd)", (double)o->q.w, (double)o->q.x, (double)o->q.y,
                          (double)o->q.z, o->flags, (double)o->bias_rad_s.x,
                          (double)o->bias_rad_s.y, (double)o->bias_rad_s.z);
+}
+
+static int seq3(PyObject *o, qimu_vec3_f32 *v, const char *what)
+{
+    double d[3];
+    if (!seq_numbers(o, 3, d, NULL, what)) {
+        return 0;
+    }
+    *v = (qimu_vec3_f32){(float)d[0], (float)d[1], (float)d[2]};
+    return 1;
 }
 
 /* update(gyr, acc, mag or None, dt or None) -> ((w, x, y, z), flags, (bx, by, bz)) */
@@ -219,8 +272,8 @@ static PyObject *Filter_update(FilterObject *self, PyObject *args)
         return NULL;
     }
     qimu_vec3_f32 g, a, m;
-    if (vec3_from_seq(go, &g, "gyr") != 0 || vec3_from_seq(ao, &a, "acc") != 0 ||
-        (mo != Py_None && vec3_from_seq(mo, &m, "mag") != 0)) {
+    if (!seq3(go, &g, "gyr must have 3 values") || !seq3(ao, &a, "acc must have 3 values") ||
+        (mo != Py_None && !seq3(mo, &m, "mag must have 3 values"))) {
         return NULL;
     }
     double dt = 0.0;
@@ -409,37 +462,6 @@ static PyTypeObject FilterType = {
 /* ---- quaternion functions of the core ----------------------------------------------------- */
 /* Float: quaternions as (w, x, y, z), vectors as (x, y, z) of Python floats (rounded to float
  * on the way in). Fixed point: Q2.30 quaternions and raw int32 vectors, as in quat_q30.h. */
-
-static int quat_arg(PyObject *o, qimu_quat_f32 *q)
-{
-    double w, x, y, z;
-    if (!PyArg_ParseTuple(o, "dddd;a quaternion is 4 numbers w x y z", &w, &x, &y, &z)) {
-        return 0;
-    }
-    *q = (qimu_quat_f32){(float)w, (float)x, (float)y, (float)z};
-    return 1;
-}
-
-static int vec_arg(PyObject *o, qimu_vec3_f32 *v)
-{
-    double x, y, z;
-    if (!PyArg_ParseTuple(o, "ddd;a vector is 3 numbers x y z", &x, &y, &z)) {
-        return 0;
-    }
-    *v = (qimu_vec3_f32){(float)x, (float)y, (float)z};
-    return 1;
-}
-
-static int quatq_arg(PyObject *o, qimu_quat_q30 *q)
-{
-    return PyArg_ParseTuple(o, "iiii;a Q2.30 quaternion is 4 ints w x y z", &q->w, &q->x, &q->y,
-                            &q->z);
-}
-
-static int vecq_arg(PyObject *o, qimu_vec3_i32 *v)
-{
-    return PyArg_ParseTuple(o, "iii;a fixed-point vector is 3 ints x y z", &v->x, &v->y, &v->z);
-}
 
 static PyObject *quat_ret(qimu_quat_f32 q)
 {

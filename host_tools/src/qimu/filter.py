@@ -171,7 +171,9 @@ class Filter:
         return (int(s[0]), int(s[1]), int(s[2]))
 
     def reset(self) -> None:
-        """Back to the state right after construction (the configuration is kept)."""
+        """Forget the orientation and restart from the next valid sample, keeping the
+        configuration and the bias estimate (qimu_cf_reset_*: flags and counters cleared
+        except BIAS_VALID)."""
         self._f.reset()
 
     def set_quat(self, q: Vector) -> None:

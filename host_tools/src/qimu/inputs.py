@@ -44,7 +44,7 @@ def expand(paths: "Iterable[PathLike]") -> "list[Path]":
 
 
 # Quaternions taking coordinates in the named earth frame to ENU coordinates.
-_TO_ENU = {
+TO_ENU = {
     "ENU": np.array([1.0, 0.0, 0.0, 0.0]),
     "NWU": quat_from_axis_angle([0.0, 0.0, 1.0], math.pi / 2),
     # NED -> ENU swaps x and y and flips z: 180 deg about (1, 1, 0) / sqrt(2)
@@ -65,7 +65,7 @@ def from_trace(tr: trace.Trace, path: PathLike) -> Recording:
     frame = meta.get("earth_frame", "ENU")
     quat = np.where(tr.truth_valid[:, None], tr.quat, np.nan)
     if frame != "ENU":
-        quat = quat_mul(_TO_ENU[frame], quat)
+        quat = quat_mul(TO_ENU[frame], quat)
     if "groups" in meta:
         groups = meta["groups"].split()
     elif "scenario" in meta:
@@ -86,7 +86,7 @@ def from_trace(tr: trace.Trace, path: PathLike) -> Recording:
         est_quat = np.asarray(est.quat, dtype=float)
         est_frame = meta.get("estimate_earth_frame", "ENU")
         if est_frame != "ENU":
-            est_quat = quat_mul(_TO_ENU[est_frame], est_quat)
+            est_quat = quat_mul(TO_ENU[est_frame], est_quat)
         bias = np.asarray(est.bias_rad_s, dtype=float)
         est_bias = bias if np.isfinite(bias).all() else None
         est_mode = meta.get("estimate_mode") or ("9d" if tr.has_mag else "6d")
