@@ -218,7 +218,7 @@ VENV := $(BUILD)/venv
 # versions the tests need exactly); the install compiles the C extension qimu._core from lib/.
 $(VENV)/.installed: host_tools/pyproject.toml host_tools/constraints.txt host_tools/setup.py
 	$(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet --upgrade pip
+	$(VENV)/bin/pip install --quiet --upgrade pip 'setuptools>=77'
 	$(VENV)/bin/pip install --quiet -c host_tools/constraints.txt -e 'host_tools[all,test]'
 	touch $@
 
@@ -408,6 +408,8 @@ accuracy: $(VENV)/.installed $(REPLAY)
 	    --plot $(ACCURACY_OUT)/plots $(ACCURACY_TRACES)
 
 include tests/accuracy/accuracy.mk
+# The Python bindings of lib/ rebuilt with it; make bench-python (samples/s vs qimu-replay).
+include host_tools/python.mk
 include ports/sensors/sensors.mk
 # The Linux daemon qimud (i2c-dev, libgpiod): make qimud, make test-linux.
 include ports/linux/linux.mk

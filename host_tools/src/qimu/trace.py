@@ -474,7 +474,7 @@ def format_text(tr: Trace, name: str = "<trace>") -> str:
         cols += [_column_text(a[:, k], DECIMALS[name_]) for k in range(width)]
     for flag in (tr.truth_valid, tr.evaluate, tr.at_rest):
         cols.append(np.where(flag, "1", "0").astype(object))
-    columns = COLUMNS
+    columns: "tuple[str, ...]" = COLUMNS
     if tr.estimate is not None:
         est = tr.estimate
         q = np.asarray(est.quat, dtype=float)

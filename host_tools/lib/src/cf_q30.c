@@ -1,0 +1,1388 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * Quaternion complementary filter in fixed point. The algorithm is that of cf_f32.c, step by
+ * step (docs/filter.md); only the number formats differ (cf_q30.h). Integers only: no float,
+ * no libm, no division.
+ *
+ * Cost (docs/fixed-point.md, "Cost on Cortex-M0+"): the Cortex-M0+ multiplies 32 x 32 -> 32
+ * bits only, so a 64-bit product is a library call. The update therefore works on 16-bit
+ * operands wherever a product of two 16-bit numbers carries the precision needed (rotation
+ * rows, specific force, tilt innovation), multiplies a 32-bit value by a 16-bit gain with two
+ * 16 x 16 products, and keeps 32 bits only where errors would accumulate: the quaternion, the
+ * gyro integration, the low-pass and bias states. Rare cases (first sample, large rotation
+ * steps, a norm far from 1, the magnetometer's square root) keep the exact 64-bit code.
+ */
+#include "qimu/cf_q30.h"
+#include "qimu/fix.h"
+#include "qimu/quat_q30.h"
+
+#include "cf_private.h"
+#include "fix_core.h"
+
+#include <stddef.h>
+
+#define FLAGS_PUBLIC  0x0FFFu
+#define FRAME_SHIFT   12u
+#define FRAME_MASK    0x3000u
+#define STATE_INIT    0x4000u
+#define STATE_HEADING 0x8000u
+
+#define ONE QIMU_Q30_ONE
+/* 1 / (9.80665 * 2^8) = FG_M / 2^FG_S: Q10.22 m/s^2 -> Q2.14 units of g. */
+#define FG_M 26732
+#define FG_S 26u
+/* The tilt innovation f (units of g, Q2.14) is saturated per axis at 1.4, so that
+ * |f_y r1 - f_x r2| <= 1.4 sqrt 2 < 2 fits Q2.30. */
+#define F_LIM 22938
+/* Standard gravity in Q16.16 m/s^2. */
+#define G_Q16 642688
+/* Input saturation: accel +-256 m/s^2 (Q16.16), mag +-4096 uT (Q16.16). */
+#define ACCEL_LIM ((int32_t)1 << 24)
+#define MAG_LIM   ((int32_t)1 << 28)
+/* Half-angle series range of the exponential map, 0.0625 rad^2 in Q2.30. */
+#define EXP_SERIES_MAX2 ((int32_t)1 << 26)
+/* Fast exponential map: every half-angle component below 2^-4 rad (Q2.30). */
+#define FAST_TH_LIM ((int32_t)1 << 26)
+/* Tiny steps: every half-angle component below 2^15 LSB of Q2.30 (3e-5 rad). */
+#define TINY_TH_LIM ((int32_t)1 << 15)
+/* Fast normalization: |1 - |q|^2| at most 2^14 LSB of Q2.30 (1.5e-5). */
+#define FAST_NORM_LIM 16384
+/* sqrt(1/2) in Q2.30. */
+#define SQRT1_2_Q30 759250125
+/* 2 pi in Q4.28 (the heading format: 2 pi does not fit Q3.29). */
+#define TWO_PI_Q28 QIMU_ANGLE_PI
+
+#define G_ACCEL QIMU_CF_Q30_GAIN_ACCEL
+#define G_FAST  QIMU_CF_Q30_GAIN_FAST
+#define G_REST  QIMU_CF_Q30_GAIN_REST
+#define G_BIAS  QIMU_CF_Q30_GAIN_BIAS
+#define G_MAG   QIMU_CF_Q30_GAIN_MAG
+
+#if defined(__GNUC__)
+#define COLD     __attribute__((noinline, cold))
+#define NOINLINE __attribute__((noinline))
+#define INLINE   __attribute__((always_inline)) inline
+#else
+#define COLD
+#define NOINLINE
+#define INLINE inline
+#endif
+
+/* floor(v / 2^n), 0 <= n <= 31, without shifting a negative value (one arithmetic shift). */
+static inline int32_t asr32(int32_t v, unsigned n)
+{
+    return v < 0 ? ~(~v >> n) : v >> n;
+}
+
+/* round(v / 2^n), 1 <= n <= 31, for v <= INT32_MAX - 2^(n-1). */
+static inline int32_t rnd32(int32_t v, unsigned n)
+{
+    return asr32(v + ((int32_t)1 << (n - 1u)), n);
+}
+
+/* Signed 16-bit halves: v = hi16(v) 2^16 + lo16(v), lo16 in [-2^15, 2^15), hi16 in
+ * [-2^15, 2^15]. */
+static inline int32_t lo16(int32_t v)
+{
+    return asr32((int32_t)((uint32_t)v << 16), 16u);
+}
+
+static inline int32_t hi16(int32_t v)
+{
+    return asr32(v, 16u) + (int32_t)(((uint32_t)v << 16) >> 31);
+}
+
+/* round(x m / 2^s) for |m| <= 2^15, 16 <= s <= 46: two 16 x 16 -> 32 products (the low half
+ * is truncated at 2^-16 of the result's scale before the final rounding). */
+static inline int32_t mul16(int32_t x, int32_t m, unsigned s)
+{
+    int32_t t = asr32(x, 16u) * m + asr32((int32_t)((uint32_t)x & 0xFFFFu) * m, 16u);
+    unsigned r = s - 16u;
+    return asr32(t + (((int32_t)1 << r) >> 1), r);
+}
+
+/* round(x v / 2^14) for |v| <= 2^15 whose result fits int32. */
+static inline int32_t mul_q14(int32_t x, int32_t v)
+{
+    return asr32(x, 16u) * v * 4 + rnd32((int32_t)((uint32_t)x & 0xFFFFu) * v, 14u);
+}
+
+/* a - b saturated to the int32 range (overflow detected on the unsigned difference). */
+static inline int32_t sub_sat(int32_t a, int32_t b)
+{
+    uint32_t r = (uint32_t)a - (uint32_t)b;
+    if (((a ^ b) & (a ^ (int32_t)r)) < 0) {
+        return a < 0 ? INT32_MIN : INT32_MAX;
+    }
+    return (int32_t)r;
+}
+
+/* round(v / 2^n) clamped to [-2^15, 2^15], for the 16-bit squares of the rest tests. */
+static inline int32_t q16(int32_t v, unsigned n)
+{
+    int32_t lim = ((int32_t)1 << (15u + n)) - 1;
+    v = v > lim ? lim : (v < -lim ? -lim : v);
+    return rnd32(v, n);
+}
+
+/* round(a b / 2^sh), 1 <= sh <= 62; the caller keeps the result within int32 (cold paths). */
+static int32_t mulr(int32_t a, int32_t b, unsigned sh)
+{
+    return (int32_t)qimu_rshift_round((int64_t)a * b, sh);
+}
+
+static int32_t clamp32(int32_t x, int32_t lim)
+{
+    return x > lim ? lim : (x < -lim ? -lim : x);
+}
+
+static int32_t abs32(int32_t x)
+{
+    return x < 0 ? (x == INT32_MIN ? INT32_MAX : -x) : x;
+}
+
+static uint16_t sat_inc(uint16_t n)
+{
+    return (uint16_t)(n < 0xFFFFu ? n + 1u : n);
+}
+
+static uint32_t time_add(uint32_t t, uint32_t dt)
+{
+    return t > UINT32_MAX - dt ? UINT32_MAX : t + dt;
+}
+
+/* A Q8.8 s configuration time as a Q8.24 threshold. */
+static uint32_t time24(uint16_t t_q8)
+{
+    return (uint32_t)t_q8 << 16;
+}
+
+static uint64_t sq64(int32_t a)
+{
+    return (uint64_t)((int64_t)a * a);
+}
+
+static qimu_quat_q30 frame_quat(uint16_t bits)
+{
+    qimu_quat_q30 q = {ONE, 0, 0, 0};
+    unsigned frame = (bits & FRAME_MASK) >> FRAME_SHIFT;
+    if (frame == (unsigned)QIMU_EARTH_NED) {
+        q.w = 0;
+        q.x = SQRT1_2_Q30;
+        q.y = SQRT1_2_Q30;
+    } else if (frame == (unsigned)QIMU_EARTH_NWU) {
+        q.w = SQRT1_2_Q30;
+        q.z = -SQRT1_2_Q30;
+    }
+    return q;
+}
+
+static qimu_vec3_i32 clamp_vec(const qimu_vec3_i32 *v, int32_t lim)
+{
+    qimu_vec3_i32 r = {clamp32(v->x, lim), clamp32(v->y, lim), clamp32(v->z, lim)};
+    return r;
+}
+
+/* A per-step gain for another dt: gain (m / 2^s) times rho = dt / dt_cfg (Q16.16), renormalized
+ * to m <= 2^15, s >= 16 and capped at 1/2. */
+static void gain_scale(uint16_t m, uint8_t s, uint32_t rho, uint16_t *mo, uint8_t *so)
+{
+    uint64_t p = (uint64_t)m * rho; /* gain 2^(s + 16) */
+    unsigned e = (unsigned)s + 16u;
+    while (p > 0x8000u && e > 16u) {
+        p = (p + 1u) >> 1;
+        e--;
+    }
+    if (p > 0x8000u) {
+        p = 0x8000u;
+    }
+    while (e > 46u) {
+        p = (p + 1u) >> 1;
+        e--;
+    }
+    *mo = (uint16_t)p;
+    *so = (uint8_t)e;
+}
+
+/* The leading bit of a non-zero x. */
+static unsigned lead_bit(uint32_t x)
+{
+    unsigned lead = 31u;
+    while (!(x >> lead)) {
+        lead--;
+    }
+    return lead;
+}
+
+/* t / cfg.dt in Q16.16 (saturated) for a time t in Q0.32 s: t inv_dt / 2^(L - 1), L the
+ * leading bit of cfg.dt. */
+static uint32_t dt_ratio(const qimu_cf_q30 *cf, uint32_t t)
+{
+    unsigned lead = lead_bit(cf->cfg.dt);
+    uint64_t r = ((uint64_t)t * cf->inv_dt + ((uint64_t)1 << (lead - 2u))) >> (lead - 1u);
+    return r > UINT32_MAX ? UINT32_MAX : (uint32_t)r;
+}
+
+/* round(2^(15 + L) / dt) in (2^14, 2^15], L the leading bit of dt >= 4: restoring division of
+ * 2^47 by dt normalized to [2^31, 2^32) (no division helper; at init only). */
+static uint16_t q30_inv_dt(uint32_t dt)
+{
+    uint64_t d = (uint64_t)dt << (31u - lead_bit(dt)), r = (uint64_t)1 << 31;
+    uint32_t q = 0u;
+    for (unsigned i = 0; i < 17u; i++) {
+        q <<= 1;
+        if (r >= d) {
+            r -= d;
+            q |= 1u;
+        }
+        r <<= 1;
+    }
+    return (uint16_t)((q + 1u) >> 1); /* floor(2^47 / d) rounded to 2^46 / d */
+}
+
+int qimu_cf_config_ok_q30(const qimu_cf_config_q30 *c)
+{
+    int bad = c->dt < 4u || c->max_gap == 0u || c->rest_gyro == 0u || c->rest_accel2 == 0u ||
+              c->mag_tol2 == 0u || c->earth_frame > (uint8_t)QIMU_EARTH_NWU || c->bias_limit < 0 ||
+              c->gyro_range > 0x7FFFu;
+    for (unsigned i = 0; i < (unsigned)QIMU_CF_Q30_GAINS; i++) {
+        bad = bad || c->gain_m[i] > 0x8000u || c->gain_s[i] < 16u || c->gain_s[i] > 46u ||
+              (i != (unsigned)G_BIAS && c->gain_m[i] == 0u);
+    }
+    return !bad;
+}
+
+int qimu_cf_init_q30(qimu_cf_q30 *cf, const qimu_cf_config_q30 *c)
+{
+    if (!qimu_cf_config_ok_q30(c)) {
+        return QIMU_CF_BAD_CONFIG;
+    }
+    cf->cfg = *c;
+    cf->inv_dt = q30_inv_dt(c->dt);
+    cf->cfg.align = qimu_quat_normalize_q30(c->align);
+    cf->bias[0] = cf->bias[1] = cf->bias[2] = 0;
+    cf->bits = (uint16_t)((unsigned)c->earth_frame << FRAME_SHIFT);
+    qimu_cf_reset_q30(cf);
+    return QIMU_CF_OK;
+}
+
+void qimu_cf_reset_q30(qimu_cf_q30 *cf)
+{
+    cf->q = qimu_quat_identity_q30();
+    cf->gyro_lp[0] = cf->gyro_lp[1] = cf->gyro_lp[2] = 0;
+    cf->mag_ref_h = cf->mag_ref_z = 0;
+    cf->acc_lp_x = cf->acc_lp_y = 0;
+    cf->t_phase = cf->t_rest = cf->t_mag_rej = 0u;
+    cf->acc_ref[0] = cf->acc_ref[1] = cf->acc_ref[2] = 0;
+    cf->skipped.samples = cf->skipped.accel = cf->skipped.mag = 0;
+    cf->bits =
+        (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
+}
+
+/* As cf_f32.c snap_heading: rotate about the vertical so the horizontal field points north. */
+COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32_t h)
+{
+    qimu_quat_q30 qz = {h + my_e, 0, 0, mx_e}; /* Q16.16, |h| <= 2^28 * sqrt 3 */
+    if (qz.w <= (h >> 20)) { /* field (almost) due south: a half turn, as in cf_f32.c */
+        qz.w = 0;
+        qz.z = ONE;
+    }
+    cf->q = qimu_quat_normalize_q30(qimu_quat_mul_q30(qimu_quat_normalize_q30(qz), cf->q));
+}
+
+COLD static void mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
+{
+    qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
+    cf->mag_ref_h = (int32_t)qimu_fix_isqrt_u64(sq64(me.x) + sq64(me.y));
+    cf->mag_ref_z = me.z;
+    cf->t_mag_rej = 0u;
+}
+
+/* First valid accelerometer sample (as cf_f32.c init_from; a is not normalized here, the
+ * quaternion is normalized at the end). */
+COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_vec3_i32 *m)
+{
+    uint32_t na = qimu_fix_isqrt_u64(sq64(a->x) + sq64(a->y) + sq64(a->z)); /* Q16.16 */
+    qimu_quat_q30 q = {(int32_t)na + a->z, a->y, -a->x, 0};                 /* Q16.16, < 2^26 */
+    if (a->z < 0) {
+        /* As cf_f32.c: the same rotation from (a.x^2 + a.y^2, a.y s, -a.x s, 0), s = |a| - a.z
+         * (Q32.32, below 2^51), shifted into 30 bits; exactly upside down, the half turn about
+         * x. */
+        int64_t s = (int64_t)na - a->z;
+        int64_t c[3] = {(int64_t)(sq64(a->x) + sq64(a->y)), (int64_t)a->y * s, -(int64_t)a->x * s};
+        uint64_t big = 0u;
+        unsigned n = 0u;
+        for (unsigned i = 0; i < 3u; i++) {
+            uint64_t mag = c[i] < 0 ? (uint64_t)(-c[i]) : (uint64_t)c[i];
+            big = mag > big ? mag : big;
+        }
+        while (big >= ((uint64_t)1 << 30)) {
+            big >>= 1;
+            n++;
+        }
+        q.w = (int32_t)qimu_asr64(c[0], n);
+        q.x = (int32_t)qimu_asr64(c[1], n);
+        q.y = (int32_t)qimu_asr64(c[2], n);
+        if (c[0] == 0) {
+            q.w = 0;
+            q.x = ONE;
+            q.y = 0;
+        }
+    }
+    cf->q = qimu_quat_normalize_q30(q);
+    cf->bits |= STATE_INIT;
+    cf->t_phase = 0u;
+    if (m != NULL) {
+        qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
+        uint64_t h2 = sq64(me.x) + sq64(me.y);
+        if (h2 > 0u) {
+            snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
+            mag_learn(cf, m);
+            cf->bits |= STATE_HEADING;
+        }
+    }
+}
+
+/* q <- q * exp(theta), theta the half rotation vector in Q2.30 (docs/filter.md,
+ * "Propagation"), with the fourth-order series of cf_f32.c; |theta|^2 <= 0.0625 here. The
+ * exact 64-bit step, for the rare steps beyond the fast path. */
+static void integrate_step(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
+{
+    int32_t t2 = mulr(tx, tx, 30u) + mulr(ty, ty, 30u) + mulr(tz, tz, 30u);
+    int32_t c = ONE + mulr(t2, -(ONE >> 1) + mulr(t2, ONE / 24, 30u), 30u);
+    int32_t s = ONE + mulr(t2, -(ONE / 6) + mulr(t2, ONE / 120, 30u), 30u);
+    tx = mulr(tx, s, 30u);
+    ty = mulr(ty, s, 30u);
+    tz = mulr(tz, s, 30u);
+    int64_t w = q->w, x = q->x, y = q->y, z = q->z;
+    int32_t nw = (int32_t)qimu_rshift_round(w * c - x * tx - y * ty - z * tz, 30u);
+    int32_t nx = (int32_t)qimu_rshift_round(x * c + w * tx + y * tz - z * ty, 30u);
+    int32_t ny = (int32_t)qimu_rshift_round(y * c + w * ty - x * tz + z * tx, 30u);
+    int32_t nz = (int32_t)qimu_rshift_round(z * c + w * tz + x * ty - y * tx, 30u);
+    /* One Newton step of 1/sqrt(n2) about 1, as in cf_f32.c. */
+    int64_t n2 = (int64_t)nw * nw + (int64_t)nx * nx + (int64_t)ny * ny + (int64_t)nz * nz;
+    int32_t k = (int32_t)(((int64_t)3 << 29) - qimu_rshift_round(n2, 31u));
+    q->w = mulr(nw, k, 30u);
+    q->x = mulr(nx, k, 30u);
+    q->y = mulr(ny, k, 30u);
+    q->z = mulr(nz, k, 30u);
+}
+
+/* The exact propagation (cold): theta = u dt / 2 + corr from the 64-bit products, any size;
+ * beyond the series range it is applied as 2^n equal steps (no sin/cos, no division). */
+COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t dt,
+                                 const int32_t corr[3])
+{
+    int64_t th[3];
+    for (unsigned i = 0; i < 3u; i++) {
+        th[i] = qimu_rshift_round((int64_t)u[i] * (int64_t)dt, 28u) + corr[i];
+    }
+    unsigned n = 0;
+    for (;;) {
+        int64_t lim = (int64_t)1 << 30;
+        if (th[0] < lim && th[0] > -lim && th[1] < lim && th[1] > -lim && th[2] < lim &&
+            th[2] > -lim) {
+            uint64_t t2 = sq64((int32_t)th[0]) + sq64((int32_t)th[1]) + sq64((int32_t)th[2]);
+            if (t2 <= (uint64_t)EXP_SERIES_MAX2 << 30) {
+                break;
+            }
+        }
+        for (unsigned i = 0; i < 3u; i++) {
+            th[i] = qimu_rshift_round(th[i], 1u);
+        }
+        n++;
+    }
+    for (uint32_t i = 0; i < ((uint32_t)1 << n); i++) {
+        integrate_step(q, (int32_t)th[0], (int32_t)th[1], (int32_t)th[2]);
+    }
+}
+
+COLD static void normalize_state(qimu_quat_q30 *q)
+{
+    *q = qimu_quat_normalize_q30(*q);
+}
+
+/*
+ * The fast propagation q <- q exp(theta) (docs/fixed-point.md, "Fast propagation"), for every
+ * |theta_i| < 2^-4 rad, theta in Q2.30; qh/ql are the 16-bit halves of q.
+ *   exp(theta) = (1 - h, (1 + sm1) theta), h = t2/2 - t2^2/24, sm1 = -t2/6 + t2^2/120, t2 =
+ * |theta|^2 (the fourth-order series of cf_f32.c; truncation below 2e-8 here). q (1 - h) + q (0, v)
+ * is formed from 16 x 16 products; the rounding of h is a common factor of all four components
+ * (a norm change only), and the dropped low x low products are zero-mean, below 1 LSB each.
+ * Then one first-order normalization step q <- q (1 + e/2), e = 1 - |q|^2 (exact to
+ * 1.5 e^2 / 4; |e| <= 2^-16 here), with |q|^2 from the 16-bit halves.
+ */
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
+
+NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const int32_t ql[4],
+                                    const int32_t th[3])
+{
+    int32_t t18[3], vh[3], vl[3];
+    for (unsigned i = 0; i < 3u; i++) {
+        t18[i] = rnd32(th[i], 12u); /* Q14.18, |t18| <= 2^14 */
+    }
+    int32_t t2 = t18[0] * t18[0] + t18[1] * t18[1] + t18[2] * t18[2]; /* Q36, <= 3 2^28 */
+    int32_t t2h = t2 >> 16;                                           /* Q20 */
+    int32_t t4 = (t2h * t2h) >> 8;                                    /* t2^2, Q32 */
+    /* t2^2 / 24 = t4 2/3 and t2^2 / 120 = t4 2/15 in Q36; t2 / 6 from both halves of t2. */
+    int32_t h = (t2 >> 1) - ((t4 * 2731) >> 12);
+    int32_t sm1 = ((t4 * 546) >> 12) - (t2h * 10923 + (((t2 & 0xFFFF) * 10923) >> 16));
+    int32_t h16 = rnd32(h, 16u); /* Q20 */
+    int32_t sh = hi16(sm1), sl = lo16(sm1);
+    for (unsigned i = 0; i < 3u; i++) {
+        /* v = theta (1 + sm1): t18 (Q18) sm1 (Q36) / 2^24 -> Q30. */
+        int32_t v = th[i] + rnd32(t18[i] * sh + asr32(t18[i] * sl + 0x8000, 16u), 8u);
+        vh[i] = hi16(v);
+        vl[i] = lo16(v);
+    }
+    /* q (0, v): per component sum qh vh * 4 + (qh vl + ql vh) / 2^14 (Q2.30). */
+#define PH(a, b) (qh[a] * vh[b])
+#define PM(a, b) (qh[a] * vl[b] + ql[a] * vh[b])
+    int32_t pw = -(PH(1, 0) + PH(2, 1) + PH(3, 2)) * 4 - rnd32(PM(1, 0) + PM(2, 1) + PM(3, 2), 14u);
+    int32_t px = (PH(0, 0) + PH(2, 2) - PH(3, 1)) * 4 + rnd32(PM(0, 0) + PM(2, 2) - PM(3, 1), 14u);
+    int32_t py = (PH(0, 1) - PH(1, 2) + PH(3, 0)) * 4 + rnd32(PM(0, 1) - PM(1, 2) + PM(3, 0), 14u);
+    int32_t pz = (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 + rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u);
+#undef PH
+#undef PM
+    int32_t n[4] = {q->w + pw, q->x + px, q->y + py, q->z + pz};
+    for (unsigned i = 0; i < 4u; i++) {
+        /* - q h: (qh h16 + ql h16 / 2^16) / 2^4 with h16 in Q20. */
+        n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
+    }
+    renorm_store(q, n);
+}
+
+/* The first-order normalization of docs/fixed-point.md ("Normalization"): q <- n (1 + e/2),
+ * e = 1 - |n|^2 from the 16-bit halves of n; a norm further from 1 takes the full
+ * normalization. */
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
+{
+    int32_t h0 = hi16(n[0]), h1 = hi16(n[1]), h2 = hi16(n[2]), h3 = hi16(n[3]);
+    int32_t s = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
+    int32_t cr = h0 * lo16(n[0]) + h1 * lo16(n[1]) + h2 * lo16(n[2]) + h3 * lo16(n[3]);
+    /* e = 1 - |n|^2 in LSB of Q2.30: |n|^2 = 4 S + C / 2^13 + (sum of lo^2) / 2^30, the last
+     * term 4/3 on average (counted as 1). */
+    int32_t e = (((int32_t)1 << 28) - s) * 4 - rnd32(cr, 13u) - 1;
+    if (e > FAST_NORM_LIM || e < -FAST_NORM_LIM) {
+        q->w = n[0];
+        q->x = n[1];
+        q->y = n[2];
+        q->z = n[3];
+        normalize_state(q);
+        return;
+    }
+    q->w = n[0] + rnd32(h0 * e, 15u);
+    q->x = n[1] + rnd32(h1 * e, 15u);
+    q->y = n[2] + rnd32(h2 * e, 15u);
+    q->z = n[3] + rnd32(h3 * e, 15u);
+}
+
+/* q <- q exp(theta) for every |theta_i| < 2^15 LSB of Q2.30 (3e-5 rad: rest and slow motion).
+ * exp(theta) = (cos t, sinc(t) theta) differs from (1, theta) by a scale, which the
+ * normalization removes, and a rotation by t - atan(t) < t^3/3 < 5e-14 rad. q (0, theta) = per
+ * component sum qh theta / 2^14; the dropped ql theta / 2^30 is below 1 LSB and zero-mean.
+ * Inlined into the update: at rest (where it runs) that saves 21 instructions on Cortex-M0+, in
+ * motion it costs 21 (more spills in the update). */
+static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const int32_t th[3])
+{
+    int32_t tx = th[0], ty = th[1], tz = th[2];
+    int32_t n[4] = {q->w - rnd32(qh[1] * tx + qh[2] * ty + qh[3] * tz, 14u),
+                    q->x + rnd32(qh[0] * tx + qh[2] * tz - qh[3] * ty, 14u),
+                    q->y + rnd32(qh[0] * ty - qh[1] * tz + qh[3] * tx, 14u),
+                    q->z + rnd32(qh[0] * tz + qh[1] * ty - qh[2] * tx, 14u)};
+    renorm_store(q, n);
+}
+
+/* Earth-frame component r . m of a Q16.16 field, r a rotation row in Q2.14: the field's 16-bit
+ * halves times the row, exact but for the rounding (Q16.16). */
+static int32_t row_dot_mag(const int32_t r[3], const int32_t mh[3], const int32_t ml[3])
+{
+    return (r[0] * mh[0] + r[1] * mh[1] + r[2] * mh[2]) * 4 +
+           rnd32(r[0] * ml[0] + r[1] * ml[1] + r[2] * ml[2], 14u);
+}
+
+/* r . a in Q10.22 m/s^2 for a row r (Q2.14) and a specific force split as a8 (Q8) and the
+ * remainder ar (Q16.16, |ar| <= 128): r a = r a8 + r ar / 2^8, exact but for the rounding. */
+static int32_t row_dot_accel(const int32_t r[3], const int32_t a8[3], const int32_t ar[3])
+{
+    return r[0] * a8[0] + r[1] * a8[1] + r[2] * a8[2] +
+           rnd32(r[0] * ar[0] + r[1] * ar[1] + r[2] * ar[2], 8u);
+}
+
+/* The horizontal field h (Q16.16 uT), the heading error sine e = mex / h (Q2.30) and the
+ * disturbance verdict |(h, mez) - (ref_h, ref_z)|^2 <= tol^2 |m|^2 (the current field, as
+ * cf_f32.c). */
+typedef struct {
+    int32_t h, e;
+    int ok;
+} mag_eval;
+
+/* The exact evaluation in 64 bits (cold: fields whose horizontal part is tiny). */
+COLD static void mag_eval_exact(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, int32_t ref_z,
+                                uint16_t tol2, mag_eval *r)
+{
+    uint64_t h2 = sq64(mex) + sq64(mey);
+    qimu_fix_scaled rs = qimu_fix_rsqrt_u64(h2); /* 1/h = mant 2^(exp-30) */
+    r->h = (int32_t)qimu_fix_isqrt_u64(h2);
+    uint64_t me2 = h2 + sq64(mez);
+    int32_t dmh = r->h - ref_h, dmz = mez - ref_z;
+    /* Both Q16.16 fields below 2^29 LSB, so no overflow. */
+    r->ok = (sq64(dmh) + sq64(dmz)) >> 16 <= ((me2 >> 16) * tol2) >> 14;
+    /* mex / h in Q2.30 = mex mant 2^(exp - 30); |mex| <= h so it fits. */
+    int64_t p = (int64_t)mex * (int64_t)rs.mant;
+    int32_t e = rs.exp >= 0 ? (int32_t)qimu_sat32(p * ((int64_t)1 << rs.exp))
+                            : (int32_t)qimu_sat32(qimu_rshift_round(p, (unsigned)-rs.exp));
+    r->e = clamp32(e, ONE);
+}
+
+/* 1 / sqrt(x / 2^30) in Q2.14 for x in [2^28, 2^30): first guess from the table at the centres
+ * of 24 intervals (within 3 %), two Newton steps y (3 - x y^2) / 2 (error 1.5 d^2 each:
+ * below 1e-5, then the Q2.14 rounding). */
+static int32_t rsqrt_q14(uint32_t x)
+{
+    static const uint16_t guess[24] = {31790, 30070, 28602, 27330, 26214, 25225, 24339, 23541,
+                                       22817, 22155, 21548, 20988, 20470, 19988, 19539, 19119,
+                                       18725, 18354, 18004, 17674, 17361, 17064, 16782, 16514};
+    int32_t y = guess[(x >> 25) - 8u];
+    for (unsigned i = 0; i < 2u; i++) {
+        uint32_t p = (x >> 14) * ((uint32_t)(y * y) >> 14); /* x y^2, Q2.30 */
+        y = mul16((int32_t)(((uint32_t)3 << 29) - (p >> 1)), y, 30u);
+    }
+    return y;
+}
+
+/* The same from 16-bit values (docs/fixed-point.md, "Magnetometer"): every field is scaled by
+ * 2^-k to below 2^14, one reciprocal square root serves h and e. Returns 0 when the horizontal
+ * field is below 2^-4 of the largest value (then the exact evaluation runs). */
+static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, int32_t ref_z,
+                         uint16_t tol2, mag_eval *r)
+{
+    uint32_t mx = (uint32_t)abs32(mex) | (uint32_t)abs32(mey) | (uint32_t)abs32(mez) |
+                  (uint32_t)abs32(ref_h) | (uint32_t)abs32(ref_z);
+    unsigned k = 0;
+    if (mx >= ((uint32_t)1 << 22)) {
+        mx >>= 8;
+        k = 8u;
+    }
+    while (mx >= ((uint32_t)1 << 14)) {
+        mx >>= 1;
+        k++;
+    }
+    int32_t hx = k ? rnd32(mex, k) : mex, hy = k ? rnd32(mey, k) : mey; /* at most 2^14 */
+    uint32_t h2 = (uint32_t)(hx * hx) + (uint32_t)(hy * hy);
+    if (h2 < ((uint32_t)1 << 20)) {
+        return 0;
+    }
+    /* h2 4^j in [2^28, 2^30), j in 0..4 */
+    unsigned j = 0;
+    while (h2 < ((uint32_t)1 << 28)) {
+        h2 <<= 2;
+        j++;
+    }
+    int32_t y = rsqrt_q14(h2);
+    /* h (scaled by 2^-k) = h2 y 2^-(29 + j); e = hx y 2^(1 + j) in Q2.30. */
+    int32_t hs = rnd32((int32_t)(h2 >> 15) * y, 14u + j);
+    r->e = clamp32(hx * y * ((int32_t)2 << j), ONE);
+    int32_t rh = k ? rnd32(ref_h, k) : ref_h, rz = k ? rnd32(ref_z, k) : ref_z;
+    int32_t hz = k ? rnd32(mez, k) : mez;
+    int32_t dmh = hs - rh, dmz = hz - rz;
+    uint32_t me2 = (uint32_t)(hs * hs) + (uint32_t)(hz * hz);
+    r->ok = (uint32_t)(dmh * dmh) + (uint32_t)(dmz * dmz) <= (me2 >> 14) * tol2;
+    r->h = hs * ((int32_t)1 << k);
+    return 1;
+}
+
+/* R(q_es) from the 16-bit halves of q_es (qh Q2.14 and the remainder ql): the rows r1 (east)
+ * and r2 (north) in sensor axes, Q2.14, from the nine products of the high halves (Q4.28;
+ * half of each entry, rounded once), and the products correct_heading() makes the third row
+ * (up) of. */
+typedef struct {
+    int32_t qh[4], ql[4];
+    int32_t r1[3], r2[3];
+    int32_t xx, yy, xz, yz, wx, wy;
+} q30_rows;
+
+static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
+{
+    rw->qh[0] = hi16(cf->q.w);
+    rw->qh[1] = hi16(cf->q.x);
+    rw->qh[2] = hi16(cf->q.y);
+    rw->qh[3] = hi16(cf->q.z);
+    rw->ql[0] = lo16(cf->q.w);
+    rw->ql[1] = lo16(cf->q.x);
+    rw->ql[2] = lo16(cf->q.y);
+    rw->ql[3] = lo16(cf->q.z);
+    int32_t w = rw->qh[0], x = rw->qh[1], y = rw->qh[2], z = rw->qh[3];
+    int32_t xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;
+    int32_t wx = w * x, wy = w * y, wz = w * z;
+    const int32_t half28 = (int32_t)1 << 27;
+    rw->r1[0] = rnd32(half28 - yy - zz, 13u);
+    rw->r1[1] = rnd32(xy - wz, 13u);
+    rw->r1[2] = rnd32(xz + wy, 13u);
+    rw->r2[0] = rnd32(xy + wz, 13u);
+    rw->r2[1] = rnd32(half28 - xx - zz, 13u);
+    rw->r2[2] = rnd32(yz - wx, 13u);
+    rw->xx = xx;
+    rw->yy = yy;
+    rw->xz = xz;
+    rw->yz = yz;
+    rw->wx = wx;
+    rw->wy = wy;
+}
+
+/* The magnetometer disturbance verdict me (mag_eval_fast / _exact) applied (as cf_f32.c
+ * correct_heading): the reference follows an accepted field (half the heading gain), is taken
+ * as it is in the start-up phase, and is re-learned after a rejection longer than
+ * mag_reject_max_s (the time one magnetometer sample spans: 1 / mag_rate_hz, or this sample's
+ * dt). Returns whether the heading correction applies. */
+static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, int fast,
+                             uint32_t dt24, const uint16_t *gm, const uint8_t *gs, uint16_t *bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    int32_t h = me->h;
+    int ok = me->ok;
+    int32_t dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
+    if (fast) {
+        ok = 1;
+        cf->mag_ref_h = h;
+        cf->mag_ref_z = mez;
+    } else if (ok) {
+        cf->mag_ref_h += mul16(dmh, gm[G_MAG], gs[G_MAG] + 1u);
+        cf->mag_ref_z += mul16(dmz, gm[G_MAG], gs[G_MAG] + 1u);
+    }
+    if (ok) {
+        cf->t_mag_rej = 0u;
+    } else {
+        uint32_t span = c->mag_dt != 0u ? (uint32_t)c->mag_dt << 8 : dt24; /* Q8.24 s */
+        cf->t_mag_rej = time_add(cf->t_mag_rej, span);
+        if (cf->t_mag_rej > time24(c->mag_reject_max)) {
+            cf->mag_ref_h = h;
+            cf->mag_ref_z = mez;
+            cf->t_mag_rej = 0u;
+            *bits |= QIMU_CF_FLAG_MAG_RELEARNED;
+            ok = 1;
+        }
+    }
+    return ok;
+}
+
+/* The heading correction and the magnetic disturbance test (docs/filter.md, items 5 and 6);
+ * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
+ * out of the 6D update). */
+NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
+                                         const q30_rows *rw, int fast, uint32_t dt24,
+                                         const uint16_t *gm, const uint8_t *gs, int32_t corr[3],
+                                         uint16_t bits)
+{
+    const int32_t *r1 = rw->r1, *r2 = rw->r2;
+    const int32_t half28 = (int32_t)1 << 27;
+    int32_t v[3] = {rnd32(rw->xz - rw->wy, 13u), rnd32(rw->yz + rw->wx, 13u),
+                    rnd32(half28 - rw->xx - rw->yy, 13u)};
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
+    int32_t mh[3] = {hi16(m.x), hi16(m.y), hi16(m.z)};
+    int32_t ml[3] = {lo16(m.x), lo16(m.y), lo16(m.z)};
+    int32_t mex = row_dot_mag(r1, mh, ml);
+    int32_t mey = row_dot_mag(r2, mh, ml);
+    int32_t mez = row_dot_mag(v, mh, ml);
+    if ((m.x == 0 && m.y == 0 && m.z == 0) || (mex == 0 && mey == 0)) {
+        cf->skipped.mag = sat_inc(cf->skipped.mag);
+        return (uint16_t)(bits | QIMU_CF_FLAG_BAD_MAG);
+    }
+    if (!(bits & STATE_HEADING)) {
+        cf->bits = bits;
+        snap_heading(cf, mex, mey, (int32_t)qimu_fix_isqrt_u64(sq64(mex) + sq64(mey)));
+        mag_learn(cf, &m);
+        return (uint16_t)(cf->bits | STATE_HEADING);
+    }
+    mag_eval me;
+    if (!mag_eval_fast(mex, mey, mez, cf->mag_ref_h, cf->mag_ref_z, c->mag_tol2, &me)) {
+        mag_eval_exact(mex, mey, mez, cf->mag_ref_h, cf->mag_ref_z, c->mag_tol2, &me);
+    }
+    int ok = mag_accept(cf, &me, mez, fast, dt24, gm, gs, &bits);
+    if (!ok) {
+        return (uint16_t)(bits | QIMU_CF_FLAG_MAG_REJECTED);
+    }
+    /* Heading error about the earth vertical only (Valenti et al. 2015): mex / h, saturated
+     * beyond 90 degrees. */
+    int32_t e = mey > 0 ? me.e : (mex >= 0 ? ONE : -ONE);
+    /* per magnetometer interval with mag_rate_hz (docs/filter.md item 7); the start-up gain
+     * then spans that interval whatever this sample's dt (as cf_f32.c) */
+    unsigned km = fast ? (unsigned)G_FAST : (unsigned)G_MAG;
+    uint16_t kmm = gm[km];
+    uint8_t kms = gs[km];
+    if (fast && c->mag_dt != 0u) {
+        gain_scale(c->gain_m[G_FAST], c->gain_s[G_FAST], dt_ratio(cf, (uint32_t)c->mag_dt << 16),
+                   &kmm, &kms);
+    }
+    int32_t ke = mul16(e, kmm, kms + 1u); /* km e / 2, Q2.30 */
+    for (unsigned i = 0; i < 3u; i++) {
+        corr[i] += mul_q14(ke, v[i]);
+    }
+    return bits;
+}
+
+/* One step of the restoring division: the next quotient bit of r / den (r < 2^31). */
+static inline void div_bit(uint32_t *r, uint32_t *q, uint32_t den)
+{
+    uint32_t x = *r << 1, y = *q << 1;
+    if (x >= den) {
+        x -= den;
+        y++;
+    }
+    *r = x;
+    *q = y;
+}
+
+/* dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46) for 2 dt <= t: restoring division
+ * to 15 significant bits (no division helper; at rest only). The quotient's leading zero bits
+ * are skipped at once (the remainder only doubles there), then its 15 bits follow in 15 steps,
+ * unrolled (16 when no leading bit was skipped). */
+static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
+{
+    if (den >= ((uint32_t)1 << 31)) {
+        num >>= 1;
+        den >>= 1;
+    }
+    uint32_t r = num, q = 0u;
+    unsigned e = 0;
+    if (r == 0u) {
+        *m = 0u;
+        *s = 46u;
+        return;
+    }
+    /* e = the largest shift (at most 31) with num 2^e < den, i.e. num 2^e <= den - 1, found
+     * by a binary search */
+    uint32_t dm1 = den - 1u;
+    if (r <= (dm1 >> 16)) {
+        r <<= 16;
+        e = 16u;
+    }
+    if (r <= (dm1 >> 8)) {
+        r <<= 8;
+        e += 8u;
+    }
+    if (r <= (dm1 >> 4)) {
+        r <<= 4;
+        e += 4u;
+    }
+    if (r <= (dm1 >> 2)) {
+        r <<= 2;
+        e += 2u;
+    }
+    if (r <= (dm1 >> 1)) {
+        r <<= 1;
+        e++;
+    }
+    if (e == 0u) {
+        div_bit(&r, &q, den);
+        e++;
+    }
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    div_bit(&r, &q, den);
+    *m = (uint16_t)q;
+    *s = (uint8_t)(e + 15u);
+}
+
+/* At rest the gyro reads its bias: the mean of the detector low-pass over the rest phase so
+ * far, t_in (gain dt / t_in), over at most the last rest_tau_s (as cf_f32.c rest_mean); the
+ * bias b becomes it. BIAS_VALID once the mean spans half of rest_tau_s. Returns the flags. */
+static INLINE uint16_t rest_mean(qimu_cf_q30 *cf, const uint16_t *gm, const uint8_t *gs,
+                                 uint32_t dt24, uint32_t t_in, int32_t b[3], uint16_t bits)
+{
+    uint32_t tau = time24(cf->cfg.rest_tau);
+    uint16_t km;
+    uint8_t ks;
+    bits |= QIMU_CF_FLAG_AT_REST;
+    if (t_in > tau) {
+        km = gm[G_REST];
+        ks = (uint8_t)(gs[G_REST] + 2u); /* dt / rest_tau = gain / 4 */
+    } else if (t_in > dt24) {
+        ratio_gain(dt24, t_in, &km, &ks);
+    } else {
+        km = 0u;
+        ks = 16u;
+    }
+    if (km == 0u) {
+        for (unsigned i = 0; i < 3u; i++) {
+            b[i] = cf->gyro_lp[i] * 32; /* |lp| <= blim < 2^26 at rest (never) */
+        }
+    } else {
+        for (unsigned i = 0; i < 3u; i++) {
+            b[i] += mul16(sub_sat(cf->gyro_lp[i] * 32, b[i]), km, ks);
+        }
+    }
+    if (t_in >= tau - tau / 2u) {
+        bits |= QIMU_CF_FLAG_BIAS_VALID;
+    }
+    return bits;
+}
+
+/* The rest phase, for a sample whose gyro is still (docs/filter.md, "Rest" and "Gyro bias";
+ * as cf_f32.c at_rest): the accelerometer close to its sensor-frame low-pass (Q5.11, started at
+ * the first still sample), the gyro low-pass close to the rest-phase mean once at rest, no axis
+ * beyond 15.5 m/s^2 and no low-passed rate beyond the bias limit; at rest the bias is the mean
+ * of the gyro low-pass over the rest phase (gain dt / t_in), over at most the last rest_tau_s
+ * (gain dt / rest_tau_s beyond; from the start of the rest when a valid estimate is
+ * confirmed). Out of line: in motion it is not reached.
+ * - Each range test is one unsigned comparison of the largest (or, for power-of-two bounds, of
+ *   the OR of the) per-axis offset values; not still is an axis at 15.5 m/s^2, a low-passed
+ *   rate beyond the bias limit, or the accelerometer 2 m/s^2 from its low-pass (far beyond
+ *   rest_accel).
+ * - The accelerometer's offset from its low-pass squared in Q2.14 m/s^2 (|eq| <= 2^15 when in
+ *   range; out of range the square is not used); the low-pass's from the rest-phase mean in
+ *   Q13.19 rad/s (used only when the low-pass is in range, so the wrapped difference of an
+ *   out-of-range one and its square do not matter); rest_gyro / 16 in Q13.19 is rest_gyro's
+ *   Q1.15 value.
+ * - Rest declared now: the mean starts with this sample alone (t_in = dt); the timer is set,
+ *   not stepped back by dt, so that a step longer than rest_time_s cannot wrap it; a valid
+ *   estimate the low-pass confirms counts as a mean over rest_tau_s, which the rest continues
+ *   (as cf_f32.c at_rest). */
+NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, const uint16_t *gm,
+                                 const uint8_t *gs, uint32_t dt24, int32_t b[3], uint16_t bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    const int32_t av[3] = {acc->x, acc->y, acc->z};
+    const int32_t acc_ref_max = 1015808; /* 15.5 m/s^2, Q16.16 */
+    uint32_t t = cf->t_rest, rest_time = time24(c->rest_time);
+    int32_t blim = rnd32(c->bias_limit, 5u); /* Q7.25 */
+    const int32_t m = gm[G_REST];
+    const unsigned sh = gs[G_REST];
+    uint32_t d2 = 0u, l2 = 0u, amax = 0u, eor = 0u, lpmax = 0u, lor = 0u;
+    if (av[0] == 0 && av[1] == 0 && av[2] == 0) {
+        /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
+         * declares nor ends a rest. */
+        return (uint16_t)(bits | (cf->bits & QIMU_CF_FLAG_AT_REST));
+    }
+    for (unsigned i = 0; i < 3u; i++) {
+        int32_t r = t > 0u ? cf->acc_ref[i] * 32 : av[i]; /* Q16.16 */
+        int32_t e = av[i] - r;
+        uint32_t ao = (uint32_t)av[i] + (uint32_t)(acc_ref_max - 1);
+        uint32_t lpo = (uint32_t)cf->gyro_lp[i] + (uint32_t)blim;
+        amax = ao > amax ? ao : amax;
+        lpmax = lpo > lpmax ? lpo : lpmax;
+        eor |= (uint32_t)e + 0x20000u;
+        uint32_t eq = (uint32_t)rnd32(e, 2u);
+        d2 += eq * eq;
+        uint32_t l = (uint32_t)cf->gyro_lp[i] - (uint32_t)rnd32(b[i], 5u);
+        lor |= l + 0x200000u;
+        uint32_t lq = (uint32_t)asr32((int32_t)(l + 32u), 6u);
+        l2 += lq * lq;
+        int32_t v = rnd32(r + mul16(e, m, sh), 5u); /* Q5.11 */
+        cf->acc_ref[i] = (int16_t)clamp32(v, 0x7FFF);
+    }
+    int never =
+        amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) || eor >= 0x40000u;
+    int lbig = lor >= 0x400000u;
+    uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
+    if (never || !(d2 < (uint32_t)c->rest_accel2 << 14) ||
+        (t >= rest_time && (lbig || !(l2 < rg2)))) {
+        cf->t_rest = 0u;
+        return bits;
+    }
+    if (t < rest_time && time_add(t, dt24) >= rest_time) {
+        t = rest_time;
+        if ((bits & QIMU_CF_FLAG_BIAS_VALID) && !lbig && l2 < rg2) {
+            t = time_add(t, time24(c->rest_tau));
+        }
+    } else {
+        t = time_add(t, dt24);
+    }
+    cf->t_rest = t;
+    return t >= rest_time ? rest_mean(cf, gm, gs, dt24, t - rest_time + dt24, b, bits) : bits;
+}
+
+/* (g - b)^2 in Q1.15 rad/s, each axis saturated at 2^15: the slow-rotation test of the rest
+ * detector for rates far from the bias (cold). */
+COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
+{
+    uint32_t u2 = 0u;
+    for (unsigned i = 0; i < 3u; i++) {
+        /* g clamped to +-2^30 first: the difference then fits, and q16 saturates it at
+         * 2^25 either way (|b| < 2^26 in Q7.25) */
+        int32_t uq = q16(clamp32(g[i], (int32_t)1 << 30) - rnd32(b[i], 5u), 10u);
+        u2 += (uint32_t)(uq * uq);
+    }
+    return u2;
+}
+
+/* The rest detector's gyro test (docs/filter.md, "Rest"): the rate close to its low-pass
+ * (which it updates; deviation in Q1.15 rad/s for the test) and, once the bias is known, close
+ * to the bias. Out of line: fewer values live in the update on Cortex-M0+. */
+NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32_t b[3],
+                                const uint16_t *gm, const uint8_t *gs, uint16_t bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    uint32_t d2 = 0u;
+    for (unsigned i = 0; i < 3u; i++) {
+        int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
+        cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
+        int32_t dq = q16(d, 10u);
+        d2 += (uint32_t)(dq * dq);
+    }
+    uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
+    int still = d2 < rg2;
+    if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
+        /* Once the bias is known, a slow steady rotation is not rest (as cf_f32.c). */
+        /* The rate from the bias (Q7.25) in wrapped differences: below 2^24 in magnitude
+         * (as at rest) none has wrapped or needs saturating. */
+        uint32_t ux = (uint32_t)g[0] - (uint32_t)rnd32(b[0], 5u);
+        uint32_t uy = (uint32_t)g[1] - (uint32_t)rnd32(b[1], 5u);
+        uint32_t uz = (uint32_t)g[2] - (uint32_t)rnd32(b[2], 5u);
+        const uint32_t half = (uint32_t)1 << 24;
+        uint32_t u2;
+        if (((ux + half) | (uy + half) | (uz + half)) < 2u * half) {
+            int32_t qx = asr32((int32_t)(ux + 512u), 10u), qy = asr32((int32_t)(uy + 512u), 10u);
+            int32_t qz = asr32((int32_t)(uz + 512u), 10u);
+            u2 = (uint32_t)(qx * qx) + (uint32_t)(qy * qy) + (uint32_t)(qz * qz);
+        } else {
+            u2 = rest_rate2_exact(g, b);
+        }
+        still = u2 < rg2;
+    }
+    return still;
+}
+
+/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
+ * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
+ * ends here. */
+static INLINE int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, int accel_ok,
+                               const int32_t g[3], const qimu_vec3_i32 *mag_q16, uint16_t *bits)
+{
+    if (!(*bits & STATE_INIT)) {
+        if (!accel_ok) {
+            cf->skipped.accel = sat_inc(cf->skipped.accel);
+            cf->bits = (uint16_t)(*bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
+            return 0;
+        }
+        qimu_vec3_i32 m0 = {0, 0, 0};
+        if (mag_q16 != NULL) {
+            m0 = clamp_vec(mag_q16, MAG_LIM);
+        }
+        cf->bits = *bits;
+        init_from(cf, a, mag_q16 != NULL ? &m0 : NULL);
+        /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
+        cf->gyro_lp[0] = g[0];
+        cf->gyro_lp[1] = g[1];
+        cf->gyro_lp[2] = g[2];
+        *bits = cf->bits;
+    }
+    return 1;
+}
+
+/* Tilt correction (docs/filter.md, item 2, eqs. (3)-(5)) with the gain ka (start-up or
+ * running): the specific force in the earth frame (Q2.14 rows x Q8 m/s^2 = Q10.22), its
+ * low-passed horizontal part the tilt innovation; adds half the correction rotation to corr and,
+ * in motion, moves the bias b. Returns the flags. */
+static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const qimu_vec3_i32 *a,
+                                    int accel_ok, int fast, unsigned ka, uint16_t was_rej,
+                                    uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
+                                    int32_t corr[3], int32_t b[3], uint16_t bits)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    if (!accel_ok) {
+        /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
+         * accelerometer sample (as cf_f32.c). */
+        cf->skipped.accel = sat_inc(cf->skipped.accel);
+        return (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL);
+    }
+    int32_t a8[3] = {rnd32(a->x, 8u), rnd32(a->y, 8u), rnd32(a->z, 8u)};
+    int32_t ar[3] = {a->x - a8[0] * 256, a->y - a8[1] * 256, a->z - a8[2] * 256};
+    int32_t aex = row_dot_accel(rw->r1, a8, ar);
+    int32_t aey = row_dot_accel(rw->r2, a8, ar);
+    int32_t ddx = sub_sat(aex, cf->acc_lp_x), ddy = sub_sat(aey, cf->acc_lp_y);
+    /* k1 = 2 k2 */
+    cf->acc_lp_x += 2 * mul16(ddx, gm[ka], gs[ka]);
+    cf->acc_lp_y += 2 * mul16(ddy, gm[ka], gs[ka]);
+    /* f = acc_lp / g in Q2.14, saturated at +-1.4. */
+    int32_t fx = clamp32(mul16(cf->acc_lp_x, FG_M, FG_S), F_LIM);
+    int32_t fy = clamp32(mul16(cf->acc_lp_y, FG_M, FG_S), F_LIM);
+    /* Hysteresis (as cf_f32.c): once paused, the correction resumes only below half the
+     * threshold. */
+    uint32_t lim2 = (uint32_t)c->accel_sin * c->accel_sin;
+    int inside = (uint32_t)(fx * fx) + (uint32_t)(fy * fy) <= (was_rej ? lim2 >> 2 : lim2);
+    int run = fast || inside;
+    if (!fast) {
+        /* the rejection time (the start-up time while fast) */
+        cf->t_phase = inside ? 0u : time_add(cf->t_phase, dt24);
+        run = run || cf->t_phase > time24(c->accel_recovery);
+    }
+    if (!run) {
+        return (uint16_t)(bits | QIMU_CF_FLAG_ACCEL_REJECTED);
+    }
+    for (unsigned i = 0; i < 3u; i++) {
+        /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
+        int32_t e = (fy * rw->r1[i] - fx * rw->r2[i]) * 4;
+        corr[i] = mul16(e, gm[ka], gs[ka] + 1u); /* k2 e / 2 */
+        if (!fast) {
+            b[i] -= mul16(e, gm[G_BIAS], gs[G_BIAS]);
+        }
+    }
+    return bits;
+}
+
+/* At rest the rest phase's mean becomes the bias (at_rest()); in motion the rest timer is
+ * reset. Then the bias b, clamped to the bias limit, is stored. Returns the flags. */
+static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, int still,
+                                     const uint16_t *gm, const uint8_t *gs, uint32_t dt24,
+                                     int32_t b[3], uint16_t bits)
+{
+    if (!still) {
+        cf->t_rest = 0u;
+    } else {
+        bits = at_rest(cf, a, gm, gs, dt24, b, bits);
+    }
+    int32_t blim = cf->cfg.bias_limit;
+    for (unsigned i = 0; i < 3u; i++) {
+        cf->bias[i] = clamp32(b[i], blim);
+    }
+    return bits;
+}
+
+/* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
+ * from four 16 x 16 products. Steps beyond the fast range (or a heading just set: big) take the
+ * exact path (docs/filter.md, "Propagation"). */
+static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t g[3], uint32_t dt,
+                             const int32_t corr[3], int big)
+{
+    int32_t ub[3];
+    for (unsigned i = 0; i < 3u; i++) {
+        ub[i] = sub_sat(g[i], rnd32(cf->bias[i], 5u));
+    }
+    int32_t th[3];
+    int32_t dh = (int32_t)(dt >> 16), dl = (int32_t)(dt & 0xFFFFu);
+    for (unsigned i = 0; i < 3u && !big; i++) {
+        int32_t uh = asr32(ub[i], 16u);
+        uint32_t ul = (uint32_t)ub[i] & 0xFFFFu;
+        int32_t hh = uh * dh;
+        if (hh >= ((int32_t)1 << 21) || hh <= -((int32_t)1 << 21)) {
+            big = 1;
+            break;
+        }
+        int32_t mid = asr32(uh * dl, 2u) + (int32_t)((ul * (uint32_t)dh) >> 2) +
+                      (int32_t)((ul * (uint32_t)dl) >> 18);
+        th[i] = hh * 16 + rnd32(mid, 10u) + corr[i];
+        big = th[i] >= FAST_TH_LIM || th[i] <= -FAST_TH_LIM;
+    }
+    if (big) {
+        integrate_exact(&cf->q, ub, dt, corr);
+    } else if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
+               th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
+        integrate_tiny(&cf->q, rw->qh, th);
+    } else {
+        integrate_fast(&cf->q, rw->qh, rw->ql, th);
+    }
+}
+
+/* The start-up phase ends at startup_s (as cf_f32.c). Returns the flags. */
+static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24, uint16_t bits)
+{
+    if (fast) {
+        uint32_t t = time_add(cf->t_phase, dt24);
+        if (t >= time24(cf->cfg.startup)) {
+            t = 0u;
+            bits &= (uint16_t)~QIMU_CF_FLAG_INITIALIZING;
+        }
+        cf->t_phase = t;
+    }
+    return bits;
+}
+
+/* One update with a valid time step dt and its per-step gains gm / gs (docs/filter.md, "One
+ * update"); both entry points share it. It checks the inputs (saturated by their formats;
+ * over-range against the full scale), then runs the named steps in the order cf_f32.c's
+ * update runs them: first_sample, rotation_rows, detect_rest, correct_tilt, rest_and_bias,
+ * correct_heading, propagate, advance_startup. */
+NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    /* INITIALIZING is the start-up phase's state and is carried, as in cf_f32.c. */
+    uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
+                                           QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING));
+    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
+    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
+    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
+    if (c->gyro_range != 0u) {
+        int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
+        if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {
+            bits |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
+            cf->t_phase = 0u;
+        }
+    }
+    if (!first_sample(cf, &a, accel_ok, g, mag_q16, &bits)) {
+        return;
+    }
+    q30_rows rw;
+    rotation_rows(cf, &rw);
+    int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
+    unsigned ka = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
+    int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
+    int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
+    int still = detect_rest(cf, g, b, gm, gs, bits);
+    bits = correct_tilt(cf, &rw, &a, accel_ok, fast, ka, was_rej, dt24, gm, gs, corr, b, bits);
+    bits = rest_and_bias(cf, &a, still, gm, gs, dt24, b, bits);
+    int resplit = 0;
+    if (mag_q16 != NULL) {
+        uint16_t before = bits;
+        bits = correct_heading(cf, mag_q16, &rw, fast, dt24, gm, gs, corr, bits);
+        resplit = (bits & STATE_HEADING) && !(before & STATE_HEADING);
+    } else if (cf->bits & QIMU_CF_FLAG_MAG_REJECTED) {
+        bits |= QIMU_CF_FLAG_MAG_REJECTED;
+    }
+    propagate(cf, &rw, g, dt, corr, resplit);
+    cf->bits = advance_startup(cf, fast, dt24, bits);
+}
+
+void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                        const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+}
+
+void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                           const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                           uint32_t dt)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    if (dt == 0u || dt > ((uint32_t)c->max_gap << 16)) {
+        uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
+                                               QIMU_CF_FLAG_BIAS_VALID));
+        cf->skipped.samples = sat_inc(cf->skipped.samples);
+        if (dt == 0u) {
+            bits |= QIMU_CF_FLAG_DT_INVALID;
+            bits |= (uint16_t)(cf->bits & (QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_AT_REST));
+        } else {
+            bits |= QIMU_CF_FLAG_GAP | QIMU_CF_FLAG_INITIALIZING;
+            cf->t_phase = 0u;
+            cf->t_rest = 0u;
+        }
+        cf->bits = bits;
+        return;
+    }
+    if (dt == c->dt) {
+        update(cf, gyro_q25, accel_q16, mag_q16, dt, c->gain_m, c->gain_s);
+        return;
+    }
+    uint32_t rho = dt_ratio(cf, dt); /* dt / dt_cfg, Q16.16 */
+    uint16_t gm[QIMU_CF_Q30_GAINS];
+    uint8_t gs[QIMU_CF_Q30_GAINS];
+    for (unsigned i = 0; i < (unsigned)QIMU_CF_Q30_GAINS; i++) {
+        gain_scale(c->gain_m[i], c->gain_s[i], rho, &gm[i], &gs[i]);
+    }
+    update(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
+}
+
+uint16_t qimu_cf_flags_q30(const qimu_cf_q30 *cf)
+{
+    return (uint16_t)(cf->bits & FLAGS_PUBLIC);
+}
+
+qimu_cf_counters qimu_cf_skipped_q30(const qimu_cf_q30 *cf)
+{
+    return cf->skipped;
+}
+
+qimu_quat_q30 qimu_cf_quat_q30(const qimu_cf_q30 *cf)
+{
+    qimu_quat_q30 q = qimu_quat_normalize_q30(
+        qimu_quat_mul_q30(qimu_quat_mul_q30(frame_quat(cf->bits), cf->q), cf->cfg.align));
+    if (q.w < 0 || (q.w == 0 && (q.x < 0 || (q.x == 0 && (q.y < 0 || (q.y == 0 && q.z < 0)))))) {
+        q.w = -q.w;
+        q.x = -q.x;
+        q.y = -q.y;
+        q.z = -q.z;
+    }
+    return q;
+}
+
+void qimu_cf_set_quat_q30(qimu_cf_q30 *cf, const qimu_quat_q30 *q_eb)
+{
+    if (q_eb->w == 0 && q_eb->x == 0 && q_eb->y == 0 && q_eb->z == 0) {
+        return;
+    }
+    qimu_quat_q30 q = qimu_quat_normalize_q30(*q_eb);
+    q = qimu_quat_mul_q30(qimu_quat_mul_q30(qimu_quat_conj_q30(frame_quat(cf->bits)), q),
+                          qimu_quat_conj_q30(cf->cfg.align));
+    cf->q = qimu_quat_normalize_q30(q);
+    cf->bits |= STATE_INIT | STATE_HEADING;
+}
+
+void qimu_cf_matrix_q30(const qimu_cf_q30 *cf, int32_t m[3][3])
+{
+    qimu_quat_q30 q = qimu_cf_quat_q30(cf);
+    static const qimu_vec3_i32 axes[3] = {{ONE, 0, 0}, {0, ONE, 0}, {0, 0, ONE}};
+    for (unsigned j = 0; j < 3u; j++) {
+        qimu_vec3_i32 col = qimu_quat_rotate_q30(q, axes[j]);
+        m[0][j] = col.x;
+        m[1][j] = col.y;
+        m[2][j] = col.z;
+    }
+}
+
+void qimu_cf_euler_q30(const qimu_cf_q30 *cf, int32_t *yaw_q29, int32_t *pitch_q29,
+                       int32_t *roll_q29)
+{
+    qimu_quat_to_euler_zyx_q30(qimu_cf_quat_q30(cf), yaw_q29, pitch_q29, roll_q29);
+}
+
+int32_t qimu_cf_heading_q30(const qimu_cf_q30 *cf)
+{
+    qimu_vec3_i32 ex = {ONE, 0, 0};
+    qimu_vec3_i32 bx = qimu_quat_rotate_q30(qimu_quat_mul_q30(cf->q, cf->cfg.align), ex);
+    int32_t h = (int32_t)qimu_rshift_round(qimu_fix_atan2_q29(bx.x, bx.y), 1u); /* Q4.28 */
+    return h < 0 ? h + TWO_PI_Q28 : h;
+}
+
+void qimu_cf_set_heading_q30(qimu_cf_q30 *cf, int32_t heading_q28)
+{
+    /* Angle difference wrapped to (-pi, pi] (Q4.28); a counter-clockwise turn about up by
+     * alpha lowers the heading by alpha. */
+    int64_t diff = (int64_t)qimu_cf_heading_q30(cf) - heading_q28;
+    while (diff > TWO_PI_Q28 / 2) {
+        diff -= TWO_PI_Q28;
+    }
+    while (diff <= -(TWO_PI_Q28 / 2)) {
+        diff += TWO_PI_Q28;
+    }
+    qimu_vec3_i32 up = {0, 0, ONE};
+    qimu_quat_q30 qz = qimu_quat_from_axis_angle_q30(up, (int32_t)(diff * 2));
+    cf->q = qimu_quat_normalize_q30(qimu_quat_mul_q30(qz, cf->q));
+}
+
+qimu_vec3_i32 qimu_cf_gravity_q30(const qimu_cf_q30 *cf)
+{
+    qimu_vec3_i32 up = {0, 0, G_Q16};
+    return qimu_quat_rotate_inv_q30(cf->q, up);
+}
+
+qimu_vec3_i32 qimu_cf_linear_accel_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *accel_q16)
+{
+    qimu_vec3_i32 gr = qimu_cf_gravity_q30(cf);
+    qimu_vec3_i32 r = {qimu_fix_sub_sat(accel_q16->x, gr.x), qimu_fix_sub_sat(accel_q16->y, gr.y),
+                       qimu_fix_sub_sat(accel_q16->z, gr.z)};
+    return r;
+}
+
+qimu_vec3_i32 qimu_cf_earth_accel_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *accel_q16)
+{
+    return qimu_quat_rotate_q30(qimu_quat_mul_q30(frame_quat(cf->bits), cf->q),
+                                qimu_cf_linear_accel_q30(cf, accel_q16));
+}
+
+qimu_vec3_i32 qimu_cf_bias_q30(const qimu_cf_q30 *cf)
+{
+    qimu_vec3_i32 b = {(int32_t)qimu_rshift_round(cf->bias[0], 5u),
+                       (int32_t)qimu_rshift_round(cf->bias[1], 5u),
+                       (int32_t)qimu_rshift_round(cf->bias[2], 5u)};
+    return b;
+}
+
+void qimu_cf_set_bias_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *bias_q25)
+{
+    cf->bias[0] = (int32_t)qimu_sat32((int64_t)clamp32(bias_q25->x, INT32_MAX) * 32);
+    cf->bias[1] = (int32_t)qimu_sat32((int64_t)clamp32(bias_q25->y, INT32_MAX) * 32);
+    cf->bias[2] = (int32_t)qimu_sat32((int64_t)clamp32(bias_q25->z, INT32_MAX) * 32);
+    for (unsigned i = 0; i < 3u; i++) {
+        cf->bias[i] = clamp32(cf->bias[i], cf->cfg.bias_limit);
+    }
+    cf->bits |= QIMU_CF_FLAG_BIAS_VALID;
+}
+
+/* Standard gravity in Q10.22 m/s^2, the format of the accelerometer low-pass (even: halving it
+ * is exact). */
+#define G_Q22 41132072
+
+/* A per-step gain m / 2^s at the configured dt as a rate, Q16.16 1/s, saturated:
+ * (m / 2^s) / (dt / 2^32) with 2^32 / dt = inv_dt 2^(17 - L), L the leading bit of dt
+ * (q30_inv_dt()). */
+static int32_t gain_rate_q16(const qimu_cf_q30 *cf, uint16_t m, uint8_t s)
+{
+    uint64_t p = (uint64_t)m * cf->inv_dt;           /* <= 2^30 */
+    int e = 33 - (int)lead_bit(cf->cfg.dt) - (int)s; /* in [-44, 15] */
+    if (e >= 0) {
+        p <<= (unsigned)e;
+    } else {
+        unsigned n = (unsigned)-e;
+        p = (p + ((uint64_t)1 << (n - 1u))) >> n;
+    }
+    return p > (uint64_t)INT32_MAX ? INT32_MAX : (int32_t)p;
+}
+
+/* round(num / den) for 0 < den < 2^32 and num < 2^62: restoring division, one quotient bit
+ * per step (no division helper; the getter is off the update path). */
+static uint64_t udiv_round_u64(uint64_t num, uint32_t den)
+{
+    uint64_t q = 0u, r = 0u;
+    num += den >> 1;
+    for (unsigned i = 64u; i-- > 0u;) {
+        r = (r << 1) | ((num >> i) & 1u);
+        if (r >= den) {
+            r -= den;
+            q |= (uint64_t)1 << i;
+        }
+    }
+    return q;
+}
+
+void qimu_cf_get_internals_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
+                               qimu_cf_internals_q30 *out)
+{
+    const qimu_cf_config_q30 *c = &cf->cfg;
+    int fast = (cf->bits & QIMU_CF_FLAG_INITIALIZING) != 0;
+    /* Tilt innovation: atan2(|acc_lp|, g), both Q10.22 (halved when |acc_lp| needs 32 bits). */
+    uint32_t f = qimu_fix_isqrt_u64(sq64(cf->acc_lp_x) + sq64(cf->acc_lp_y));
+    int32_t g = G_Q22;
+    if (f > (uint32_t)INT32_MAX) {
+        f = (f >> 1) + (f & 1u);
+        g = G_Q22 / 2;
+    }
+    out->tilt_innovation_rad_q29 = qimu_fix_atan2_q29((int32_t)f, g);
+    out->heading_innovation_rad_q29 = 0;
+    out->heading_valid = 0;
+    if (mag_q16 != NULL && (cf->bits & STATE_HEADING)) {
+        qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
+        qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, m); /* field, internal ENU, Q16.16 */
+        if (me.x != 0 || me.y != 0) {
+            out->heading_innovation_rad_q29 = qimu_fix_atan2_q29(me.x, me.y); /* from north */
+            out->heading_valid = 1;
+        }
+    }
+    /* t_phase times the start-up while INITIALIZING (the rejection is held at zero then). */
+    out->accel_reject_s_q24 = fast ? 0u : cf->t_phase;
+    out->mag_reject_s_q24 = cf->t_mag_rej;
+    out->rest_s_q24 = cf->t_rest;
+    out->rest_gyro_lp_rad_s_q25.x = cf->gyro_lp[0];
+    out->rest_gyro_lp_rad_s_q25.y = cf->gyro_lp[1];
+    out->rest_gyro_lp_rad_s_q25.z = cf->gyro_lp[2];
+    unsigned kt = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
+    out->tilt_gain_per_s_q16 = gain_rate_q16(cf, c->gain_m[kt], c->gain_s[kt]);
+    if (fast) {
+        out->heading_gain_per_s_q16 = out->tilt_gain_per_s_q16;
+    } else if (c->mag_dt != 0u) {
+        /* per magnetometer interval mag_dt (Q0.16 s): gain 2^32 / mag_dt / 2^s in Q16.16 */
+        uint64_t r = udiv_round_u64((uint64_t)c->gain_m[G_MAG] << 32, c->mag_dt);
+        r = (r + ((uint64_t)1 << (c->gain_s[G_MAG] - 1u))) >> c->gain_s[G_MAG];
+        out->heading_gain_per_s_q16 = r > (uint64_t)INT32_MAX ? INT32_MAX : (int32_t)r;
+    } else {
+        out->heading_gain_per_s_q16 = gain_rate_q16(cf, c->gain_m[G_MAG], c->gain_s[G_MAG]);
+    }
+    out->mag_ref_h_ut_q16 = cf->mag_ref_h;
+    out->mag_ref_z_ut_q16 = cf->mag_ref_z;
+}
