@@ -35,6 +35,9 @@ class SdistWithLib(sdist):
     """An sdist that carries the C sources it builds from (ext/vendor/)."""
 
     def make_release_tree(self, base_dir, files):  # type: ignore[no-untyped-def]
+        # The extension's sources outside host_tools/ (../lib/...) are listed by setuptools
+        # with their relative paths; they go to ext/vendor/ instead of beside the release tree.
+        files = [f for f in files if not Path(f).parts[0] == ".."]
         super().make_release_tree(base_dir, files)
         root = HERE / c_root()
         dest = Path(base_dir) / VENDOR

@@ -80,6 +80,9 @@ def test_the_sdist_carries_the_c_sources(dist):
     (sdist,) = dist.glob("qimu-*.tar.gz")
     names = tarfile.open(sdist).getnames()
     root = names[0].split("/")[0]
+    assert all(n == root or n.startswith(root + "/") for n in names)
+    # the build wrote nothing beside the package (the C sources only went into the sdist)
+    assert not (HOST_TOOLS / "lib").exists() and not (HOST_TOOLS / "ports").exists()
     for want in ("ext/qimu_core.c", "ext/vendor/lib/src/cf_f32.c", "ext/vendor/lib/src/cf_q30.c",
                  "ext/vendor/lib/include/qimu/cf_f32.h", "ext/vendor/ports/host/filter_run.c",
                  "ext/vendor/LICENSE", "setup.py", "src/qimu/_core.pyi", "src/qimu/py.typed"):
