@@ -216,7 +216,10 @@ VENV := $(BUILD)/venv
 
 # Every extra (peers, plot, capture) and the test tools, through host_tools/constraints.txt (the
 # versions the tests need exactly); the install compiles the C extension qimu._core from lib/.
+# The extension's build needs the Python headers (Debian: python3-dev).
+PY_INCLUDE = $(shell $(PYTHON) -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
 $(VENV)/.installed: host_tools/pyproject.toml host_tools/constraints.txt host_tools/setup.py
+	@test -f $(PY_INCLUDE)/Python.h || { echo "venv: $(PY_INCLUDE)/Python.h is missing: the qimu extension needs it (apt-get install python3-dev)" >&2; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip 'setuptools>=77'
 	$(VENV)/bin/pip install --quiet -c host_tools/constraints.txt -e 'host_tools[all,test]'
