@@ -28,14 +28,17 @@ typedef struct {
     size_t offset;
 } float_field;
 
-#define FIELD(n) {#n, offsetof(qimu_cf_config_f32, n)}
+#define FIELD(n)                                                                                   \
+    {                                                                                              \
+#n, offsetof(qimu_cf_config_f32, n)                                                        \
+    }
 /* Every float field of qimu_cf_config_f32, in the order of cf_config.h. */
 static const float_field FIELDS[] = {
-    FIELD(sample_rate_hz),   FIELD(tau_accel_s),      FIELD(tau_mag_s),
+    FIELD(sample_rate_hz),   FIELD(tau_accel_s),       FIELD(tau_mag_s),
     FIELD(startup_s),        FIELD(bias_tau_motion_s), FIELD(rest_tau_s),
-    FIELD(bias_limit_rad_s), FIELD(rest_gyro_rad_s),  FIELD(rest_accel_m_s2),
-    FIELD(rest_time_s),      FIELD(accel_reject_rad), FIELD(accel_recovery_s),
-    FIELD(mag_tol),          FIELD(mag_reject_max_s), FIELD(gyro_range_rad_s),
+    FIELD(bias_limit_rad_s), FIELD(rest_gyro_rad_s),   FIELD(rest_accel_m_s2),
+    FIELD(rest_time_s),      FIELD(accel_reject_rad),  FIELD(accel_recovery_s),
+    FIELD(mag_tol),          FIELD(mag_reject_max_s),  FIELD(gyro_range_rad_s),
     FIELD(max_gap_s),        FIELD(mag_rate_hz),
 };
 #define N_FIELDS (sizeof FIELDS / sizeof FIELDS[0])
@@ -69,7 +72,8 @@ static PyObject *config_defaults(PyObject *self, PyObject *unused)
     PyObject *frame = PyLong_FromLong((long)cfg.earth_frame);
     PyObject *align = Py_BuildValue("(dddd)", (double)cfg.alignment.w, (double)cfg.alignment.x,
                                     (double)cfg.alignment.y, (double)cfg.alignment.z);
-    int bad = frame == NULL || align == NULL || PyDict_SetItemString(d, "earth_frame", frame) != 0 ||
+    int bad = frame == NULL || align == NULL ||
+              PyDict_SetItemString(d, "earth_frame", frame) != 0 ||
               PyDict_SetItemString(d, "alignment", align) != 0;
     Py_XDECREF(frame);
     Py_XDECREF(align);
@@ -250,8 +254,8 @@ static int Filter_init(FilterObject *self, PyObject *args, PyObject *kwds)
 static PyObject *out_tuple(const qimu_filter_out *o)
 {
     return Py_BuildValue("(dddd)I(ddd)", (double)o->q.w, (double)o->q.x, (double)o->q.y,
-                         (double)o->q.z, o->flags, (double)o->bias_rad_s.x,
-                         (double)o->bias_rad_s.y, (double)o->bias_rad_s.z);
+                         (double)o->q.z, o->flags, (double)o->bias_rad_s.x, (double)o->bias_rad_s.y,
+                         (double)o->bias_rad_s.z);
 }
 
 static int seq3(PyObject *o, qimu_vec3_f32 *v, const char *what)
@@ -280,8 +284,8 @@ static PyObject *Filter_update(FilterObject *self, PyObject *args)
     if (dto != Py_None && (dt = PyFloat_AsDouble(dto)) == -1.0 && PyErr_Occurred()) {
         return NULL;
     }
-    qimu_filter_run_update(&self->run, &g, &a, mo != Py_None ? &m : NULL, dto == Py_None,
-                           (float)dt, &self->last);
+    qimu_filter_run_update(&self->run, &g, &a, mo != Py_None ? &m : NULL, dto == Py_None, (float)dt,
+                           &self->last);
     return out_tuple(&self->last);
 }
 
@@ -299,8 +303,8 @@ static int get_buffer(PyObject *o, Py_buffer *b, Py_ssize_t n, Py_ssize_t width,
     }
     Py_ssize_t size = fmt == 'd' ? (Py_ssize_t)sizeof(double) : (Py_ssize_t)sizeof(unsigned);
     if (f[0] != fmt || f[1] != '\0' || b->itemsize != size || b->len != n * width * size) {
-        PyErr_Format(PyExc_ValueError, "%s: expected %zd x %zd C-contiguous items of '%c'", what,
-                     n, width, fmt);
+        PyErr_Format(PyExc_ValueError, "%s: expected %zd x %zd C-contiguous items of '%c'", what, n,
+                     width, fmt);
         PyBuffer_Release(b);
         return -1;
     }
@@ -322,10 +326,11 @@ static PyObject *Filter_update_batch(FilterObject *self, PyObject *args)
     int got = 0, rc = -1;
     if (get_buffer(go, &gb, n, 3, 'd', 0, "gyr") == 0 && ++got &&
         get_buffer(ao, &ab, n, 3, 'd', 0, "acc") == 0 && ++got &&
-        (mo == Py_None ? (memset(&mb, 0, sizeof mb), 0) : get_buffer(mo, &mb, n, 3, 'd', 0, "mag")) == 0 &&
+        (mo == Py_None ? (memset(&mb, 0, sizeof mb), 0)
+                       : get_buffer(mo, &mb, n, 3, 'd', 0, "mag")) == 0 &&
         ++got &&
-        (dto == Py_None ? (memset(&db, 0, sizeof db), 0) : get_buffer(dto, &db, n, 1, 'd', 0, "dt")) ==
-            0 &&
+        (dto == Py_None ? (memset(&db, 0, sizeof db), 0)
+                        : get_buffer(dto, &db, n, 1, 'd', 0, "dt")) == 0 &&
         ++got && get_buffer(qo, &qb, n, 4, 'd', 1, "quat") == 0 && ++got &&
         get_buffer(fo, &fb, n, 1, 'I', 1, "flags") == 0 && ++got &&
         get_buffer(bo, &bb, n, 3, 'd', 1, "bias") == 0 && ++got) {
@@ -388,9 +393,9 @@ static PyObject *Filter_state(FilterObject *self, PyObject *unused)
     if (head == NULL) {
         return NULL;
     }
-    PyObject *r = Py_BuildValue("OOO(HHH)", PyTuple_GET_ITEM(head, 0), PyTuple_GET_ITEM(head, 1),
-                                PyTuple_GET_ITEM(head, 2), o.skipped.samples, o.skipped.accel,
-                                o.skipped.mag);
+    PyObject *r =
+        Py_BuildValue("OOO(HHH)", PyTuple_GET_ITEM(head, 0), PyTuple_GET_ITEM(head, 1),
+                      PyTuple_GET_ITEM(head, 2), o.skipped.samples, o.skipped.accel, o.skipped.mag);
     Py_DECREF(head);
     return r;
 }
@@ -553,14 +558,22 @@ static PyObject *int_ret(int32_t x)
         decl;                                                                                      \
         return parse ? ret(call) : NULL;                                                           \
     }
-#define F_Q(fn, ret)  WRAP(fn, qimu_quat_f32 q, args_q(args, &q), qimu_##fn(q), ret)
-#define F_QQ(fn, ret) WRAP(fn, qimu_quat_f32 p; qimu_quat_f32 q, args_qq(args, &p, &q), qimu_##fn(p, q), ret)
-#define F_QV(fn)      WRAP(fn, qimu_quat_f32 q; qimu_vec3_f32 v, args_qv(args, &q, &v), qimu_##fn(q, v), vec_ret)
-#define F_QQT(fn)     WRAP(fn, qimu_quat_f32 p; qimu_quat_f32 q; float t, args_qqt(args, &p, &q, &t), qimu_##fn(p, q, t), quat_ret)
-#define X_Q(fn, ret)  WRAP(fn, qimu_quat_q30 q, args_Q(args, &q), qimu_##fn(q), ret)
-#define X_QQ(fn, ret) WRAP(fn, qimu_quat_q30 p; qimu_quat_q30 q, args_QQ(args, &p, &q), qimu_##fn(p, q), ret)
-#define X_QV(fn)      WRAP(fn, qimu_quat_q30 q; qimu_vec3_i32 v, args_QV(args, &q, &v), qimu_##fn(q, v), vecq_ret)
-#define X_QQT(fn)     WRAP(fn, qimu_quat_q30 p; qimu_quat_q30 q; int32_t t, args_QQT(args, &p, &q, &t), qimu_##fn(p, q, t), quatq_ret)
+#define F_Q(fn, ret) WRAP(fn, qimu_quat_f32 q, args_q(args, &q), qimu_##fn(q), ret)
+#define F_QQ(fn, ret)                                                                              \
+    WRAP(fn, qimu_quat_f32 p; qimu_quat_f32 q, args_qq(args, &p, &q), qimu_##fn(p, q), ret)
+#define F_QV(fn)                                                                                   \
+    WRAP(fn, qimu_quat_f32 q; qimu_vec3_f32 v, args_qv(args, &q, &v), qimu_##fn(q, v), vec_ret)
+#define F_QQT(fn)                                                                                  \
+    WRAP(fn, qimu_quat_f32 p; qimu_quat_f32 q;                                                     \
+         float t, args_qqt(args, &p, &q, &t), qimu_##fn(p, q, t), quat_ret)
+#define X_Q(fn, ret) WRAP(fn, qimu_quat_q30 q, args_Q(args, &q), qimu_##fn(q), ret)
+#define X_QQ(fn, ret)                                                                              \
+    WRAP(fn, qimu_quat_q30 p; qimu_quat_q30 q, args_QQ(args, &p, &q), qimu_##fn(p, q), ret)
+#define X_QV(fn)                                                                                   \
+    WRAP(fn, qimu_quat_q30 q; qimu_vec3_i32 v, args_QV(args, &q, &v), qimu_##fn(q, v), vecq_ret)
+#define X_QQT(fn)                                                                                  \
+    WRAP(fn, qimu_quat_q30 p; qimu_quat_q30 q;                                                     \
+         int32_t t, args_QQT(args, &p, &q, &t), qimu_##fn(p, q, t), quatq_ret)
 
 F_Q(quat_conj_f32, quat_ret)
 F_Q(quat_inv_f32, quat_ret)
@@ -745,7 +758,10 @@ static PyObject *py_quat_to_euler_zyx_q30(PyObject *s, PyObject *args)
     return Py_BuildValue("(iii)", yaw, pitch, roll);
 }
 
-#define M(fn) {#fn, py_##fn, METH_VARARGS, NULL}
+#define M(fn)                                                                                      \
+    {                                                                                              \
+#fn, py_##fn, METH_VARARGS, NULL                                                           \
+    }
 static PyMethodDef module_methods[] = {
     {"config_defaults", config_defaults, METH_NOARGS, "qimu_cf_config_default_f32() as a dict"},
     {"parse_f32", parse_f32, METH_O, "strtof() of a string"},
@@ -790,8 +806,14 @@ static PyMethodDef module_methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "qimu._core", "The qimu C library (lib/) for Python.", -1,
-    module_methods,        NULL,         NULL,                                     NULL,
+    PyModuleDef_HEAD_INIT,
+    "qimu._core",
+    "The qimu C library (lib/) for Python.",
+    -1,
+    module_methods,
+    NULL,
+    NULL,
+    NULL,
     NULL,
 };
 

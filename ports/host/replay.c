@@ -436,12 +436,11 @@ static int replay_rows(qimu_trace_reader *rd, qimu_filter_run *filt, const repla
         t_prev = row.t_s;
         n++;
         if (out != NULL) {
-            qimu_trace_estimate est = {{(double)fo.q.w, (double)fo.q.x, (double)fo.q.y,
-                                        (double)fo.q.z},
-                                       (long)fo.flags,
-                                       {(double)fo.bias_rad_s.x, (double)fo.bias_rad_s.y,
-                                        (double)fo.bias_rad_s.z},
-                                       1};
+            qimu_trace_estimate est = {
+                {(double)fo.q.w, (double)fo.q.x, (double)fo.q.y, (double)fo.q.z},
+                (long)fo.flags,
+                {(double)fo.bias_rad_s.x, (double)fo.bias_rad_s.y, (double)fo.bias_rad_s.z},
+                1};
             if (qimu_trace_write_row_estimate(out, &row, &est) != 0) {
                 write_failed(out_name);
             }

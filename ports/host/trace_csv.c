@@ -318,8 +318,9 @@ static int parse_number(qimu_trace_reader *r, const char *name, const char *s, d
     } else if (is_number(s)) {
         *v = strtod(s, NULL);
     } else if (is_nan_or_inf_word(s)) {
-        return fail(r, r->line, "%s is '%s': NaN/Inf not allowed (leave the field empty for no value)",
-                    name, s);
+        return fail(r, r->line,
+                    "%s is '%s': NaN/Inf not allowed (leave the field empty for no value)", name,
+                    s);
     } else {
         return fail(r, r->line, "%s is '%s', not a number", name, s);
     }

@@ -1,8 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /**
  * @file trace_csv.h
- * @brief Reader and writer of qimu traces (docs/trace-format.md, versions 1 and 2) on stdio streams:
- *        the one place in C that knows the format's lines.
+ * @brief Reader and writer of qimu traces (docs/trace-format.md, versions 1 and 2) on stdio
+ * streams: the one place in C that knows the format's lines.
  *
  * Host code (stdio, not for lib/). Reads plain CSV only: give it a compressed trace through a
  * pipe (`popen("gzip -dc FILE", "r")`) or decompress it first. One row at a time, with the same
@@ -22,14 +22,14 @@
 
 #include <stdio.h>
 
-#define QIMU_TRACE_VERSION   2  /**< the newest version; the reader reads 1 and 2 */
-#define QIMU_TRACE_COLUMNS   17 /**< the columns of every version */
-#define QIMU_TRACE_EST_COLUMNS 8 /**< version 2: the estimate columns after them, or none */
-#define QIMU_TRACE_MAX_LINE  1024 /**< longest line accepted, newline not counted */
-#define QIMU_TRACE_MAX_META  32   /**< header keys kept */
-#define QIMU_TRACE_MAX_KEY   32
-#define QIMU_TRACE_MAX_VALUE 160
-#define QIMU_TRACE_MAX_ERROR 320
+#define QIMU_TRACE_VERSION     2    /**< the newest version; the reader reads 1 and 2 */
+#define QIMU_TRACE_COLUMNS     17   /**< the columns of every version */
+#define QIMU_TRACE_EST_COLUMNS 8    /**< version 2: the estimate columns after them, or none */
+#define QIMU_TRACE_MAX_LINE    1024 /**< longest line accepted, newline not counted */
+#define QIMU_TRACE_MAX_META    32   /**< header keys kept */
+#define QIMU_TRACE_MAX_KEY     32
+#define QIMU_TRACE_MAX_VALUE   160
+#define QIMU_TRACE_MAX_ERROR   320
 /** Allowed |norm - 1| of a truth quaternion (same as the Python reader). */
 #define QIMU_TRACE_QUAT_NORM_TOL 1e-5
 /** Allowed |norm - 1| of an estimate quaternion (float arithmetic; same as the Python reader). */
@@ -45,14 +45,14 @@ typedef struct {
 
 /** One row. Absent magnetometer or truth values are NaN, with has_mag / has_quat 0. */
 typedef struct {
-    double t_s;            /**< time [s] */
-    double gyr_rad_s[3];   /**< angular rate, sensor frame [rad/s] */
-    double acc_m_s2[3];    /**< specific force, sensor frame [m/s^2] */
-    double mag_ut[3];      /**< magnetic field, sensor frame [uT]; NaN when has_mag is 0 */
-    double quat[4];        /**< truth w x y z, sensor -> earth; NaN when has_quat is 0 */
-    int has_mag, has_quat; /**< 1 when the row has the values */
-    int truth, eval, rest; /**< flags: truth valid, evaluate here, at rest (0 or 1) */
-    int has_estimate;      /**< 1 when the trace has the estimate columns (version 2) */
+    double t_s;              /**< time [s] */
+    double gyr_rad_s[3];     /**< angular rate, sensor frame [rad/s] */
+    double acc_m_s2[3];      /**< specific force, sensor frame [m/s^2] */
+    double mag_ut[3];        /**< magnetic field, sensor frame [uT]; NaN when has_mag is 0 */
+    double quat[4];          /**< truth w x y z, sensor -> earth; NaN when has_quat is 0 */
+    int has_mag, has_quat;   /**< 1 when the row has the values */
+    int truth, eval, rest;   /**< flags: truth valid, evaluate here, at rest (0 or 1) */
+    int has_estimate;        /**< 1 when the trace has the estimate columns (version 2) */
     qimu_trace_estimate est; /**< the estimate columns when has_estimate */
 } qimu_trace_row;
 
@@ -60,10 +60,10 @@ typedef struct {
 typedef struct {
     FILE *f;
     char name[128];
-    long line;  /**< number of the last line read */
-    long rows;  /**< data rows read */
-    int failed; /**< 1 after an error */
-    int at_end; /**< 1 after the end of the data */
+    long line;         /**< number of the last line read */
+    long rows;         /**< data rows read */
+    int failed;        /**< 1 after an error */
+    int at_end;        /**< 1 after the end of the data */
     int with_estimate; /**< 1 when the rows have the estimate columns */
     double last_t;
     int n_meta;

@@ -301,3 +301,76 @@ Test(trace_csv, the_writer_reports_a_stream_error)
     cr_assert_eq(qimu_trace_write_row(f, &row), -1);
     fclose(f);
 }
+
+/* Version 2: the estimate columns written and read back, a float estimate the same float; the
+ * flags and the bias may be empty, and a row keeps its v1 fields. */
+Test(trace_csv, writes_and_reads_the_estimate_columns)
+{
+    char *text = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&text, &len);
+    cr_assert_not_null(f);
+    cr_assert_eq(qimu_trace_write_start_estimate(f), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "earth_frame", "%s", "ENU"), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "rate_hz", "%s", "100"), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "source", "%s", "sim"), 0);
+    cr_assert_eq(qimu_trace_write_meta(f, "estimate_earth_frame", "%s", "NWU"), 0);
+    cr_assert_eq(qimu_trace_write_columns_estimate(f), 0);
+    const float q[4] = {0.70710677f, -1.0f / 3.0f, 1e-7f, 0.62360954f};
+    const float b[3] = {1e-4f, -2.5e-3f, 0.0f};
+    qimu_trace_row w;
+    memset(&w, 0, sizeof w);
+    w.gyr_rad_s[2] = 0.5;
+    w.acc_m_s2[2] = 9.8;
+    qimu_trace_estimate e[2] = {{{0}, 0x13, {0}, 1}, {{0}, -1, {NAN, NAN, NAN}, 0}};
+    for (int k = 0; k < 2; k++)
+        for (int i = 0; i < 4; i++)
+            e[k].quat[i] = (double)q[i];
+    for (int i = 0; i < 3; i++)
+        e[0].bias_rad_s[i] = (double)b[i];
+    for (int k = 0; k < 2; k++) {
+        w.t_s = 0.01 * k;
+        cr_assert_eq(qimu_trace_write_row_estimate(f, &w, &e[k]), 0);
+    }
+    cr_assert_eq(fclose(f), 0);
+    const char *rows = strstr(text, "est_bias_z\n");
+    cr_assert_not_null(rows);
+    cr_assert_str_eq(rows + strlen("est_bias_z\n"),
+                     "0.000000000,0,0,0.5,0,0,9.8,,,,,,,,0,0,0,0.707106769,-0.333333343,"
+                     "1.00000001e-07,0.623609543,19,9.99999975e-05,-0.00249999994,0\n"
+                     "0.010000000,0,0,0.5,0,0,9.8,,,,,,,,0,0,0,0.707106769,-0.333333343,"
+                     "1.00000001e-07,0.623609543,,,,\n");
+
+    qimu_trace_reader rd;
+    qimu_trace_row row;
+    f = trace_csv_mem(text);
+    cr_assert_eq(qimu_trace_open(&rd, f, "est.csv"), 0, "%s", qimu_trace_error(&rd));
+    for (int k = 0; k < 2; k++) {
+        cr_assert_eq(qimu_trace_next(&rd, &row), 1, "%s", qimu_trace_error(&rd));
+        cr_assert(row.has_estimate && (float)row.acc_m_s2[2] == 9.8f);
+        for (int i = 0; i < 4; i++)
+            cr_assert((float)row.est.quat[i] == q[i], "est_q %d", i);
+        cr_assert_eq(row.est.flags, e[k].flags);
+        cr_assert_eq(row.est.has_bias, k == 0);
+        for (int i = 0; i < 3; i++)
+            cr_assert(k == 1 ? isnan(row.est.bias_rad_s[i]) : (float)row.est.bias_rad_s[i] == b[i]);
+    }
+    cr_assert_eq(qimu_trace_next(&rd, &row), 0, "%s", qimu_trace_error(&rd));
+    fclose(f);
+    free(text);
+}
+
+/* A version 1 file is read as before: no estimate in its rows. */
+Test(trace_csv, a_version_1_row_has_no_estimate)
+{
+    static const char text[] = TRACE_HEADER "0.000000,0,0,0,0,0,9.8,,,,,,,,0,0,0\n";
+    FILE *f = trace_csv_mem(text);
+    qimu_trace_reader r;
+    qimu_trace_row row;
+    cr_assert_eq(qimu_trace_open(&r, f, "v1.csv"), 0, "%s", qimu_trace_error(&r));
+    cr_assert_eq(qimu_trace_next(&r, &row), 1, "%s", qimu_trace_error(&r));
+    cr_assert(!row.has_estimate);
+    cr_assert_str_eq(qimu_trace_meta_key(&r, 0), "earth_frame");
+    cr_assert_null(qimu_trace_meta_key(&r, 4));
+    fclose(f);
+}
