@@ -3,6 +3,7 @@
 truth) that `qimu plot` and `qimu eval` take; the plot overlays estimate and truth with their
 error, draws quaternions sign-continuous, Euler angles without strokes at the +-180 deg wrap,
 and legends outside the data; `qimu replay`'s command-line errors are one line."""
+import json
 import subprocess
 import sys
 from dataclasses import replace
@@ -73,7 +74,7 @@ def test_an_estimate_in_another_frame_is_brought_to_enu(estimated, tmp_path):
     trace.write(moved, p)
     a, b = inputs.load(estimated), inputs.load(p)
     err = np.abs(np.abs(np.sum(a.est_quat * b.est_quat, axis=1)) - 1.0)
-    assert err.max() < 1e-7  # the same rotation (9 digits stored)
+    assert err.max() < 1e-6  # the same rotation (a float estimate: norm 1 within 3e-7)
 
 
 def test_the_writer_refuses_an_estimate_without_its_frame(estimated):
@@ -137,8 +138,13 @@ def test_plot_and_eval_take_a_replay_output(estimated, tmp_path):
     r = qimu("plot", estimated, "-o", tmp_path / "p.png")
     assert r.returncode == 0 and "(estimate and truth)" in r.stdout, r.stderr
     assert (tmp_path / "p.png").stat().st_size > 10000
-    r = qimu("eval", "-q", "-e", "qimu-f32", "--mode", "9d", estimated)
-    assert r.returncode == 0 and "estimate" in r.stdout, r.stderr  # added by default
+    r = qimu("eval", "-q", "--mode", "9d", "--crop", ":20", "--json", tmp_path / "r.json",
+             estimated)
+    assert r.returncode == 0, r.stderr
+    runs = json.loads((tmp_path / "r.json").read_text())["runs"]
+    by_name = {x["estimator"]: x["total_deg"] for x in runs}
+    assert "estimate" in by_name and "vqf" in by_name  # the stored estimate added by default
+    assert by_name["estimate"] == pytest.approx(by_name["qimu-f32"], abs=1e-5)  # 9 digits
 
 
 @pytest.mark.parametrize("args, message", [
