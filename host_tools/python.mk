@@ -19,3 +19,6 @@ PY_RATE_TRACE ?= tests/data/rotations-rests.csv.gz
 bench-python: $(VENV)/.core $(REPLAY)
 	nice $(VENV)/bin/python bench/python_rates.py $(REPLAY) $(PY_RATE_TRACE) \
 	    --markdown $(BUILD)/python-rates.md
+
+# Every target that runs qimu's filters from Python (qimu eval, the accuracy budgets).
+test-accuracy accuracy accuracy-draws accuracy-show accuracy-budgets: $(VENV)/.core

@@ -314,12 +314,12 @@ def test_real_time_capture_replays_and_evaluates_like_its_source(tmp_path):
     assert np.median(np.abs(dt_err)) < 0.5e-3       # half the period
     # Replay: one output row per captured row, a unit quaternion on each.
     need(REPLAY, "lib")
-    rep = subprocess.run([str(REPLAY), "--mode", "6d", str(out)], capture_output=True, text=True,
-                         timeout=60)
+    est = tmp_path / "est.csv"
+    rep = subprocess.run([str(REPLAY), "--mode", "6d", str(out), "-o", str(est)],
+                         capture_output=True, text=True, timeout=60)
     assert rep.returncode == 0, rep.stderr
-    rows = [ln for ln in rep.stdout.splitlines() if ln and ln[0].isdigit()]
-    assert len(rows) == len(tr)
-    q = np.array([[float(v) for v in ln.split(",")[1:5]] for ln in rows])
+    q = trace.read(est).estimate.quat
+    assert len(q) == len(tr)
     assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-5)
     # Eval: the capture with the truth of its source rows, against those rows themselves.
     with_truth = trace.Trace(t=tr.t, gyr=tr.gyr, acc=tr.acc, mag=tr.mag, quat=served.quat,

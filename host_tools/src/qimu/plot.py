@@ -49,7 +49,8 @@ def add_parser(subparsers: SubParsers) -> None:
     group.add_argument("--title", default=None, help="figure title (default: the file name)")
     group.add_argument("--dpi", type=_dpi, default=110,
                        help=f"resolution, {DPI_RANGE[0]} to {DPI_RANGE[1]} dots per inch of the "
-                            "10 x 8 inch figure, 10 x 13 with filter internals (default: "
+                            "10 x 8 inch figure (10 x 9.5 with an estimate and its truth), "
+                            "10 x 13 with filter internals (default: "
                             "%(default)s)")
     p.set_defaults(func=run)
 
@@ -259,7 +260,8 @@ def figure(data: Series, internals: "Optional[dict[str, Array]]" = None,
     panels = [("quat", 3), ("euler", 3)] + ([("error", 2)] if both else []) + [("flags", 2)]
     if internals is not None:
         panels += [("internals", 2)] * 3
-    fig, axes = plt.subplots(len(panels), 1, figsize=(11, 2.2 + 1.6 * len(panels)), sharex=True,
+    height = 13 if internals is not None else (9.5 if both else 8)  # inches, 10 wide
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, height), sharex=True,
                              gridspec_kw={"height_ratios": [h for _, h in panels]},
                              layout="constrained")
     ax = dict(zip([n for n, _ in panels], axes))
