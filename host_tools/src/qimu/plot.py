@@ -213,9 +213,16 @@ def sign_continuous(q: Array, ref: Optional[Array] = None) -> Array:
     return out
 
 
-def break_wraps(t: Array, angle_deg: Array, jump_deg: float = 180.0) -> "tuple[Array, Array]":
+# A step of an Euler angle from one sample to the next beyond this is no motion (9000 deg/s at
+# 100 Hz) but a jump of the representation: the wrap at +-180 deg, or yaw and roll flipping by
+# 180 deg as the pitch passes +-90 deg.
+EULER_JUMP_DEG = 90.0
+
+
+def break_wraps(t: Array, angle_deg: Array,
+                jump_deg: float = EULER_JUMP_DEG) -> "tuple[Array, Array]":
     """t and an angle with a NaN point inserted wherever it jumps by more than jump_deg from
-    one sample to the next (a wrap at +-180 deg): the line stops there instead of drawing a
+    one sample to the next (EULER_JUMP_DEG): the line stops there instead of drawing a
     vertical stroke across the panel."""
     jumps = np.flatnonzero(np.abs(np.diff(angle_deg)) > jump_deg) + 1
     return (np.insert(np.asarray(t, dtype=float), jumps, np.nan),
