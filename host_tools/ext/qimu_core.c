@@ -682,7 +682,7 @@ static PyObject *py_quat_from_matrix_f32(PyObject *s, PyObject *args)
             m[i][j] = (float)d[i][j];
         }
     }
-    return quat_ret(qimu_quat_from_matrix_f32(m));
+    return quat_ret(qimu_quat_from_matrix_f32((const float(*)[3])m));
 }
 
 static PyObject *py_quat_exp_f32(PyObject *s, PyObject *args)

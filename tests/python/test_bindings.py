@@ -221,6 +221,9 @@ def test_float_quaternion_functions_match_the_double_helpers():
         r = core.quat_from_euler_zyx_f32(yaw, pitch, roll)
         assert abs(abs(core.quat_dot_f32(r, q)) - 1.0) < 1e-5
         assert core.quat_angle_between_f32(q, q) < 1e-3
+        m = core.quat_to_matrix_f32(q)
+        np.testing.assert_allclose(np.array(m) @ v, quat_rotate(q, v), atol=1e-5 * np.linalg.norm(v))
+        assert abs(abs(core.quat_dot_f32(core.quat_from_matrix_f32(m), q)) - 1.0) < 1e-5
         np.testing.assert_allclose(core.quat_exp_f32(core.quat_log_f32(q)),
                                    core.quat_canonical_f32(q), atol=1e-5)
     half = core.quat_slerp_f32((1.0, 0.0, 0.0, 0.0), tuple(quat_from_axis_angle([0, 0, 1], 1.0)),
