@@ -3,7 +3,8 @@
 # the venv's editable install compiles them once; this rebuilds them in place whenever the C
 # sources change, so that the Python tests run the library of this tree.
 CORE_SRC := host_tools/ext/qimu_core.c host_tools/setup.py ports/host/filter_run.c \
-            ports/host/filter_run.h $(wildcard lib/src/*.c lib/src/*.h lib/include/qimu/*.h)
+            ports/host/filter_run.h lib/sources.txt $(LIB_SRC) \
+            $(wildcard lib/src/*.h lib/include/qimu/*.h)
 
 $(VENV)/.core: $(VENV)/.installed $(CORE_SRC)
 	cd host_tools && ../$(VENV)/bin/python setup.py --quiet build_ext --inplace
@@ -21,4 +22,4 @@ bench-python: $(VENV)/.core $(REPLAY)
 	    --markdown $(BUILD)/python-rates.md
 
 # Every target that runs qimu's filters from Python (qimu eval, the accuracy budgets).
-test-accuracy accuracy accuracy-draws accuracy-show accuracy-budgets: $(VENV)/.core
+test-accuracy accuracy accuracy-draws accuracy-show accuracy-budgets accuracy-bank: $(VENV)/.core

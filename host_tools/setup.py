@@ -17,12 +17,12 @@ HERE = Path(__file__).resolve().parent
 VENDOR = Path("ext") / "vendor"  # relative to HERE: setuptools wants relative source paths
 # What the extension needs from the repository, relative to its root.
 C_DIRS = ("lib/include/qimu", "lib/src")
-C_FILES = ("ports/host/filter_run.c", "ports/host/filter_run.h", "LICENSE")
+C_FILES = ("lib/sources.txt", "ports/host/filter_run.c", "ports/host/filter_run.h", "LICENSE")
 
 
 def c_root() -> Path:
     """Where lib/ and ports/host/ are: the sdist's copy, else the repository around us."""
-    if (HERE / VENDOR / "lib").is_dir():
+    if (HERE / VENDOR / "lib" / "sources.txt").is_file():
         return VENDOR
     repo = HERE.parent
     if not (repo / "lib" / "src").is_dir():
@@ -48,9 +48,15 @@ class SdistWithLib(sdist):
             shutil.copy2(root / f, dest / f)
 
 
+def lib_sources(root: Path) -> "list[str]":
+    """The library's sources: lib/sources.txt, the one list every build of it reads."""
+    text = (HERE / root / "lib" / "sources.txt").read_text()
+    return [str(root / "lib" / line.strip()) for line in text.splitlines()
+            if line.strip() and not line.startswith("#")]
+
+
 root = c_root()
-sources = ["ext/qimu_core.c", str(root / "ports/host/filter_run.c")]
-sources += sorted(str(root / "lib/src" / p.name) for p in (HERE / root / "lib/src").glob("*.c"))
+sources = ["ext/qimu_core.c", str(root / "ports/host/filter_run.c")] + lib_sources(root)
 
 core = Extension(
     "qimu._core",

@@ -85,6 +85,7 @@ def test_the_sdist_carries_the_c_sources(dist):
     assert not (HOST_TOOLS / "lib").exists() and not (HOST_TOOLS / "ports").exists()
     for want in ("ext/qimu_core.c", "ext/vendor/lib/src/cf_f32.c", "ext/vendor/lib/src/cf_q30.c",
                  "ext/vendor/lib/include/qimu/cf_f32.h", "ext/vendor/ports/host/filter_run.c",
+                 "ext/vendor/lib/sources.txt",
                  "ext/vendor/LICENSE", "setup.py", "src/qimu/_core.pyi", "src/qimu/py.typed"):
         assert f"{root}/{want}" in names, want
 

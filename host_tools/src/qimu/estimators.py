@@ -467,3 +467,55 @@ def replay_path() -> str:
     except repo.RepoNotFound as e:
         raise EstimatorError(f"qimu-replay: {e}; or set {REPLAY_ENV} to the program") from None
 
+
+
+def replay_estimator(filt: str, prog: "Any" = replay_path, suffix: str = "") -> Estimator:
+    """qimu's filter `filt` ('f32' or 'q30') through a qimu-replay program (a path, or a
+    callable returning it), named qimu-FILT plus `suffix` (another build, for a comparison
+    between builds: suffix '-alt'). --frame enu: the evaluation's earth frame whatever the
+    trace's; per-sample dt from the trace's t column and the header's gyro range, as in
+    qimu-replay's defaults. Its output is read as a trace (the estimate columns), or, from a
+    build older than the trace format's version 2, as its former CSV (qw..qz, bias_x..z)."""
+    where = "" if prog is replay_path else f", {prog}"
+    name = f"qimu-{filt}{suffix}"
+
+    def run(rec: Recording, mode: str) -> Estimate:
+        _need_mag(rec, mode)
+        try:
+            path = prog() if callable(prog) else prog
+        except EstimatorError as e:
+            raise EstimatorError(f"{name}: {e}") from None
+        if not os.path.exists(path):
+            raise EstimatorError(f"{name}: {path} not found (run make, or set {REPLAY_ENV})")
+        with tempfile.TemporaryDirectory() as tmp:
+            src = rec.source
+            if not (src and src.endswith(trace.SUFFIXES)):
+                src = os.path.join(tmp, "trace.csv")
+                trace.write_recording(rec, src, {k: v for k, v in rec.meta.items()
+                                                 if k in ("gyr_range_rad_s", "mag_rate_hz")})
+            out = os.path.join(tmp, "est.csv")
+            cmd = [path, "--filter", filt, "--mode", mode, "--frame", "enu", src, "-o", out]
+            try:
+                res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+            except (OSError, subprocess.TimeoutExpired) as e:
+                raise EstimatorError(f"{name}: {e}") from None
+            if res.returncode != 0:
+                last = (res.stderr.strip().splitlines() or ["no message"])[-1]
+                raise EstimatorError(f"{name}: exit status {res.returncode}: {last}")
+            with open(out) as f:
+                text = f.read()
+            if text.startswith(trace.MAGIC):
+                try:
+                    est = trace.read(out).estimate
+                except trace.TraceError as e:
+                    raise EstimatorError(f"{name}: {e}") from None
+                if est is None or len(est.quat) != len(rec):
+                    raise EstimatorError(f"{name}: its output has no estimate for every sample")
+                # the filter's floats: 9 digits in the file, rounded back to float here
+                return Estimate(quat=est.quat.astype(np.float32).astype(float),
+                                gyro_bias=est.bias_rad_s.astype(np.float32).astype(float))
+        return parse_named_csv(text, len(rec), name, ("qw", "qx", "qy", "qz"),
+                               ("bias_x", "bias_y", "bias_z"))
+
+    return Estimator(name, f"qimu {filt} through qimu-replay{where}",
+                     "defaults (qimu/cf_f32.h)", "qimu", run)
