@@ -221,10 +221,15 @@ test-install:
 # ---------------------------------------------------------------------------------------------
 VENV := $(BUILD)/venv
 
-$(VENV)/.installed: host_tools/pyproject.toml
+# Every extra (peers, plot, capture) and the test tools, through host_tools/constraints.txt (the
+# versions the tests need exactly); the install compiles the C extension qimu._core from lib/.
+# The extension's build needs the Python headers (Debian: python3-dev).
+PY_INCLUDE = $(shell $(PYTHON) -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
+$(VENV)/.installed: host_tools/pyproject.toml host_tools/constraints.txt host_tools/setup.py
+	@test -f $(PY_INCLUDE)/Python.h || { echo "venv: $(PY_INCLUDE)/Python.h is missing: the qimu extension needs it (apt-get install python3-dev)" >&2; exit 1; }
 	$(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet --upgrade pip
-	$(VENV)/bin/pip install --quiet -e 'host_tools[test]'
+	$(VENV)/bin/pip install --quiet --upgrade pip 'setuptools>=77'
+	$(VENV)/bin/pip install --quiet -c host_tools/constraints.txt -e 'host_tools[all,test]'
 	touch $@
 
 .PHONY: venv demo
@@ -415,6 +420,8 @@ accuracy: $(VENV)/.installed $(REPLAY)
 include tests/accuracy/accuracy.mk
 # The scenario bank of failure classes: make accuracy-bank (docs/accuracy-bank.md).
 include tests/accuracy/bank.mk
+# The Python bindings of lib/ rebuilt with it; make bench-python (samples/s vs qimu-replay).
+include host_tools/python.mk
 include ports/sensors/sensors.mk
 # The Linux daemon qimud (i2c-dev, libgpiod): make qimud, make test-linux.
 include ports/linux/linux.mk
