@@ -261,7 +261,8 @@ test-python: $(HOST_BIN)/qimud  # the demo test runs qimud on that emulator (lin
 # byte for byte: numpy's SIMD paths differ between CPUs in the last bit of some values.
 # ---------------------------------------------------------------------------------------------
 SIM_SCENARIOS := static-long slow-rotations fast-rotations rotations-rests translations vehicle \
-                 vibration tapping magnetic-disturbance pitch-90 bias-drift-30min high-rate
+                 vibration tapping magnetic-disturbance pitch-90 bias-drift-30min high-rate \
+                 mag-dance mag-no-dance
 SIM_SEED      := 1
 TRACE_DIR     ?= tests/data
 
@@ -412,6 +413,8 @@ include ports/linux/linux.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
 TEST_GROUPS += test-kernel
+# Magnetometer calibration: qimu-magcal-run, make test-magcal (docs/magcal.md).
+include magcal.mk
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting

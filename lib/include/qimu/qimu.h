@@ -12,5 +12,6 @@
 #include "qimu/quat_f32.h"
 #include "qimu/quat_q30.h"
 #include "qimu/cf_f32.h"
+#include "qimu/magcal.h"
 
 #endif /* QIMU_QIMU_H */

@@ -16,7 +16,7 @@ from qimu.errors import CliError
 from qimu.hints import SubParsers
 from qimu.outputs import check_output_file
 from qimu.quaternion import quat_conj, quat_rotate
-from qimu.sim import scenarios, sensors
+from qimu.sim import magcal, scenarios, sensors
 from qimu.trace import Trace
 
 REST_TOL = 1e-12  # |omega| [rad/s] and |a| [m/s^2] below which the truth is at rest
@@ -52,10 +52,13 @@ def mag_rows(t: np.ndarray, mag_rate_hz: float) -> np.ndarray:
 def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
              duration_s: Optional[float] = None, rate_hz: Optional[float] = None,
              mag_rate_hz: Optional[float] = None, jitter: float = 0.01, drop: float = 0.001,
-             raw_mag: bool = False, quantize: bool = True) -> "tuple[Trace, dict[str, Any]]":
+             raw_mag: bool = False, quantize: bool = True,
+             mag_iron: Optional[str] = None) -> "tuple[Trace, dict[str, Any]]":
     """Returns (Trace, info dict). name: a scenario (scenarios.SCENARIOS); preset: sensor preset
     (sensors.preset_names(); default: the scenario's); jitter in sample periods (sigma); drop:
-    probability of a dropped row. Raises KeyError for an unknown scenario or preset."""
+    probability of a dropped row; mag_iron: a hard/soft-iron level of sim.magcal (the true
+    calibration goes into the header). Raises KeyError for an unknown scenario, preset or
+    level."""
     rng = np.random.Generator(np.random.PCG64(seed))
     sc = scenarios.get(name, rng)
     preset_name = preset or sc.preset
@@ -83,6 +86,7 @@ def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
 
     mag = np.full((len(t), 3), np.nan)
     sat_m = 0
+    iron_meta: "dict[str, str]" = {}
     if pre.mag is not None:
         rows = mag_rows(t, mag_rate_hz)
         kw = {}
@@ -90,9 +94,13 @@ def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
             kw = {"bias_tol": sensors.MAG_RAW_BIAS_TOL, "soft_tol": sensors.MAG_RAW_SOFT_TOL}
         elif pre.quantize:
             kw = {"soft_tol": pre.mag.scale_tol}
-        magnetometer = sensors.Triad(pre.mag, rng, quantize, **kw)
         b_body = quat_rotate(quat_conj(q[rows]), m.field(t[rows]))
-        mag[rows], sat_m = magnetometer.measure(b_body, t[rows], mag_rate_hz, rng)
+        if mag_iron is not None:
+            mag[rows], sat_m, iron_meta = magcal.measure(pre.mag, mag_iron, seed, b_body, t[rows],
+                                                         mag_rate_hz, rng, quantize)
+        else:
+            magnetometer = sensors.Triad(pre.mag, rng, quantize, **kw)
+            mag[rows], sat_m = magnetometer.measure(b_body, t[rows], mag_rate_hz, rng)
 
     rest = (np.linalg.norm(omega, axis=1) < REST_TOL) & (np.linalg.norm(lin, axis=1) < REST_TOL)
     q = q * np.where(q[:, :1] < 0, -1.0, 1.0)  # canonical sign, w >= 0
@@ -116,6 +124,7 @@ def simulate(name: str, preset: Optional[str] = None, seed: int = 0,
         meta["mag_rate_hz"] = f"{mag_rate_hz:g}"
         meta["mag_range_ut"] = f"{pre.mag.full_scale:g}"
         meta["mag_calibration"] = "raw" if raw_mag else "residual after calibration"
+        meta.update(iron_meta)
     if pre.sources:
         meta["datasheets"] = "; ".join(pre.sources)
     tr = Trace(t=t[keep], gyr=gyr[keep], acc=acc[keep], mag=mag[keep], quat=q[keep],
@@ -146,6 +155,12 @@ def add_parser(sub: SubParsers) -> None:
     g.add_argument("--raw-mag", action="store_true",
                    help="raw magnetometer: datasheet zero-gauss offset and strong soft iron "
                         "(default: residual after a hard/soft-iron calibration)")
+    g.add_argument("--mag-iron", choices=magcal.IRON_LEVELS, metavar="LEVEL",
+                   help="raw magnetometer with hard and soft iron drawn per seed: none (the "
+                        "perfectly calibrated twin of the same draw), datasheet (the part's "
+                        "own errors), board (and a board's: offsets of 10-60 uT, soft-iron "
+                        "scales 0.8-1.2 with cross terms); the true calibration goes into the "
+                        "header (docs/magcal.md)")
     g = p.add_argument_group("sampling")
     g.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     g.add_argument("--duration", type=float, metavar="S",
@@ -177,6 +192,8 @@ def _check_args(a):
         except KeyError:
             raise CliError(f"unknown preset '{a.preset}' (known: "
                            f"{', '.join(sensors.preset_names())})") from None
+    if a.raw_mag and a.mag_iron is not None:
+        raise CliError("--raw-mag and --mag-iron are two magnetometer models: give one")
     if a.output is None:
         raise CliError("give an output file with -o FILE")
     check_output_file(a.output, trace.SUFFIXES)
@@ -203,7 +220,7 @@ def run(a: argparse.Namespace) -> int:
         return 0
     _check_args(a)
     tr, info = simulate(a.scenario, a.preset, a.seed, a.duration, a.rate, a.mag_rate,
-                        a.jitter, a.drop, a.raw_mag)
+                        a.jitter, a.drop, a.raw_mag, mag_iron=a.mag_iron)
     try:
         trace.write(tr, a.output)
     except OSError as e:
