@@ -13,11 +13,12 @@ import sys
 from types import ModuleType
 from typing import NoReturn, Optional, Sequence
 
-from qimu import __version__, broad, capture, demo, eval, monitor, plot, sim, stream_record
+from qimu import __version__, broad, calibrate, capture, demo, eval, monitor, plot, sim, stream_record
 from qimu.errors import run_command
 
 # The modules that provide a subcommand, in the order `--help` lists them.
-COMMANDS: "list[ModuleType]" = [demo, sim, broad, eval, monitor, stream_record, capture, plot]
+COMMANDS: "list[ModuleType]" = [demo, sim, broad, eval, monitor, stream_record, capture, plot,
+                                 calibrate]
 VERSION = f"qimu {__version__}"
 
 

@@ -19,11 +19,16 @@ STOPBITS = {"1": serial.STOPBITS_ONE, "1.5": serial.STOPBITS_ONE_POINT_FIVE,
             "2": serial.STOPBITS_TWO}
 
 
-def add_port_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """PORT and the serial line options, in their own argument group."""
-    parser.add_argument("port", metavar="PORT",
-                        help="serial device (/dev/ttyUSB0) or pyserial URL (loop://, "
-                             "socket://HOST:PORT, rfc2217://HOST:PORT)")
+PORT_HELP = ("serial device (/dev/ttyUSB0) or pyserial URL (loop://, socket://HOST:PORT, "
+             "rfc2217://HOST:PORT)")
+
+
+def add_port_arguments(parser: argparse.ArgumentParser,
+                       positional: bool = True) -> argparse.ArgumentParser:
+    """PORT (unless positional is False: the command names the port its own way) and the
+    serial line options, in their own argument group."""
+    if positional:
+        parser.add_argument("port", metavar="PORT", help=PORT_HELP)
     group = parser.add_argument_group("serial port")
     group.add_argument("-b", "--baud", type=int, default=921600,
                        help="baud rate (default: %(default)s)")
