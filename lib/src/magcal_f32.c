@@ -93,7 +93,7 @@ static void bin_load(const qimu_magcal_f32 *mc, unsigned i, float m_ut[3])
 
 void qimu_magcal_config_default_f32(qimu_magcal_config_f32 *cfg)
 {
-    static const qimu_magcal_config_f32 DEFAULTS = {.min_coverage = 0.6f,
+    static const qimu_magcal_config_f32 DEFAULTS = {.min_coverage = 0.5f,
                                                     .max_residual = 0.02f,
                                                     .max_axis_ratio = 2.0f,
                                                     .agree = 0.02f,
@@ -175,8 +175,23 @@ static const qimu_magcal_fit_f32 *gate_fit(const qimu_magcal_f32 *mc)
     return NULL;
 }
 
-/* Step 1 of update: store the sample in the bin of its direction from the current centre
- * (the candidate's, else the midpoint of the extremes seen so far, this sample included). */
+/* The centre the bins are seen from: the published fit's; else that of the last evaluated
+ * fit once it covers half of min_coverage with a residual within max_residual; before, the
+ * midpoint of the extremes seen (a first fit from a few directions may put its centre far off,
+ * and samples binned from there would crowd into a few bins). */
+static void bin_centre(const qimu_magcal_f32 *mc, float c[3])
+{
+    const qimu_magcal_fit_f32 *e = &mc->evaluated;
+    int trusted = mc->have_evaluated && e->coverage >= 0.5f * mc->cfg.min_coverage &&
+                  e->residual <= mc->cfg.max_residual;
+    for (int k = 0; k < 3; ++k) {
+        c[k] = mc->have_published ? mc->published.hard_iron_ut[k]
+               : trusted          ? e->hard_iron_ut[k]
+                                  : 0.5f * (mc->lo_ut[k] + mc->hi_ut[k]);
+    }
+}
+
+/* Step 1 of update: store the sample in the bin of its direction from bin_centre(). */
 static void store_sample(qimu_magcal_f32 *mc, const float m[3])
 {
     const qimu_magcal_fit_f32 *g = gate_fit(mc);
@@ -184,13 +199,13 @@ static void store_sample(qimu_magcal_f32 *mc, const float m[3])
         mc->gated++;
         return;
     }
-    float d[3];
+    float c[3], d[3];
     for (int k = 0; k < 3; ++k) {
         mc->lo_ut[k] = m[k] < mc->lo_ut[k] ? m[k] : mc->lo_ut[k];
         mc->hi_ut[k] = m[k] > mc->hi_ut[k] ? m[k] : mc->hi_ut[k];
-        d[k] = m[k] -
-               (mc->have_cand ? mc->cand.hard_iron_ut[k] : 0.5f * (mc->lo_ut[k] + mc->hi_ut[k]));
     }
+    bin_centre(mc, c);
+    vsub(m, c, d);
     unsigned b = bin_of(d);
     if (b >= QIMU_MAGCAL_BINS) {
         return;
@@ -222,20 +237,20 @@ static void accumulate(qimu_magcal_f32 *mc, const float u[3])
 }
 
 /* The sample of bin i belongs to bin b from the candidate's centre: moved there if b is empty,
- * else dropped (b holds a sample of that direction already). Returns 0 if dropped. */
+ * else left in i until a sample of i's direction replaces it (dropping it would lose a
+ * direction whenever the centre moves a little). Returns 0 if it has no direction at all. */
 static int rebin(qimu_magcal_f32 *mc, unsigned i, unsigned b)
 {
-    if (b == i) {
-        return 1;
-    }
-    int keep = b < QIMU_MAGCAL_BINS && mc->bin[b][0] == EMPTY;
-    if (keep) {
-        memcpy(mc->bin[b], mc->bin[i], sizeof mc->bin[b]);
-    } else {
+    if (b >= QIMU_MAGCAL_BINS) {
+        mc->bin[i][0] = EMPTY;
         mc->filled--;
+        return 0;
     }
-    mc->bin[i][0] = EMPTY;
-    return keep;
+    if (b != i && mc->bin[b][0] == EMPTY) {
+        memcpy(mc->bin[b], mc->bin[i], sizeof mc->bin[b]);
+        mc->bin[i][0] = EMPTY;
+    }
+    return 1;
 }
 
 /* Step 2 of update: one bin of the sweep. Its residual under the candidate (its histogram,
@@ -245,15 +260,14 @@ static void sweep_bin(qimu_magcal_f32 *mc, unsigned i)
     if (mc->bin[i][0] == EMPTY) {
         return;
     }
-    float m[3], u[3];
+    float m[3], u[3], c[3];
     bin_load(mc, i, m);
+    bin_centre(mc, c);
+    vsub(m, c, u);
+    if (!rebin(mc, i, bin_of(u))) {
+        return;
+    }
     if (mc->have_cand) {
-        vsub(m, mc->cand.hard_iron_ut, u);
-        unsigned b = bin_of(u);
-        if (!rebin(mc, i, b)) {
-            return;
-        }
-        bit_set(mc->seen, b);
         float r = fabsf(residual_of(&mc->cand, m));
         unsigned h = (unsigned)(r * (1.0f / RES_HIST_WIDTH));
         mc->res_hist[h < 16u ? h : 15u]++;
@@ -262,6 +276,11 @@ static void sweep_bin(qimu_magcal_f32 *mc, unsigned i)
             return;
         }
         mc->res2_sum += r * r;
+        vsub(m, mc->cand.hard_iron_ut, u);
+        unsigned b = bin_of(u);
+        if (b < QIMU_MAGCAL_BINS) {
+            bit_set(mc->seen, b);
+        }
     }
     vsub(m, mc->centre_ut, u);
     for (int k = 0; k < 3; ++k) {
@@ -450,6 +469,7 @@ static void evaluate_candidate(qimu_magcal_f32 *mc)
     if (ok) {
         mc->published = *c;
         mc->have_published = 1;
+        mc->publications = sat_inc16(mc->publications);
     } else {
         mc->refused = sat_inc16(mc->refused);
     }
@@ -549,6 +569,7 @@ void qimu_magcal_status_get_f32(const qimu_magcal_f32 *mc, qimu_magcal_status_f3
     out->fits = mc->fits;
     out->refused = mc->refused;
     out->published = mc->have_published;
+    out->publications = mc->publications;
     out->outliers = mc->outliers;
 }
 

@@ -28,7 +28,7 @@ MIN_SPREAD_UT = 2.0        # a field that moves less than this on every axis is 
 OUTLIER_MIN = 0.03         # residual beyond which a sample may be an outlier [fraction]
 OUTLIER_MEDIANS = 4.0
 MAX_ITERATIONS = 20
-MIN_COVERAGE = 0.6         # the on-device calibrator's default (magcal.h)
+MIN_COVERAGE = 0.5         # the on-device calibrator's default (magcal.h)
 SAVED_VERSION = 0x4D430001  # QIMU_MAGCAL_SAVED_VERSION
 
 

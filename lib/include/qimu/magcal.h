@@ -72,8 +72,8 @@ extern "C" {
 /** Tunable parameters; every one has a default (qimu_magcal_config_default_f32()). */
 typedef struct {
     /** Fraction of the direction bins a fit must cover to be published, (0, 1].
-     *  Default 0.6: a device turned only about its vertical, tilted by up to 20 deg, covers
-     *  about a third (docs/magcal.md). */
+     *  Default 0.5: a calibration dance covers 0.6 to 0.75 of the bins in the simulated draws,
+     *  normal use (turns, tilts up to 15 deg) at most 0.26 (docs/magcal.md, "Figures"). */
     float min_coverage;
     /** Largest residual RMS of a published fit, as a fraction of the field, (0, 1).
      *  Default 0.02. */
@@ -112,12 +112,16 @@ typedef struct {
     float coverage;
     /** The latest fit (zero until the first sweep solved one); published or not. */
     qimu_magcal_fit_f32 latest;
-    uint32_t samples;  /**< samples given to update */
-    uint32_t stored;   /**< samples stored in a bin */
-    uint32_t gated;    /**< samples not stored: magnitude beyond gate of the latest fit */
-    uint32_t invalid;  /**< samples skipped: NaN, Inf or beyond QIMU_MAGCAL_RANGE_UT */
-    uint16_t fits;     /**< fits solved (saturates) */
-    uint16_t refused;  /**< fits not published (saturates) */
+    uint32_t samples; /**< samples given to update */
+    uint32_t stored;  /**< samples stored in a bin */
+    uint32_t gated;   /**< samples not stored: magnitude beyond gate of the latest fit */
+    uint32_t invalid; /**< samples skipped: NaN, Inf or beyond QIMU_MAGCAL_RANGE_UT */
+    uint16_t fits;    /**< fits solved (saturates) */
+    uint16_t refused; /**< fits not published (saturates) */
+    /** Fits published (saturates). When it changes, the calibrated samples change: reset the
+     *  filter (qimu_cf_reset_f32()) so that it learns its magnetic reference from them again
+     *  instead of rejecting them as a disturbance for mag_reject_max_s. */
+    uint16_t publications;
     uint8_t published; /**< 1 once a fit is published (qimu_magcal_get_f32() returns it) */
     uint8_t outliers;  /**< bins left out of the latest fit */
 } qimu_magcal_status_f32;
@@ -136,7 +140,7 @@ typedef struct {
     uint16_t res_hist[16];    /* sweep: histogram of the bins' residuals under the candidate */
     qimu_magcal_fit_f32 cand, evaluated, published; /* solved, then evaluated a sweep later */
     uint32_t samples, stored, gated, invalid;
-    uint16_t fits, refused;
+    uint16_t fits, refused, publications;
     uint16_t cursor;  /* the bin the sweep visits next; QIMU_MAGCAL_BINS: evaluate and solve */
     uint16_t filled;  /* bins holding a sample */
     uint16_t used;    /* sweep: bins summed into the normal equations */
