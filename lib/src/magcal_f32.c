@@ -129,6 +129,10 @@ static void sweep_start(qimu_magcal_f32 *mc)
     mc->used = 0;
     mc->outliers = 0;
     mc->cursor = 0;
+    for (int k = 0; k < 3; ++k) {
+        mc->sweep_lo_ut[k] = QIMU_MAGCAL_RANGE_UT;
+        mc->sweep_hi_ut[k] = -QIMU_MAGCAL_RANGE_UT;
+    }
     if (mc->have_cand) {
         memcpy(mc->centre_ut, mc->cand.hard_iron_ut, sizeof mc->centre_ut);
         mc->scale_ut = mc->cand.field_ut;
@@ -177,8 +181,8 @@ static const qimu_magcal_fit_f32 *gate_fit(const qimu_magcal_f32 *mc)
 
 /* The centre the bins are seen from: the published fit's; else that of the last evaluated
  * fit once it covers half of min_coverage with a residual within max_residual; before, the
- * midpoint of the extremes seen (a first fit from a few directions may put its centre far off,
- * and samples binned from there would crowd into a few bins). */
+ * midpoint of the stored samples' extremes (a first fit from a few directions may put its
+ * centre far off, and samples binned from there would crowd into a few bins). */
 static void bin_centre(const qimu_magcal_f32 *mc, float c[3])
 {
     const qimu_magcal_fit_f32 *e = &mc->evaluated;
@@ -282,9 +286,10 @@ static void sweep_bin(qimu_magcal_f32 *mc, unsigned i)
             bit_set(mc->seen, b);
         }
     }
-    vsub(m, mc->centre_ut, u);
     for (int k = 0; k < 3; ++k) {
-        u[k] /= mc->scale_ut;
+        mc->sweep_lo_ut[k] = m[k] < mc->sweep_lo_ut[k] ? m[k] : mc->sweep_lo_ut[k];
+        mc->sweep_hi_ut[k] = m[k] > mc->sweep_hi_ut[k] ? m[k] : mc->sweep_hi_ut[k];
+        u[k] = (m[k] - mc->centre_ut[k]) / mc->scale_ut;
     }
     accumulate(mc, u);
 }
@@ -493,6 +498,10 @@ static int centre_plausible(const qimu_magcal_f32 *mc, const qimu_magcal_fit_f32
 /* The end of a sweep: evaluate the candidate, solve the next one, start the next sweep. */
 static void sweep_end(qimu_magcal_f32 *mc)
 {
+    if (mc->used > 0u) { /* the extremes of the inliers still held: a transient's go */
+        memcpy(mc->lo_ut, mc->sweep_lo_ut, sizeof mc->lo_ut);
+        memcpy(mc->hi_ut, mc->sweep_hi_ut, sizeof mc->hi_ut);
+    }
     if (mc->have_cand) {
         evaluate_candidate(mc);
         if (mc->outliers > mc->used) {
@@ -503,10 +512,13 @@ static void sweep_end(qimu_magcal_f32 *mc)
             return;
         }
     }
+    /* No fit, or one centred beyond the data: the next sweep is centred on the extremes'
+     * midpoint (seen from a centre far off, the data lie in a small cap and the normal
+     * equations stay singular: a candidate kept then would never be replaced). */
     qimu_magcal_fit_f32 f;
+    mc->have_cand = 0;
     if (mc->used >= MIN_FIT_BINS && solve9(mc->ata, mc->atb) && fit_from_params(mc, mc->atb, &f)) {
         mc->fits = sat_inc16(mc->fits);
-        /* else the next sweep is centred on the extremes' midpoint */
         mc->have_cand = (uint8_t)centre_plausible(mc, &f);
         mc->cand = f;
     }

@@ -36,7 +36,7 @@
  * qimu_magcal_update_f32() and qimu_magcal_apply_f32() to hand the calibrated sample to the
  * filter. qimu_magcal_save_f32() gives a blob to keep in flash.
  *
- * The object is caller-owned (its size: sizeof(qimu_magcal_f32), about 1 KB); members are
+ * The object is caller-owned (sizeof(qimu_magcal_f32): 1160 bytes); members are
  * private. No heap, no globals: reentrant. update never fails: a NaN, Inf or out-of-range
  * sample is counted and skipped.
  */
@@ -131,13 +131,14 @@ typedef struct {
     qimu_magcal_config_f32 cfg;
     int16_t bin[QIMU_MAGCAL_BINS][3];         /* one sample per bin [1/32 uT]; INT16_MIN: empty */
     uint8_t seen[(QIMU_MAGCAL_BINS + 7) / 8]; /* sweep: bins the samples cover from the fit */
-    float ata[45], atb[9];    /* normal equations of the sweep, packed upper triangle */
-    float centre_ut[3];       /* the data of this sweep are centred on it */
-    float scale_ut;           /* ... and divided by it */
-    float lo_ut[3], hi_ut[3]; /* per-axis extremes: the centre before any fit */
-    float res2_sum;           /* sweep: squared residuals of the candidate over its inliers */
-    float outlier_bound;      /* sweep: bins with a larger residual are left out */
-    uint16_t res_hist[16];    /* sweep: histogram of the bins' residuals under the candidate */
+    float ata[45], atb[9];                /* normal equations of the sweep, packed upper triangle */
+    float centre_ut[3];                   /* the data of this sweep are centred on it */
+    float scale_ut;                       /* ... and divided by it */
+    float lo_ut[3], hi_ut[3];             /* per-axis extremes of the stored samples (inliers) */
+    float sweep_lo_ut[3], sweep_hi_ut[3]; /* sweep: the same, over the bins visited */
+    float res2_sum;        /* sweep: squared residuals of the candidate over its inliers */
+    float outlier_bound;   /* sweep: bins with a larger residual are left out */
+    uint16_t res_hist[16]; /* sweep: histogram of the bins' residuals under the candidate */
     qimu_magcal_fit_f32 cand, evaluated, published; /* solved, then evaluated a sweep later */
     uint32_t samples, stored, gated, invalid;
     uint16_t fits, refused, publications;
