@@ -38,6 +38,7 @@ BENCH_DEFS := $(if $(wildcard lib/src/quat_f32.c),-DBENCH_HAVE_QIMU_F32) \
               $(if $(wildcard lib/src/quat_q30.c),-DBENCH_HAVE_QIMU_Q30) \
               $(if $(wildcard lib/src/cf_q30.c),-DBENCH_HAVE_QIMU_CF_Q30) \
               $(if $(wildcard lib/src/wire.c),-DBENCH_HAVE_QIMU_WIRE) \
+              $(if $(wildcard lib/src/magcal_f32.c),-DBENCH_HAVE_QIMU_MAGCAL) \
               $(if $(BENCH_FUSION),-DBENCH_HAVE_FUSION) $(if $(BENCH_VQF),-DBENCH_HAVE_VQF)
 BENCH_INC  := -Ilib/include -Ibench -Ibench/peers -Ibench/check -Iports/cortex-m \
               $(if $(BENCH_FUSION),-I$(FUSION_DIR)) $(if $(BENCH_VQF),-I$(VQF_DIR))
@@ -45,9 +46,9 @@ BENCH_INC  := -Ilib/include -Ibench -Ibench/peers -Ibench/check -Iports/cortex-m
 PEER_SRC   := bench/peers/madgwick.c bench/peers/mahony.c \
               $(if $(BENCH_FUSION),$(FUSION_DIR)/FusionAhrs.c $(FUSION_DIR)/FusionBias.c) \
               $(if $(BENCH_VQF),$(VQF_DIR)/vqf.cpp $(VQF_DIR)/basicvqf.cpp)
-CASE_SRC   := bench/cases/qimu.c bench/cases/wire.c bench/cases/peers_ref.c \
+CASE_SRC   := bench/cases/qimu.c bench/cases/wire.c bench/cases/magcal.c bench/cases/peers_ref.c \
               $(if $(BENCH_FUSION),bench/cases/fusion.c) $(if $(BENCH_VQF),bench/cases/vqf.cpp)
-BENCH_OWN_LISTS := qimu_f32 qimu_q30 qimu_cf_q30 qimu_wire madgwick mahony
+BENCH_OWN_LISTS := qimu_f32 qimu_q30 qimu_cf_q30 qimu_wire qimu_magcal madgwick mahony
 CASE_LISTS := $(BENCH_OWN_LISTS) $(if $(BENCH_FUSION),fusion) $(if $(BENCH_VQF),vqf basicvqf)
 BENCH_SRC  := bench/cases/registry.c bench/runner.c bench/firmware/main.c bench/firmware/markers.c \
               ports/cortex-m/startup.c ports/cortex-m/semihost.c

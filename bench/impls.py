@@ -4,7 +4,7 @@ status (bench/fetch_peers.sh)."""
 import sys
 
 LIST_IMPLS = {"qimu_f32": "qimu-f32", "qimu_q30": "qimu-q30", "qimu_cf_q30": "qimu-q30-cf",
-              "qimu_wire": "qimu-wire",
+              "qimu_wire": "qimu-wire", "qimu_magcal": "qimu-magcal",
               "madgwick": "madgwick",
               "mahony": "mahony", "fusion": "fusion", "vqf": "vqf", "basicvqf": "basicvqf"}
 # Objects (basename) that make up each implementation, for the per-module size table.

@@ -7,6 +7,7 @@ extern const bench_case bench_cases_qimu_f32[];
 extern const bench_case bench_cases_qimu_q30[];
 extern const bench_case bench_cases_qimu_cf_q30[];
 extern const bench_case bench_cases_qimu_wire[];
+extern const bench_case bench_cases_qimu_magcal[];
 extern const bench_case bench_cases_madgwick[];
 extern const bench_case bench_cases_mahony[];
 #ifdef BENCH_HAVE_FUSION
@@ -22,6 +23,7 @@ const bench_case *const bench_cases[] = {
     bench_cases_qimu_q30,
     bench_cases_qimu_cf_q30,
     bench_cases_qimu_wire,
+    bench_cases_qimu_magcal,
     bench_cases_madgwick,
     bench_cases_mahony,
 #ifdef BENCH_HAVE_FUSION
