@@ -12,7 +12,8 @@ from qimu import cli, plot, trace, wire
 
 REPO = Path(__file__).resolve().parents[2]
 TRACE = REPO / "tests" / "data" / "vehicle.csv.gz"
-SUBCOMMANDS = ["demo", "sim", "import-broad", "eval", "monitor", "record", "capture", "plot"]
+SUBCOMMANDS = ["demo", "sim", "import-broad", "eval", "monitor", "record", "capture", "plot",
+               "calibrate"]
 
 
 def qimu(*args, cwd=None):

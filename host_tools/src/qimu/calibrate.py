@@ -191,8 +191,12 @@ def plot_sphere(m: np.ndarray, cal: Optional[magfit.Calibration], path: str) -> 
     plt.close(fig)
 
 
-def from_file(a) -> "tuple[np.ndarray, magfit.Calibration]":
+def from_file(a: argparse.Namespace) -> "tuple[np.ndarray, magfit.Calibration]":
     m = read_samples(a.input)
+    try:
+        magfit.check_samples(m)
+    except magfit.FitError as e:
+        raise CliError(f"{a.input}: {e}") from None
     step = max(len(m) // PROGRESS_STEPS, magfit.MIN_SAMPLES)
     for end in range(step, len(m), step):
         print(progress_line(m[:end], a.field, f"{end / len(m):4.0%} of {a.input}"),
@@ -203,7 +207,7 @@ def from_file(a) -> "tuple[np.ndarray, magfit.Calibration]":
         raise CliError(f"{a.input}: {e}") from None
 
 
-def live(a) -> "tuple[np.ndarray, magfit.Calibration]":
+def live(a: argparse.Namespace) -> "tuple[np.ndarray, magfit.Calibration]":
     limit = stream.RunLimit(a)
     reader = stream.Reader(a.port, stream.port_settings(a), line=a.line, reopen=not a.no_reopen)
     rows: "list[tuple[float, float, float]]" = []

@@ -14,9 +14,11 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from typing import Optional
 
 import numpy as np
+
+from qimu.hints import ArrayLike
 
 # The direction bins of the on-device calibrator (magcal.h): 8 bands of equal height in z
 # (equal area) times 12 sectors of 30 deg.
@@ -207,7 +209,7 @@ def _numbers(text: str, want: int, what: str) -> "list[float]":
     return found
 
 
-def _checked(h: "Sequence[float]", s: "Sequence[float]", what: str,
+def _checked(h: ArrayLike, s: ArrayLike, what: str,
              field_ut: float = float("nan")) -> Calibration:
     hv = np.asarray(h, float)
     sm = np.asarray(s, float).reshape(3, 3)
