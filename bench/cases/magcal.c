@@ -5,7 +5,9 @@
  *   update  qimu_magcal_update_f32() as firmware calls it once per magnetometer sample: the
  *           average over the measured samples, which include one or two ends of a sweep
  *           (a sweep is QIMU_MAGCAL_BINS + 1 updates);
- *   bin     the same with the end of the sweep skipped: the cost of every other update
+ *   update-accel  qimu_magcal_update_accel_f32() with the bench's accelerometer sample (the
+ *           alignment's sums, its step at the end of a sweep), averaged the same way;
+ *   bin     the same as update with the end of the sweep skipped: the cost of every other update
  *           (store the sample, visit one bin);
  *   solve   an update that ends a sweep (evaluate the candidate, Cholesky 9x9, Jacobi 3x3),
  *           from a snapshot taken at init, copied back before each update: minus the case
@@ -40,6 +42,12 @@ static void magcal_update(void *st, const bench_sample *s)
 {
     qimu_vec3_f32 m = raw_mag(s);
     qimu_magcal_update_f32(st, &m);
+}
+
+static void magcal_update_accel(void *st, const bench_sample *s)
+{
+    qimu_vec3_f32 m = raw_mag(s), a = {s->accel_m_s2[0], s->accel_m_s2[1], s->accel_m_s2[2]};
+    qimu_magcal_update_accel_f32(st, &m, &a);
 }
 
 static void magcal_bin(void *st, const bench_sample *s)
@@ -129,6 +137,8 @@ const bench_case bench_cases_qimu_magcal[] = {
 #ifdef BENCH_HAVE_QIMU_MAGCAL
     {"qimu-magcal", "update", "f32", sizeof(qimu_magcal_f32), magcal_init, magcal_update,
      magcal_result},
+    {"qimu-magcal", "update-accel", "f32", sizeof(qimu_magcal_f32), magcal_init,
+     magcal_update_accel, magcal_result},
     {"qimu-magcal", "bin", "f32", sizeof(qimu_magcal_f32), magcal_init, magcal_bin, magcal_result},
     {"qimu-magcal", "solve", "f32", sizeof(qimu_magcal_f32), solve_init, magcal_solve,
      magcal_result},

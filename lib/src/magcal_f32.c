@@ -6,13 +6,18 @@
 #include <stddef.h>
 #include <string.h>
 
-#define EMPTY           INT16_MIN
-#define RES_HIST_WIDTH  0.0025f /* residual histogram bin [fraction of the field] */
-#define OUTLIER_MEDIANS 4.0f    /* bins beyond 4 median residuals are outliers */
-#define MIN_FIT_BINS    12u     /* fewer bins than this: no fit (9 unknowns) */
-#define JACOBI_SWEEPS   8       /* cyclic Jacobi on 3x3 converges to float precision in 4-5 */
-#define TAN30           0.57735027f
-#define TAN60           1.7320508f
+#define EMPTY              INT16_MIN
+#define RES_HIST_WIDTH     0.0025f /* residual histogram bin [fraction of the field] */
+#define OUTLIER_MEDIANS    4.0f    /* bins beyond 4 median residuals are outliers */
+#define MIN_FIT_BINS       12u     /* fewer bins than this: no fit (9 unknowns) */
+#define JACOBI_SWEEPS      8       /* cyclic Jacobi on 3x3 converges to float precision in 4-5 */
+#define ACC_LSB_PER_M_S2   1024.0f /* stored accelerometer samples [1/1024 m/s^2] */
+#define ACC_STILL          0.05f   /* |accel| within 5 % of g: gravity alone, usable to align */
+#define GRAVITY_M_S2       9.80665f
+#define MIN_ALIGN_BINS     24u   /* bins with an accelerometer sample needed to align */
+#define MAX_ALIGN_STEP_RAD 0.05f /* largest alignment correction per sweep */
+#define TAN30              0.57735027f
+#define TAN60              1.7320508f
 
 static void vsub(const float a[3], const float b[3], float out[3])
 {
@@ -127,6 +132,9 @@ static void sweep_start(qimu_magcal_f32 *mc)
     memset(mc->res_hist, 0, sizeof mc->res_hist);
     mc->res2_sum = 0.0f;
     mc->used = 0;
+    memset(mc->align_ata, 0, sizeof mc->align_ata);
+    memset(mc->align_atb, 0, sizeof mc->align_atb);
+    mc->align_used = 0;
     mc->outliers = 0;
     mc->cursor = 0;
     for (int k = 0; k < 3; ++k) {
@@ -162,6 +170,7 @@ int qimu_magcal_init_f32(qimu_magcal_f32 *mc, const qimu_magcal_config_f32 *cfg)
         mc->hi_ut[k] = -QIMU_MAGCAL_RANGE_UT;
     }
     mc->outlier_bound = cfg->outlier_min;
+    mc->align[0][0] = mc->align[1][1] = mc->align[2][2] = 1.0f;
     sweep_start(mc);
     return QIMU_MAGCAL_OK;
 }
@@ -195,8 +204,25 @@ static void bin_centre(const qimu_magcal_f32 *mc, float c[3])
     }
 }
 
+/* The accelerometer sample beside the magnetometer's, when it reads gravity alone (|a| within
+ * ACC_STILL of g): the alignment uses it (align_step()). */
+static void store_accel(qimu_magcal_f32 *mc, unsigned b, const qimu_vec3_f32 *acc)
+{
+    mc->acc[b][0] = EMPTY;
+    if (acc == NULL) {
+        return;
+    }
+    float n = sqrtf(acc->x * acc->x + acc->y * acc->y + acc->z * acc->z);
+    if (!(fabsf(n - GRAVITY_M_S2) <= ACC_STILL * GRAVITY_M_S2)) {
+        return; /* NaN too */
+    }
+    mc->acc[b][0] = (int16_t)lrintf(acc->x * ACC_LSB_PER_M_S2);
+    mc->acc[b][1] = (int16_t)lrintf(acc->y * ACC_LSB_PER_M_S2);
+    mc->acc[b][2] = (int16_t)lrintf(acc->z * ACC_LSB_PER_M_S2);
+}
+
 /* Step 1 of update: store the sample in the bin of its direction from bin_centre(). */
-static void store_sample(qimu_magcal_f32 *mc, const float m[3])
+static void store_sample(qimu_magcal_f32 *mc, const float m[3], const qimu_vec3_f32 *acc)
 {
     const qimu_magcal_fit_f32 *g = gate_fit(mc);
     if (g != NULL && fabsf(residual_of(g, m)) > mc->cfg.gate) {
@@ -220,6 +246,7 @@ static void store_sample(qimu_magcal_f32 *mc, const float m[3])
     for (int k = 0; k < 3; ++k) {
         mc->bin[b][k] = (int16_t)lrintf(m[k] * QIMU_MAGCAL_LSB_PER_UT);
     }
+    store_accel(mc, b, acc);
     mc->stored++;
 }
 
@@ -242,19 +269,64 @@ static void accumulate(qimu_magcal_f32 *mc, const float u[3])
 
 /* The sample of bin i belongs to bin b from the candidate's centre: moved there if b is empty,
  * else left in i until a sample of i's direction replaces it (dropping it would lose a
- * direction whenever the centre moves a little). Returns 0 if it has no direction at all. */
-static int rebin(qimu_magcal_f32 *mc, unsigned i, unsigned b)
+ * direction whenever the centre moves a little). Returns the bin that holds it now, or
+ * QIMU_MAGCAL_BINS if it has no direction at all (dropped). */
+static unsigned rebin(qimu_magcal_f32 *mc, unsigned i, unsigned b)
 {
     if (b >= QIMU_MAGCAL_BINS) {
         mc->bin[i][0] = EMPTY;
         mc->filled--;
-        return 0;
+        return QIMU_MAGCAL_BINS;
     }
-    if (b != i && mc->bin[b][0] == EMPTY) {
-        memcpy(mc->bin[b], mc->bin[i], sizeof mc->bin[b]);
-        mc->bin[i][0] = EMPTY;
+    if (b == i || mc->bin[b][0] != EMPTY) {
+        return i;
     }
-    return 1;
+    memcpy(mc->bin[b], mc->bin[i], sizeof mc->bin[b]);
+    memcpy(mc->acc[b], mc->acc[i], sizeof mc->acc[b]);
+    mc->bin[i][0] = EMPTY;
+    return b;
+}
+
+/* One row of the alignment's normal equations, from the sample of bin b. The angle between
+ * gravity and the earth field is the same in every orientation, so a_hat . (R c_hat) = d for
+ * the calibrated field c = S (m - h) and the alignment R the fit cannot see (S is symmetric:
+ * it leaves out the rotation part of the iron and of the magnetometer's misalignment to the
+ * accelerometer). Linearized about the current R0, R = exp([w]x) R0: the residual
+ * a.c0 + (c0 x a).w - d, a row [c0 x a, -1] of the unknowns (w, d) (Gauss-Newton; the
+ * dot-product invariant of Vasconcelos et al., "Geometric approach to strapdown magnetometer
+ * calibration in sensor frame", IEEE Trans. Aerospace and Electronic Systems 47(2), 2011). */
+static void align_accumulate(qimu_magcal_f32 *mc, unsigned b, const float d_ut[3])
+{
+    if (mc->acc[b][0] == EMPTY) {
+        return;
+    }
+    float a[3], c[3], c0[3], row[4];
+    for (int k = 0; k < 3; ++k) {
+        a[k] = (float)mc->acc[b][k];
+    }
+    matvec(&mc->cand.soft_iron[0][0], d_ut, c);
+    matvec(&mc->align[0][0], c, c0);
+    float na = vnorm(a), nc = vnorm(c0);
+    if (!(na > 0.0f && nc > 0.0f)) {
+        return;
+    }
+    for (int k = 0; k < 3; ++k) {
+        a[k] /= na;
+        c0[k] /= nc;
+    }
+    row[0] = c0[1] * a[2] - c0[2] * a[1];
+    row[1] = c0[2] * a[0] - c0[0] * a[2];
+    row[2] = c0[0] * a[1] - c0[1] * a[0];
+    row[3] = -1.0f;
+    float r0 = a[0] * c0[0] + a[1] * c0[1] + a[2] * c0[2];
+    float *n = mc->align_ata;
+    for (int r = 0; r < 4; ++r) {
+        for (int q = r; q < 4; ++q) {
+            *n++ += row[r] * row[q];
+        }
+        mc->align_atb[r] -= row[r] * r0;
+    }
+    mc->align_used++;
 }
 
 /* Step 2 of update: one bin of the sweep. Its residual under the candidate (its histogram,
@@ -268,7 +340,8 @@ static void sweep_bin(qimu_magcal_f32 *mc, unsigned i)
     bin_load(mc, i, m);
     bin_centre(mc, c);
     vsub(m, c, u);
-    if (!rebin(mc, i, bin_of(u))) {
+    unsigned slot = rebin(mc, i, bin_of(u));
+    if (slot >= QIMU_MAGCAL_BINS) {
         return;
     }
     if (mc->have_cand) {
@@ -285,6 +358,7 @@ static void sweep_bin(qimu_magcal_f32 *mc, unsigned i)
         if (b < QIMU_MAGCAL_BINS) {
             bit_set(mc->seen, b);
         }
+        align_accumulate(mc, slot, u);
     }
     for (int k = 0; k < 3; ++k) {
         mc->sweep_lo_ut[k] = m[k] < mc->sweep_lo_ut[k] ? m[k] : mc->sweep_lo_ut[k];
@@ -294,19 +368,21 @@ static void sweep_bin(qimu_magcal_f32 *mc, unsigned i)
     accumulate(mc, u);
 }
 
-/* Solve the packed symmetric positive definite system n x = y (9x9) by Cholesky in place.
- * Returns 0 if a pivot is not positive (the data do not determine an ellipsoid). */
-static int solve9(float *n, float *y)
+/* Solve the packed (upper triangle, row by row) symmetric positive definite system n x = y of
+ * dim <= 9 unknowns by Cholesky, x into y. Returns 0 if a pivot is not positive (the data do
+ * not determine the unknowns). */
+static int solve_spd(const float *n, float *y, int dim)
 {
-    float l[9][9];
+    float l[9][9], trace = 0.0f;
     const float *a = n;
-    for (int r = 0; r < 9; ++r) {
-        for (int c = r; c < 9; ++c) {
+    for (int r = 0; r < dim; ++r) {
+        for (int c = r; c < dim; ++c) {
             l[c][r] = *a++;
         }
+        trace += l[r][r];
     }
-    float tiny = 1e-7f * (l[0][0] + l[4][4] + l[8][8]);
-    for (int j = 0; j < 9; ++j) {
+    float tiny = 1e-7f * trace;
+    for (int j = 0; j < dim; ++j) {
         for (int k = 0; k < j; ++k) {
             l[j][j] -= l[j][k] * l[j][k];
         }
@@ -314,21 +390,21 @@ static int solve9(float *n, float *y)
             return 0;
         }
         l[j][j] = sqrtf(l[j][j]);
-        for (int i = j + 1; i < 9; ++i) {
+        for (int i = j + 1; i < dim; ++i) {
             for (int k = 0; k < j; ++k) {
                 l[i][j] -= l[i][k] * l[j][k];
             }
             l[i][j] /= l[j][j];
         }
     }
-    for (int i = 0; i < 9; ++i) { /* L z = y, then L^T x = z */
+    for (int i = 0; i < dim; ++i) { /* L z = y, then L^T x = z */
         for (int k = 0; k < i; ++k) {
             y[i] -= l[i][k] * y[k];
         }
         y[i] /= l[i][i];
     }
-    for (int i = 8; i >= 0; --i) {
-        for (int k = i + 1; k < 9; ++k) {
+    for (int i = dim - 1; i >= 0; --i) {
+        for (int k = i + 1; k < dim; ++k) {
             y[i] -= l[k][i] * y[k];
         }
         y[i] /= l[i][i];
@@ -450,6 +526,59 @@ static unsigned popcount_bins(const uint8_t *bits)
     return n;
 }
 
+/* f with the soft iron of c turned by the alignment: R S. */
+static void aligned(const qimu_magcal_f32 *mc, const qimu_magcal_fit_f32 *c, qimu_magcal_fit_f32 *f)
+{
+    for (int r = 0; r < 3; ++r) {
+        for (int q = 0; q < 3; ++q) {
+            f->soft_iron[r][q] = mc->align[r][0] * c->soft_iron[0][q] +
+                                 mc->align[r][1] * c->soft_iron[1][q] +
+                                 mc->align[r][2] * c->soft_iron[2][q];
+        }
+    }
+}
+
+/* R = exp([k]x th) by Rodrigues' formula, k a unit axis, th <= MAX_ALIGN_STEP_RAD: sin and
+ * 1 - cos by their Taylor series to th^3 and th^4 (the next terms below 3e-9 there), so that
+ * no libm sinf / cosf is linked for one small step per sweep. */
+static void rodrigues(const float k[3], float th, float r[3][3])
+{
+    float t2 = th * th, s = th * (1.0f - t2 / 6.0f), v = 0.5f * t2 * (1.0f - t2 / 12.0f);
+    r[0][0] = 1.0f - v * (k[1] * k[1] + k[2] * k[2]);
+    r[1][1] = 1.0f - v * (k[0] * k[0] + k[2] * k[2]);
+    r[2][2] = 1.0f - v * (k[0] * k[0] + k[1] * k[1]);
+    r[0][1] = v * k[0] * k[1] - s * k[2];
+    r[1][0] = v * k[0] * k[1] + s * k[2];
+    r[0][2] = v * k[0] * k[2] + s * k[1];
+    r[2][0] = v * k[0] * k[2] - s * k[1];
+    r[1][2] = v * k[1] * k[2] - s * k[0];
+    r[2][1] = v * k[1] * k[2] + s * k[0];
+}
+
+/* The end of a sweep, alignment: one Gauss-Newton step R = exp([w]x) R, w limited to
+ * MAX_ALIGN_STEP_RAD, when enough bins held an accelerometer sample. */
+static void align_step(qimu_magcal_f32 *mc)
+{
+    float x[4];
+    memcpy(x, mc->align_atb, sizeof x);
+    if (mc->align_used < MIN_ALIGN_BINS || !solve_spd(mc->align_ata, x, 4)) {
+        return;
+    }
+    float th = sqrtf(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    if (!(th > 1e-9f)) {
+        return;
+    }
+    float k[3] = {x[0] / th, x[1] / th, x[2] / th}, r[3][3], out[3][3];
+    rodrigues(k, fminf(th, MAX_ALIGN_STEP_RAD), r);
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            out[i][j] =
+                r[i][0] * mc->align[0][j] + r[i][1] * mc->align[1][j] + r[i][2] * mc->align[2][j];
+        }
+    }
+    memcpy(mc->align, out, sizeof out);
+}
+
 /* The candidate of the last sweep, now that this sweep measured it: coverage, residual, and
  * whether it is published; the next sweep's outlier bound from the median residual. */
 static void evaluate_candidate(qimu_magcal_f32 *mc)
@@ -473,6 +602,7 @@ static void evaluate_candidate(qimu_magcal_f32 *mc)
     }
     if (ok) {
         mc->published = *c;
+        aligned(mc, c, &mc->published);
         mc->have_published = 1;
         mc->publications = sat_inc16(mc->publications);
     } else {
@@ -504,6 +634,7 @@ static void sweep_end(qimu_magcal_f32 *mc)
     }
     if (mc->have_cand) {
         evaluate_candidate(mc);
+        align_step(mc);
         if (mc->outliers > mc->used) {
             /* Most bins disagree with the candidate: it is the outlier (a fit of a transient,
              * or of too few directions). The next sweep starts afresh from every bin. */
@@ -517,7 +648,8 @@ static void sweep_end(qimu_magcal_f32 *mc)
      * equations stay singular: a candidate kept then would never be replaced). */
     qimu_magcal_fit_f32 f;
     mc->have_cand = 0;
-    if (mc->used >= MIN_FIT_BINS && solve9(mc->ata, mc->atb) && fit_from_params(mc, mc->atb, &f)) {
+    if (mc->used >= MIN_FIT_BINS && solve_spd(mc->ata, mc->atb, 9) &&
+        fit_from_params(mc, mc->atb, &f)) {
         mc->fits = sat_inc16(mc->fits);
         mc->have_cand = (uint8_t)centre_plausible(mc, &f);
         mc->cand = f;
@@ -525,7 +657,8 @@ static void sweep_end(qimu_magcal_f32 *mc)
     sweep_start(mc);
 }
 
-void qimu_magcal_update_f32(qimu_magcal_f32 *mc, const qimu_vec3_f32 *mag_raw_ut)
+void qimu_magcal_update_accel_f32(qimu_magcal_f32 *mc, const qimu_vec3_f32 *mag_raw_ut,
+                                  const qimu_vec3_f32 *accel_m_s2)
 {
     float m[3] = {mag_raw_ut->x, mag_raw_ut->y, mag_raw_ut->z};
     mc->samples++;
@@ -533,13 +666,18 @@ void qimu_magcal_update_f32(qimu_magcal_f32 *mc, const qimu_vec3_f32 *mag_raw_ut
           fabsf(m[2]) <= QIMU_MAGCAL_RANGE_UT)) {
         mc->invalid++; /* NaN fails every comparison */
     } else {
-        store_sample(mc, m);
+        store_sample(mc, m, accel_m_s2);
     }
     if (mc->cursor < QIMU_MAGCAL_BINS) {
         sweep_bin(mc, mc->cursor++);
     } else {
         sweep_end(mc);
     }
+}
+
+void qimu_magcal_update_f32(qimu_magcal_f32 *mc, const qimu_vec3_f32 *mag_raw_ut)
+{
+    qimu_magcal_update_accel_f32(mc, mag_raw_ut, NULL);
 }
 
 int qimu_magcal_apply_f32(const qimu_magcal_f32 *mc, const qimu_vec3_f32 *mag_raw_ut,

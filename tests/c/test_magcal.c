@@ -21,8 +21,9 @@
 #define REF_AGREE_UT    0.2   /* offset vs the double-precision reference fit */
 #define MAGNET_TOL_UT   1.0   /* issue target: a passing magnet moves the offset less */
 #define MAGNET_SOFT_TOL 0.01  /* ... and S less than this per element */
+#define ALIGN_TOL_DEG   0.3   /* the aligned S vs the true one: angle of S_true S^-1 */
 #define APPLY_TOL_UT    1e-4  /* a restored fit calibrates as the saved one */
-#define SIZE_BUDGET     1184u /* bytes of qimu_magcal_f32 (1160 on x86-64 and Cortex-M) */
+#define SIZE_BUDGET     1856u /* bytes of qimu_magcal_f32 (1832 on x86-64 and Cortex-M) */
 
 static const double TRUE_H[3] = {25.0, -40.0, 12.0};
 /* Soft-iron distortion A (symmetric): m_raw = A m + h, so S = A^-1 up to a rotation. */
@@ -370,4 +371,76 @@ Test(magcal, bad_samples_and_configs)
                          i, (double)wrong[w]);
         }
     }
+}
+
+/* A dance with a consistent orientation: the accelerometer reads gravity, the magnetometer
+ * m_raw = A R^T b_e + h with a non-symmetric A (a rotation in front of the soft iron). */
+static void pose(int k, double r[3][3])
+{
+    double t = k / 25.0, y = 0.83 * t, p = 1.3 * sin(0.31 * t), q = 2.6 * sin(0.17 * t);
+    double cy = cos(y), sy = sin(y), cp = cos(p), sp = sin(p), cr = cos(q), sr = sin(q);
+    double m[3][3] = {{cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr},
+                      {sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr},
+                      {-sp, cp * sr, cp * cr}};
+    memcpy(r, m, sizeof m);
+}
+
+Test(magcal, the_accelerometer_aligns_the_soft_iron)
+{
+    const double earth[3] = {0.0, 25.0, -43.30127}, up[3] = {0.0, 0.0, 9.80665};
+    const double c = cos(2.0 * M_PI / 180.0), sn = sin(2.0 * M_PI / 180.0);
+    const double rot[3][3] = {{c, -sn, 0.0}, {sn, c, 0.0}, {0.0, 0.0, 1.0}}; /* 2 deg about z */
+    double a[3][3];
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            a[i][j] = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                a[i][j] += TRUE_A[i][k] * rot[k][j];
+            }
+        }
+    }
+    qimu_magcal_f32 mc, plain;
+    start(&mc);
+    start(&plain);
+    for (int k = 0; k < 2 * DANCE_SAMPLES; ++k) {
+        double r[3][3], b[3], g[3];
+        pose(k, r);
+        for (int i = 0; i < 3; ++i) { /* sensor frame: R^T v */
+            b[i] = r[0][i] * earth[0] + r[1][i] * earth[1] + r[2][i] * earth[2];
+            g[i] = r[0][i] * up[0] + r[1][i] * up[1] + r[2][i] * up[2];
+        }
+        double m[3];
+        for (int i = 0; i < 3; ++i) {
+            m[i] =
+                TRUE_H[i] + NOISE_UT * noise() + a[i][0] * b[0] + a[i][1] * b[1] + a[i][2] * b[2];
+        }
+        qimu_vec3_f32 mv = {(float)m[0], (float)m[1], (float)m[2]};
+        qimu_vec3_f32 av = {(float)g[0], (float)g[1], (float)g[2]};
+        qimu_magcal_update_accel_f32(&mc, &mv, &av);
+        qimu_magcal_update_f32(&plain, &mv);
+    }
+    qimu_magcal_fit_f32 f, fp;
+    cr_assert_eq(qimu_magcal_get_f32(&mc, &f), 1);
+    cr_assert_eq(qimu_magcal_get_f32(&plain, &fp), 1);
+    /* S A should be a multiple of the identity: its angle from one is the heading error */
+    double angle[2];
+    const qimu_magcal_fit_f32 *fits[2] = {&f, &fp};
+    for (int w = 0; w < 2; ++w) {
+        double sa[3][3], tr = 0.0;
+        for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) {
+                sa[i][j] = 0.0;
+                for (int k = 0; k < 3; ++k) {
+                    sa[i][j] += fits[w]->soft_iron[i][k] * a[k][j];
+                }
+            }
+        }
+        double scale = cbrt(det3(sa));
+        for (int i = 0; i < 3; ++i) {
+            tr += sa[i][i] / scale;
+        }
+        angle[w] = acos(fmin(1.0, (tr - 1.0) / 2.0)) * 180.0 / M_PI;
+    }
+    cr_expect_lt(angle[0], ALIGN_TOL_DEG, "aligned: %g deg", angle[0]);
+    cr_expect_gt(angle[1], 1.0, "without the accelerometer the rotation stays: %g deg", angle[1]);
 }

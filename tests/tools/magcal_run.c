@@ -2,7 +2,9 @@
 /*
  * qimu-magcal-run: the on-device calibrator (lib/include/qimu/magcal.h) over a stream of
  * magnetometer samples, as firmware runs it in front of the filter. Reads stdin: one line per
- * sample "MX MY MZ" [uT], or an empty line for a row without a magnetometer sample. Writes
+ * sample "MX MY MZ" [uT] (or "MX MY MZ AX AY AZ": with the accelerometer [m/s^2], which aligns
+ * the fit, qimu_magcal_update_accel_f32()), or an empty line for a row without a magnetometer
+ * sample. Writes
  * stdout: one line per input line, the sample as qimu_magcal_apply_f32() hands it to the
  * filter ("CX CY CZ APPLIED", or an empty line), then the final state:
  *   fit PUBLISHED H0 H1 H2 S00 S01 ... S22 FIELD COVERAGE RESIDUAL AXIS_RATIO
@@ -51,11 +53,12 @@ static int run_mag(qimu_magcal_f32 *mc)
             puts("");
             continue;
         }
-        qimu_vec3_f32 raw, cal;
-        if (sscanf(line, "%f %f %f", &raw.x, &raw.y, &raw.z) != 3) {
-            return bad_line(n, "'MX MY MZ' or an empty line");
+        qimu_vec3_f32 raw, cal, acc;
+        int got = sscanf(line, "%f %f %f %f %f %f", &raw.x, &raw.y, &raw.z, &acc.x, &acc.y, &acc.z);
+        if (got != 3 && got != 6) {
+            return bad_line(n, "'MX MY MZ [AX AY AZ]' or an empty line");
         }
-        qimu_magcal_update_f32(mc, &raw);
+        qimu_magcal_update_accel_f32(mc, &raw, got == 6 ? &acc : NULL);
         int applied = qimu_magcal_apply_f32(mc, &raw, &cal);
         printf("%.6f %.6f %.6f %d\n", (double)cal.x, (double)cal.y, (double)cal.z, applied);
     }
@@ -89,7 +92,7 @@ static int run_filter(qimu_magcal_f32 *mc, float rate_hz, float mag_rate_hz)
         int has_mag = raw.x == raw.x, applied = 0;
         if (has_mag) {
             qimu_magcal_status_f32 st;
-            qimu_magcal_update_f32(mc, &raw);
+            qimu_magcal_update_accel_f32(mc, &raw, &a);
             applied = qimu_magcal_apply_f32(mc, &raw, &cal);
             qimu_magcal_status_get_f32(mc, &st);
             if (st.publications != publications) {

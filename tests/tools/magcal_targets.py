@@ -43,10 +43,13 @@ MAGNET_TOL_UT = 1.0       # published offset with / without a passing magnet
 MAGNET = DipolePass(25.0, 0.12, 0.3, (0.0, 0.3, 0.2), (1, 0, 0), (0, 1, 0.2))
 
 
-def run_calibrator(magcal_run: str, mag: np.ndarray) -> "tuple[np.ndarray, np.ndarray, dict]":
-    """The calibrator over the trace's magnetometer column: (samples as handed to the filter,
-    applied flags, final fit)."""
-    lines = ["" if not np.isfinite(r[0]) else f"{r[0]:.4f} {r[1]:.4f} {r[2]:.4f}" for r in mag]
+def run_calibrator(magcal_run: str, mag: np.ndarray,
+                   acc: "np.ndarray | None" = None) -> "tuple[np.ndarray, np.ndarray, dict]":
+    """The calibrator over the trace's magnetometer column (with the accelerometer's, which
+    aligns the fit, when given): (samples as handed to the filter, applied flags, final fit)."""
+    lines = ["" if not np.isfinite(r[0]) else " ".join(f"{v:.4f}" for v in r[:3]) +
+             ("" if acc is None else " " + " ".join(f"{v:.5f}" for v in acc[i]))
+             for i, r in enumerate(mag)]
     out = subprocess.run([magcal_run], input="\n".join(lines) + "\n", capture_output=True,
                          text=True, check=True).stdout.splitlines()
     cal = np.full_like(mag, np.nan)
@@ -108,7 +111,7 @@ def pipeline_heading(magcal_run: str, tr: trace.Trace) -> float:
 def dance_fit(magcal_run: str, tr: trace.Trace, mag: np.ndarray) -> dict:
     """The fit the calibrator has published when the dance ends (what a device saves)."""
     during = np.where((tr.t < float(tr.meta["evaluate_from_s"]))[:, None], mag, np.nan)
-    return run_calibrator(magcal_run, during)[2]
+    return run_calibrator(magcal_run, during, tr.acc)[2]
 
 
 def apply_fit(fit: dict, mag: np.ndarray) -> np.ndarray:

@@ -4,9 +4,11 @@
  * @brief Magnetometer hard- and soft-iron calibration on the device, float: an ellipsoid fit to
  *        a sphere-coverage-binned set of samples, fed one sample at a time. docs/magcal.md.
  *
- * Model: m_cal = S (m_raw - h), h the hard-iron offset [uT], S the soft-iron matrix (symmetric,
- * unitless), both in the magnetometer's own axes. A calibrated field has the same magnitude in
- * every direction: |m_cal| = field_ut.
+ * Model: m_cal = S (m_raw - h), h the hard-iron offset [uT], S the soft-iron matrix (unitless),
+ * both in the magnetometer's own axes. The ellipsoid fit gives S symmetric; fed the
+ * accelerometer too (qimu_magcal_update_accel_f32()), the calibrator turns it by the rotation
+ * the fit cannot see (S = R S_fit), which aligns the calibrated field with the accelerometer. A
+ * calibrated field has the same magnitude in every direction: |m_cal| = field_ut.
  *
  * How it works (docs/magcal.md, "The fit"):
  * - Bins: the sphere of directions is cut into QIMU_MAGCAL_BINS equal-area bins (8 bands of
@@ -129,8 +131,12 @@ typedef struct {
 /** The calibrator object. Members are private: use the functions below. */
 typedef struct {
     qimu_magcal_config_f32 cfg;
-    int16_t bin[QIMU_MAGCAL_BINS][3];         /* one sample per bin [1/32 uT]; INT16_MIN: empty */
+    int16_t acc[QIMU_MAGCAL_BINS][3]; /* its accelerometer sample [1/1024 m/s^2]; INT16_MIN: none */
+    int16_t bin[QIMU_MAGCAL_BINS][3]; /* one sample per bin [1/32 uT]; INT16_MIN: empty */
     uint8_t seen[(QIMU_MAGCAL_BINS + 7) / 8]; /* sweep: bins the samples cover from the fit */
+    float align[3][3];                        /* the alignment R (published S = R S_fit) */
+    float align_ata[10], align_atb[4];        /* sweep: its normal equations (packed) */
+    uint16_t align_used;                      /* sweep: bins summed into them */
     float ata[45], atb[9];                /* normal equations of the sweep, packed upper triangle */
     float centre_ut[3];                   /* the data of this sweep are centred on it */
     float scale_ut;                       /* ... and divided by it */
@@ -175,6 +181,20 @@ int qimu_magcal_init_f32(qimu_magcal_f32 *mc, const qimu_magcal_config_f32 *cfg)
  * @param[in] mag_raw_ut uncalibrated field [uT], magnetometer axes
  */
 void qimu_magcal_update_f32(qimu_magcal_f32 *mc, const qimu_vec3_f32 *mag_raw_ut);
+
+/**
+ * @brief One magnetometer sample with the accelerometer sample of the same instant: as
+ *        qimu_magcal_update_f32(), and when the accelerometer reads gravity alone (|a| within
+ *        5 % of g) the pair also aligns the fit: the ellipsoid fit gives S up to a rotation
+ *        (the rotation part of the iron and the magnetometer's misalignment to the
+ *        accelerometer); the angle between gravity and the earth field, the same in every
+ *        orientation, fixes it (docs/magcal.md, "Alignment"). Without it the heading errs by
+ *        up to that rotation (about 1 to 2 deg for a board's soft iron).
+ * @param[in] mag_raw_ut uncalibrated field [uT], magnetometer axes
+ * @param[in] accel_m_s2 specific force [m/s^2] in the same axes, or NULL
+ */
+void qimu_magcal_update_accel_f32(qimu_magcal_f32 *mc, const qimu_vec3_f32 *mag_raw_ut,
+                                  const qimu_vec3_f32 *accel_m_s2);
 
 /**
  * @brief Calibrate a sample with the published fit: m_cal = S (m_raw - h).
