@@ -23,6 +23,9 @@ SHAPE_TOL = 0.01         # S^T S / det^(2/3) vs the true one, per element
 AGREE_TOL_UT = 0.5       # issue target: host fit vs the on-device calibrator, offset
 FIELD_TOL = 0.01         # issue target: residual field-magnitude error after the dance
 FORMAT_TOL = 1e-5        # a calibration written and read back (printed decimals)
+# aligned S vs the draw's: angle of S A from a multiple of I (the accelerometer's zero-g
+# offset, LSM6DSOX +-20 mg, tilts the gravity it aligns to by up to 1.2 deg)
+ALIGN_TOL_DEG = 0.5
 LIVE_TOL_UT = 1e-3       # the fit of the samples received vs of the same samples in a file
 MAGCAL_RUN = REPO / "build" / "host" / "qimu-magcal-run"
 LIBQIMU = REPO / "build" / "host" / "libqimu.a"
@@ -113,6 +116,7 @@ def test_every_format_written_reads_back(tmp_path, dance):
     assert "% of " in r.stderr and "coverage" in r.stderr  # the progress lines
     assert (tmp_path / "cal.png").stat().st_size > 10000
     want = magfit.fit(mags(dance))
+    assert magfit.align(want, mags(dance), dance.acc[np.isfinite(dance.mag[:, 0])]) > 0.5
     for fmt, f in files.items():
         got = magfit.from_text(f.read_text(), fmt, str(f))
         assert np.abs(got.hard_iron_ut - want.hard_iron_ut).max() < 1e-3, fmt
@@ -126,6 +130,22 @@ def test_every_format_written_reads_back(tmp_path, dance):
     assert r.returncode == 0, r.stderr
     back = json.loads((tmp_path / "m.json").read_text())
     assert back["field_ut"] == pytest.approx(want.field_ut, abs=1e-3)
+
+
+def test_alignment_recovers_the_draws_rotation():
+    """The ellipsoid fit gives S up to a rotation; the accelerometer fixes it: S A (A the
+    draw's distortion) is then a multiple of the identity to within ALIGN_TOL_DEG."""
+    dance, _ = sim.simulate("mag-dance", seed=1, mag_iron="board")
+    h, s = truth(dance)
+    a_true = np.linalg.inv(s)
+    cal = magfit.fit(mags(dance))
+    angles = []
+    for step in range(2):
+        sa = cal.soft_iron @ a_true
+        sa /= np.cbrt(np.linalg.det(sa))
+        angles.append(np.degrees(np.arccos(np.clip((np.trace(sa) - 1) / 2, -1, 1))))
+        magfit.align(cal, mags(dance), dance.acc[np.isfinite(dance.mag[:, 0])])
+    assert angles[0] > 1.0 and angles[1] < ALIGN_TOL_DEG, angles
 
 
 def test_c_initializer_restores_in_the_c_library(tmp_path, dance):

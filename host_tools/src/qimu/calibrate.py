@@ -55,6 +55,9 @@ def add_parser(sub: SubParsers) -> None:
                         "field as the sensor reads it on average)")
     g.add_argument("--min-coverage", type=float, default=magfit.MIN_COVERAGE, metavar="F",
                    help="refuse a fit covering less of the directions (default: %(default)s)")
+    g.add_argument("--no-align", action="store_true",
+                   help="keep S symmetric: do not turn it by the rotation the accelerometer of "
+                        "a trace shows (docs/magcal.md, \"Alignment\")")
     g.add_argument("--from", dest="from_format", choices=FORMATS,
                    help="convert the calibration in file INPUT from this format instead of "
                         "fitting")
@@ -100,6 +103,14 @@ def _check_args(a) -> None:
         check_output_file(path, (), option)
     if a.plot:
         check_output_file(a.plot, (".png",), "--plot")
+
+
+def read_accel(path: str) -> Optional[np.ndarray]:
+    """The accelerometer samples beside the magnetometer's of a trace (None for a text file)."""
+    if not path.endswith((".csv", ".csv.gz")):
+        return None
+    tr = trace.read(path)
+    return tr.acc[np.isfinite(tr.mag[:, 0])]
 
 
 def read_samples(path: str) -> np.ndarray:
@@ -202,9 +213,14 @@ def from_file(a: argparse.Namespace) -> "tuple[np.ndarray, magfit.Calibration]":
         print(progress_line(m[:end], a.field, f"{end / len(m):4.0%} of {a.input}"),
               file=sys.stderr)
     try:
-        return m, magfit.fit(m, a.field)
+        cal = magfit.fit(m, a.field)
     except magfit.FitError as e:
         raise CliError(f"{a.input}: {e}") from None
+    acc = None if a.no_align else read_accel(a.input)
+    if acc is not None:
+        deg = magfit.align(cal, m, acc)
+        print(f"aligned to the accelerometer: S turned by {deg:.2f} deg", file=sys.stderr)
+    return m, cal
 
 
 def live(a: argparse.Namespace) -> "tuple[np.ndarray, magfit.Calibration]":

@@ -156,6 +156,41 @@ def fit(m_raw: np.ndarray, field_ut: float = 0.0) -> Calibration:
     return cal
 
 
+GRAVITY_M_S2 = 9.80665
+ACC_STILL = 0.05  # |accel| within 5 % of g: gravity alone (as magcal.h)
+ALIGN_ITERATIONS = 10
+
+
+def align(cal: Calibration, m_raw: np.ndarray, acc: np.ndarray) -> float:
+    """Turn cal.soft_iron by the rotation R the ellipsoid fit cannot see, S <- R S, so that
+    the angle between gravity (the accelerometer samples acc, same rows and axes as m_raw,
+    those within ACC_STILL of g) and the calibrated field is the same in every orientation
+    (Gauss-Newton on a . (R c) = d; the dot-product invariant of Vasconcelos et al., IEEE
+    Trans. Aerospace and Electronic Systems 47(2), 2011, as the on-device calibrator does).
+    Returns the rotation angle [deg], 0 when too few samples qualify."""
+    acc = np.asarray(acc, float)
+    still = np.all(np.isfinite(acc), axis=1)
+    still[still] = np.abs(np.linalg.norm(acc[still], axis=1) - GRAVITY_M_S2) <= ACC_STILL * GRAVITY_M_S2
+    if still.sum() < MIN_SAMPLES:
+        return 0.0
+    a = acc[still] / np.linalg.norm(acc[still], axis=1, keepdims=True)
+    c = cal.apply(m_raw[still])
+    c /= np.linalg.norm(c, axis=1, keepdims=True)
+    rot = np.eye(3)
+    for _ in range(ALIGN_ITERATIONS):
+        c0 = c @ rot.T
+        jac = np.column_stack([np.cross(c0, a), -np.ones(len(a))])
+        x, *_ = np.linalg.lstsq(jac, -np.einsum("ij,ij->i", a, c0), rcond=None)
+        th = float(np.linalg.norm(x[:3]))
+        if th < 1e-12:
+            break
+        k = x[:3] / th
+        kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        rot = (np.eye(3) + np.sin(th) * kx + (1 - np.cos(th)) * kx @ kx) @ rot
+    cal.soft_iron = rot @ cal.soft_iron
+    return float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1.0, 1.0))))
+
+
 # ---------------------------------------------------------------------------------------------
 # Formats. Every one holds m_cal = S (m_raw - h); they differ in names, order and layout.
 # ---------------------------------------------------------------------------------------------

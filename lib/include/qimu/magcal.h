@@ -100,7 +100,7 @@ typedef struct {
 /** A calibration: m_cal = soft_iron (m_raw - hard_iron_ut). */
 typedef struct {
     float hard_iron_ut[3]; /**< offset h [uT], magnetometer axes */
-    float soft_iron[3][3]; /**< S, row-major, symmetric, unitless */
+    float soft_iron[3][3]; /**< S, row-major, unitless (symmetric unless aligned) */
     float field_ut;        /**< |m_cal| of the fitted ellipsoid [uT] */
     float coverage;        /**< fraction of the direction bins its samples covered, [0, 1] */
     float residual;        /**< RMS of |m_cal| / field_ut - 1 over the bins used, [0, inf) */
