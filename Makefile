@@ -273,7 +273,8 @@ test-python: $(HOST_BIN)/qimud  # the demo test runs qimud on that emulator (lin
 # byte for byte: numpy's SIMD paths differ between CPUs in the last bit of some values.
 # ---------------------------------------------------------------------------------------------
 SIM_SCENARIOS := static-long slow-rotations fast-rotations rotations-rests translations vehicle \
-                 vibration tapping magnetic-disturbance pitch-90 bias-drift-30min high-rate
+                 vibration tapping magnetic-disturbance pitch-90 bias-drift-30min high-rate \
+                 mag-dance mag-no-dance
 SIM_SEED      := 1
 TRACE_DIR     ?= tests/data
 
@@ -436,6 +437,8 @@ TEST_GROUPS += test-kernel
 include tests/integration/integration.mk
 # qimu view, the live 3D view in the browser, in headless Chromium: make test-view.
 include tests/view/view.mk
+# Magnetometer calibration: qimu-magcal-run, make test-magcal (docs/magcal.md).
+include magcal.mk
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting

@@ -13,7 +13,7 @@ from qimu import cli, plot, trace, wire
 REPO = Path(__file__).resolve().parents[2]
 TRACE = REPO / "tests" / "data" / "vehicle.csv.gz"
 SUBCOMMANDS = ["demo", "sim", "import-broad", "replay", "eval", "bank", "monitor", "view",
-               "record", "capture", "plot", "config"]
+               "record", "capture", "plot", "config", "calibrate"]
 
 
 def qimu(*args, cwd=None):

@@ -18,5 +18,6 @@
 #include "qimu/cf_f32.h"
 #include "qimu/cf_q30.h"
 #include "qimu/wire.h"
+#include "qimu/magcal.h"
 
 #endif /* QIMU_QIMU_H */
