@@ -33,6 +33,7 @@
 #define ACC_REF_SCALE  2048.0f
 #define ACC_REF_MAX    15.5f
 #define REST_MEAN_DEV2 (1.0f / 256.0f)
+#define REST_BIAS_BAND2 0.375f
 /* Squared norms below this are treated as zero input [unit^2]. */
 #define TINY2 1e-12f
 /* Input bounds (cf_config.h, "Input range"): an accelerometer or magnetometer sample beyond its
@@ -531,7 +532,7 @@ static INLINE int detect_rest(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float
     int still = NORM2(dx, dy, dz) < cf->rest_gyro2;
     if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
         float ux = gx - bx, uy = gy - by, uz = gz - bz;
-        still = NORM2(ux, uy, uz) < cf->rest_gyro2;
+        still = NORM2(ux, uy, uz) < REST_BIAS_BAND2 * cf->rest_gyro2;
     }
     return still;
 }

@@ -951,7 +951,7 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
         } else {
             u2 = rest_rate2_exact(g, b);
         }
-        still = u2 < rg2;
+        still = u2 < ((rg2 >> 3) * 3u); /* REST_BIAS_BAND2 (3/8) of rest_gyro^2 */
     }
     return still;
 }
