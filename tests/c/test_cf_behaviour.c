@@ -337,6 +337,38 @@ CF_BOTH(rest_detected_and_bias_estimated)
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_AT_REST, 0);
 }
 
+/* Once the bias is valid, a steady slow turn is not rest: 10 s at rest with a gyro bias of
+ * 0.3 deg/s, then a 30 s turn about the vertical at 1.5 deg/s, 6D. Before the rest test had a
+ * band around the valid bias, the turn was declared rest after 1.5 s and learned as bias (the
+ * yaw bias went to 1.8 deg/s). */
+CF_BOTH(slow_turn_is_not_rest_once_the_bias_is_known)
+{
+    const double deg = M_PI / 180.0;
+    cfa_filter cf;
+    cfa_make(&cf, k, NULL);
+    cft_truth t = cft_at(0.3, 0.1, -0.1);
+    const qimu_vec3_f32 bias = {0.0f, 0.0f, (float)(0.3 * deg)};
+    cf_rest_biased(&cf, &t, bias, 1000, 0);
+    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_BIAS_VALID);
+    int rest_samples = 0;
+    for (int i = 0; i < 3000; i++) {
+        qimu_vec3_f32 g, a, m;
+        /* a turn about earth up: the body rate is up in sensor axes times the rate */
+        qref_vec up = qref_rotate(qref_conj(t.q), (qref_vec){0.0, 0.0, 1.0});
+        t.w.x = 1.5 * deg * up.x;
+        t.w.y = 1.5 * deg * up.y;
+        t.w.z = 1.5 * deg * up.z;
+        cft_sense(&t, &g, &a, &m);
+        g.z += bias.z;
+        cfa_update(&cf, &g, &a, NULL);
+        rest_samples += (cfa_flags(&cf) & QIMU_CF_FLAG_AT_REST) != 0 && i >= 100;
+        cft_advance(&t);
+    }
+    cr_assert_eq(rest_samples, 0, "%d samples of the turn at rest", rest_samples);
+    qref_vec b = cfa_bias(&cf);
+    cr_assert_lt(fabs(b.z - bias.z), 0.1 * deg, "yaw bias %g deg/s", b.z / deg);
+}
+
 /* A long rest makes the bias valid (then the estimate is moved by offset_x [rad/s] about x);
  * then four smooth turns (rate sin^2 up and down, as a hand stops), each followed by a 2.5 s
  * rest. err[k]: the bias error at the last sample of short rest k [rad/s]. */
