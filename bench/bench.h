@@ -29,6 +29,7 @@ typedef struct {
     int32_t gyro_q25[3];  /**< gyro_rad_s in Q7.25 (fix.h), rounded to nearest */
     int32_t accel_q16[3]; /**< accel_m_s2 in Q16.16, rounded to nearest */
     int32_t mag_q16[3];   /**< mag_ut in Q16.16 [uT], rounded to nearest */
+    int32_t quat_q30[4];  /**< true orientation (w x y z, sensor to earth) in Q2.30 */
 } bench_sample;
 
 /** The seeded input sequence (generated into build/bench/inputs.c by gen_inputs.py). */

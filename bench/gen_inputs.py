@@ -7,7 +7,8 @@ both run on exactly the same float bits (the literals are hex floats). Motion: a
 body rate (a sum of seeded sinusoids, up to about 1.5 rad/s per axis), integrated exactly into
 the orientation; the accelerometer reads gravity plus a small linear acceleration and noise in
 the sensor frame, the magnetometer reads a 50 uT field with 60 deg dip plus noise, the gyro adds
-a constant bias and noise. Earth frame ENU (conventions.h). Standard library only.
+a constant bias and noise. Each sample also carries its true orientation (at the sample's time,
+sensor to earth) in Q2.30, the quaternion a wire frame sends. Earth frame ENU (conventions.h). Standard library only.
 """
 import argparse
 import math
@@ -87,7 +88,7 @@ def generate(n, seed):
         acc = [a + 0.02 * rng.normal() for a in rotate_inverse(q, acc_e)]
         mag = [m + 0.3 * rng.normal() for m in rotate_inverse(q, mag_e)]
         gyr = [w[k] + bias[k] + 0.003 * rng.normal() for k in range(3)]
-        out.append((gyr, acc, mag))
+        out.append((gyr, acc, mag, q))
         # exact exponential map of the body rate over one step (conventions.h)
         norm = math.sqrt(sum(c * c for c in w))
         half = 0.5 * norm * dt
@@ -112,12 +113,12 @@ def main():
              '#include "bench.h"', "",
              f"const uint32_t bench_n_inputs = {args.samples}u;",
              "const bench_sample bench_inputs[] = {"]
-    for gyr, acc, mag in rows:
+    for gyr, acc, mag, quat in rows:
         dps = [g / DEG for g in gyr]
         acc_g = [a / G for a in acc]
         fields = [[c_float(v) for v in f] for f in (gyr, acc, mag, dps, acc_g)]
         fields += [[c_fixed(v, 25) for v in gyr], [c_fixed(v, 16) for v in acc],
-                   [c_fixed(v, 16) for v in mag]]
+                   [c_fixed(v, 16) for v in mag], [c_fixed(v, 30) for v in quat]]
         lines.append("    {" + ", ".join("{" + ", ".join(f) + "}" for f in fields) + "},")
     lines += ["};", ""]
     with open(args.output, "w") as fh:

@@ -1,9 +1,10 @@
 /* SPDX-License-Identifier: MIT */
 /*
  * Bench cases for the wire encoder (wire.h): one update = one frame encoded into a buffer by
- * qimu_wire_encode_<type>() (pack the body, header, CRC-32C, COBS, delimiter), with the message
- * filled from the bench sample first (a few loads and stores, so that the bytes, and with them
- * COBS's work, change from frame to frame as real data does). The figures are instructions per
+ * qimu_wire_encode_<type>() (header, body, CRC-32C, COBS, delimiter), with the message filled
+ * from the bench sample first (a few loads and stores, so that the bytes, and with them COBS's
+ * work, change from frame to frame as real data does; the orientation frame sends the sample's
+ * true orientation in Q2.30). The figures are instructions per
  * frame. The replay "quaternion" is (frame length, CRC-32C of the frame bytes, first 4 bytes,
  * next sequence number), compared bit for bit with the host.
  */
@@ -28,21 +29,16 @@ static void wire_init(void *st)
     qimu_wire_encoder_init(&w->enc);
 }
 
-/* Q16.16 m/s^2 times 2^10 is a Q2.30-sized number for |a| < 32 m/s^2 (the bench inputs). */
-static int32_t q30_from_q16(int32_t v)
-{
-    return v * 1024;
-}
-
+/* The sample's true orientation, as a filter's would be sent, flags as in 9D motion. */
 static void wire_orientation(void *st, const bench_sample *s)
 {
     wire_state *w = st;
     qimu_wire_orientation m;
-    m.q.w = q30_from_q16(s->accel_q16[2]);
-    m.q.x = q30_from_q16(s->accel_q16[0]);
-    m.q.y = q30_from_q16(s->accel_q16[1]);
-    m.q.z = s->gyro_q25[2];
-    m.flags = (uint16_t)(s->gyro_q25[0] & 0x7f);
+    m.q.w = s->quat_q30[0];
+    m.q.x = s->quat_q30[1];
+    m.q.y = s->quat_q30[2];
+    m.q.z = s->quat_q30[3];
+    m.flags = QIMU_WIRE_OFLAG_MAG_USED;
     w->timestamp_us += 10000u;
     w->len = qimu_wire_encode_orientation(&w->enc, w->timestamp_us, &m, w->out, sizeof w->out);
 }

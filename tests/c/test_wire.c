@@ -433,6 +433,129 @@ Test(wire, every_body_length_and_zero_density_round_trips)
     cr_assert_eq(dec.counters.lost, 0);
 }
 
+/* Textbook references for the encoder's one-pass path: the bitwise CRC-32C (Williams, section
+ * 9, reflected) and COBS written as Cheshire and Baker describe it, over a payload buffer. */
+static uint32_t wire_ref_crc(const uint8_t *p, size_t n)
+{
+    uint32_t crc = QIMU_WIRE_CRC_INIT;
+    for (size_t i = 0; i < n; i++) {
+        crc ^= p[i];
+        for (int k = 0; k < 8; k++) {
+            crc = (crc >> 1) ^ ((crc & 1u) ? QIMU_WIRE_CRC_POLY_REFLECTED : 0u);
+        }
+    }
+    return crc ^ QIMU_WIRE_CRC_XOROUT;
+}
+
+static size_t wire_ref_frame(const qimu_wire_header *h, const uint8_t *body, size_t len,
+                             uint8_t *out)
+{
+    uint8_t pl[QIMU_WIRE_MAX_PAYLOAD];
+    size_t n = QIMU_WIRE_HEADER_SIZE + len;
+    pl[0] = h->version;
+    pl[1] = h->type;
+    pl[2] = (uint8_t)h->seq;
+    pl[3] = (uint8_t)(h->seq >> 8);
+    for (int k = 0; k < 4; k++) {
+        pl[4 + k] = (uint8_t)(h->timestamp_us >> (8 * k));
+    }
+    memcpy(&pl[QIMU_WIRE_HEADER_SIZE], body, len);
+    uint32_t crc = wire_ref_crc(pl, n);
+    for (int k = 0; k < 4; k++) {
+        pl[n++] = (uint8_t)(crc >> (8 * k));
+    }
+    size_t o = 1, code_at = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (pl[i] == 0) {
+            out[code_at] = (uint8_t)(o - code_at);
+            code_at = o++;
+        } else {
+            out[o++] = pl[i];
+        }
+    }
+    out[code_at] = (uint8_t)(o - code_at);
+    out[o++] = 0;
+    return o;
+}
+
+/* A random word whose bytes are zero with probability 1/zero_in. */
+static uint32_t wire_rand_word(uint32_t *s, uint32_t zero_in)
+{
+    uint32_t v = 0;
+    for (int k = 0; k < 4; k++) {
+        uint32_t b = wire_rng(s) & 0xFFu;
+        v |= (wire_rng(s) % zero_in == 0 ? 0u : b) << (8 * k);
+    }
+    return v;
+}
+
+Test(wire, one_pass_encoder_matches_the_textbook_frame)
+{
+    uint32_t s = 777;
+    uint8_t body[QIMU_WIRE_MAX_BODY], out[QIMU_WIRE_MAX_FRAME], ref[QIMU_WIRE_MAX_FRAME];
+    for (int round = 0; round < 3000; round++) {
+        uint32_t zero_in = 1u + (uint32_t)round % 9u;
+        size_t len = wire_rng(&s) % (QIMU_WIRE_MAX_BODY + 1u);
+        for (size_t i = 0; i < len; i++) {
+            body[i] = (uint8_t)wire_rand_word(&s, zero_in);
+        }
+        uint32_t hw = wire_rand_word(&s, zero_in);
+        qimu_wire_header h = {(uint8_t)hw, (uint8_t)(hw >> 8), (uint16_t)(hw >> 16),
+                              wire_rand_word(&s, zero_in)};
+        size_t n = qimu_wire_encode_frame(&h, body, len, out, sizeof out);
+        cr_assert_eq(n, wire_ref_frame(&h, body, len, ref));
+        cr_assert_arr_eq(out, ref, n, "round %d: body of %zu bytes", round, len);
+    }
+}
+
+/* The typed encoders build their frames from the fields: the same bytes as pack + encode. */
+Test(wire, typed_encoders_match_pack_then_encode)
+{
+    uint32_t s = 4242;
+    uint8_t out[QIMU_WIRE_MAX_FRAME], ref[QIMU_WIRE_MAX_FRAME], body[QIMU_WIRE_MAX_BODY];
+    qimu_wire_encoder enc, enc_ref;
+    qimu_wire_encoder_init(&enc);
+    qimu_wire_encoder_init(&enc_ref);
+    for (int round = 0; round < 2000; round++) {
+        uint32_t z = 1u + (uint32_t)round % 7u;
+        uint32_t t = wire_rand_word(&s, z);
+        qimu_wire_orientation o;
+        o.q.w = (int32_t)wire_rand_word(&s, z);
+        o.q.x = (int32_t)wire_rand_word(&s, z);
+        o.q.y = (int32_t)wire_rand_word(&s, z);
+        o.q.z = (int32_t)wire_rand_word(&s, z);
+        o.flags = (uint16_t)wire_rand_word(&s, z);
+        size_t n = qimu_wire_encode_orientation(&enc, t, &o, out, sizeof out);
+        qimu_wire_pack_orientation(&o, body);
+        size_t nr = qimu_wire_encode(&enc_ref, QIMU_WIRE_TYPE_ORIENTATION, t, body,
+                                     QIMU_WIRE_ORIENTATION_BODY_SIZE, ref, sizeof ref);
+        cr_assert_eq(n, nr);
+        cr_assert_arr_eq(out, ref, n, "orientation, round %d", round);
+
+        qimu_wire_raw r;
+        for (int k = 0; k < 3; k++) {
+            r.gyro[k] = (int16_t)wire_rand_word(&s, z);
+            r.accel[k] = (int16_t)wire_rand_word(&s, z);
+            r.mag[k] = (int16_t)wire_rand_word(&s, z);
+        }
+        uint32_t bits[3];
+        for (int k = 0; k < 3; k++) {
+            bits[k] = wire_rand_word(&s, z);
+        }
+        memcpy(&r.gyro_scale_rad_s, &bits[0], 4);
+        memcpy(&r.accel_scale_m_s2, &bits[1], 4);
+        memcpy(&r.mag_scale_ut, &bits[2], 4);
+        r.flags = (uint16_t)wire_rand_word(&s, z);
+        n = qimu_wire_encode_raw(&enc, t, &r, out, sizeof out);
+        qimu_wire_pack_raw(&r, body);
+        nr = qimu_wire_encode(&enc_ref, QIMU_WIRE_TYPE_RAW, t, body, QIMU_WIRE_RAW_BODY_SIZE, ref,
+                              sizeof ref);
+        cr_assert_eq(n, nr);
+        cr_assert_arr_eq(out, ref, n, "raw, round %d", round);
+    }
+    cr_assert_eq(enc.seq, enc_ref.seq);
+}
+
 Test(wire, line_mode_text)
 {
     char out[QIMU_WIRE_LINE_MAX];
