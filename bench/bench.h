@@ -30,6 +30,7 @@ typedef struct {
     int32_t accel_q16[3]; /**< accel_m_s2 in Q16.16, rounded to nearest */
     int32_t mag_q16[3];   /**< mag_ut in Q16.16 [uT], rounded to nearest */
     int32_t quat_q30[4];  /**< true orientation (w x y z, sensor to earth) in Q2.30 */
+    uint32_t mag_new;     /**< 1: mag_* hold a new magnetometer sample (9D cases pass it) */
 } bench_sample;
 
 /** The seeded input sequence (generated into build/bench/inputs.c by gen_inputs.py). */
@@ -47,6 +48,31 @@ extern const uint32_t bench_n_inputs;
 
 /** Largest state any case may use; the runner refuses a case that needs more. */
 #define BENCH_STATE_MAX 2048u
+
+/** A sample of a phase sequence as a sensor delivers it: counts at fixed scales, gyro
+ *  BENCH_GYRO_LSB_Q25 (2000 deg/s full scale), accelerometer BENCH_ACCEL_LSB_Q16 (16 g),
+ *  magnetometer BENCH_MAG_LSB_Q16 (bench/gen_inputs.py writes them, phases.c expands them). */
+typedef struct {
+    int16_t gyro[3];
+    int16_t accel[3];
+    int16_t mag[3];
+} bench_raw_sample;
+
+#define BENCH_GYRO_LSB_Q25  35745 /**< rad/s per count in Q7.25 (1.0653e-3 rad/s) */
+#define BENCH_ACCEL_LSB_Q16 314   /**< m/s^2 per count in Q16.16 (4.791e-3 m/s^2) */
+#define BENCH_MAG_LSB_Q16   4096  /**< uT per count in Q16.16 (1/16 uT) */
+
+/** One phase sequence: bench_phase_samples[first ... first + n - 1], the magnetometer new in
+ *  every mag_every-th sample (the first included). The list ends with name NULL. */
+typedef struct {
+    const char *name;
+    uint32_t first;
+    uint32_t n;
+    uint32_t mag_every;
+} bench_sequence;
+
+extern const bench_raw_sample bench_phase_samples[];
+extern const bench_sequence bench_sequences[];
 
 typedef void (*bench_init_fn)(void *state);
 typedef void (*bench_update_fn)(void *state, const bench_sample *s);

@@ -140,7 +140,10 @@ $(BENCH_OUT)/check/host-fma/trace_check: $(CHECK_HOST_SRC) bench/check/trace_che
 CHECK_ARTIFACTS := $(BENCH_OUT)/check/host/trace_check $(BENCH_OUT)/check/host-fma/trace_check \
                    $(foreach t,$(TARGETS),$(BENCH_OUT)/$(t)/check.elf)
 
+include bench/phases.mk
+
 BENCH_ARTIFACTS := $(CHECK_ARTIFACTS) $(BENCH_OUT)/insn_count.so $(BENCH_OUT)/host/bench_host \
+                   $(PHASE_ELFS) $(PHASE_JSON) \
                    $(foreach t,$(TARGETS),$(BENCH_OUT)/$(t)/bench.elf \
                        $(foreach l,none $(CASE_LISTS),$(BENCH_OUT)/$(t)/minimal-$(l).elf))
 BENCH_RUN := $(PYTHON) bench/run.py --out $(BENCH_OUT) --lists '$(CASE_LISTS)' \

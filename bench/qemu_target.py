@@ -43,15 +43,20 @@ def parse_firmware(text):
     return cases, calib, stacks, quats, null
 
 
+def qemu_command(target, elf, plugin, syms, counts_path, hist=False):
+    """qemu running @p elf with the counting plugin between the two marker functions."""
+    return ["qemu-system-arm", "-M", TARGETS[target], "-nographic", "-monitor", "none",
+            "-serial", "none", "-semihosting-config", "enable=on,target=native",
+            "-kernel", elf, "-plugin",
+            f"{plugin},start={syms['bench_start']:#x},stop={syms['bench_stop']:#x},"
+            f"out={counts_path}" + (",hist=1" if hist else "")]
+
+
 def run_target(out, target, plugin, hist=False):
     elf = os.path.join(out, target, "bench.elf")
     syms = symbols(elf)
     counts_path = os.path.join(out, target, "regions.txt")
-    cmd = ["qemu-system-arm", "-M", TARGETS[target], "-nographic", "-monitor", "none",
-           "-serial", "none", "-semihosting-config", "enable=on,target=native",
-           "-kernel", elf, "-plugin",
-           f"{plugin},start={syms['bench_start']:#x},stop={syms['bench_stop']:#x},out={counts_path}"
-           + (",hist=1" if hist else "")]
+    cmd = qemu_command(target, elf, plugin, syms, counts_path, hist)
     # qemu writes the semihosting console to stderr; its own messages are not bench lines.
     res = run(cmd, timeout=QEMU_TIMEOUT_S)
     text = res.stdout + res.stderr

@@ -2,7 +2,8 @@
 /* Bench cases for x-io Fusion (sources fetched at bench time from the imufusion sdist). One
  * update is what Fusion's README prescribes per sample: FusionBiasUpdate on the gyro, then the
  * AHRS update. Settings: the README example (gain 0.5, 2000 deg/s range, 10 deg acceleration and
- * magnetic rejection, 5 s timeout) at the bench rate; NWU (z up, as the bench's ENU input). */
+ * magnetic rejection, 5 s timeout) at the bench rate; NWU (z up, as the bench's ENU input). 9D
+ * without a new magnetometer sample (bench_sample.mag_new) is the update without one. */
 #include "Fusion.h"
 #include "bench.h"
 
@@ -51,7 +52,11 @@ static void fusion_9d(void *st, const bench_sample *s)
 {
     fusion_state *f = st;
     FusionVector gyro = FusionBiasUpdate(&f->bias, vec(s->gyro_dps));
-    FusionAhrsUpdate(&f->ahrs, gyro, vec(s->accel_g), vec(s->mag_ut));
+    if (s->mag_new) {
+        FusionAhrsUpdate(&f->ahrs, gyro, vec(s->accel_g), vec(s->mag_ut));
+    } else {
+        FusionAhrsUpdateNoMagnetometer(&f->ahrs, gyro, vec(s->accel_g));
+    }
 }
 
 static void fusion_quat(const void *st, uint32_t out[4])

@@ -4,7 +4,8 @@
 #include "madgwick.h"
 #include "mahony.h"
 
-/* Gains: Madgwick beta = 0.1 rad/s and Mahony k_P = 1 /s, k_I = 0.3 /s^2, the values the
+/* 9D: the MARG update with a new magnetometer sample (bench_sample.mag_new), else the IMU one.
+ * Gains: Madgwick beta = 0.1 rad/s and Mahony k_P = 1 /s, k_I = 0.3 /s^2, the values the
  * authors' own example code ships with; the bench measures cost, not accuracy. */
 #define MADGWICK_BETA 0.1f
 #define MAHONY_KP     1.0f
@@ -30,7 +31,11 @@ static void madgwick_6d(void *st, const bench_sample *s)
 
 static void madgwick_9d(void *st, const bench_sample *s)
 {
-    madgwick_update_marg_f32(st, s->gyro_rad_s, s->accel_m_s2, s->mag_ut);
+    if (s->mag_new) {
+        madgwick_update_marg_f32(st, s->gyro_rad_s, s->accel_m_s2, s->mag_ut);
+    } else {
+        madgwick_update_imu_f32(st, s->gyro_rad_s, s->accel_m_s2);
+    }
 }
 
 static void madgwick_quat(const void *st, uint32_t out[4])
@@ -56,7 +61,11 @@ static void mahony_6d(void *st, const bench_sample *s)
 
 static void mahony_9d(void *st, const bench_sample *s)
 {
-    mahony_update_marg_f32(st, s->gyro_rad_s, s->accel_m_s2, s->mag_ut);
+    if (s->mag_new) {
+        mahony_update_marg_f32(st, s->gyro_rad_s, s->accel_m_s2, s->mag_ut);
+    } else {
+        mahony_update_imu_f32(st, s->gyro_rad_s, s->accel_m_s2);
+    }
 }
 
 static void mahony_quat(const void *st, uint32_t out[4])

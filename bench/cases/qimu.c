@@ -6,7 +6,8 @@
  *
  * The filter (cf_f32), defaults at the bench rate, earth frame ENU as the inputs:
  *   6d         qimu_cf_update_f32(gyro, accel, NULL), the whole per-sample update;
- *   9d         qimu_cf_update_f32(gyro, accel, mag), a magnetometer sample with every update.
+ *   9d         qimu_cf_update_f32(gyro, accel, mag), the magnetometer passed when the sample has
+ *              a new one (every sample of the main inputs; bench_sample.mag_new).
  * The state is the whole filter object (state, derived coefficients, kept configuration).
  * The fixed-point filter (cf_q30) has the same 6d / 9d cases and, at rest (rest_sample()):
  *   6d-rest, 9d-rest  a still, tilted sensor with a gyro bias, rest declared in the warm-up
@@ -101,7 +102,8 @@ static void cf_6d(void *st, const bench_sample *s)
 
 static void cf_9d(void *st, const bench_sample *s)
 {
-    qimu_cf_update_f32(st, cf_vec(s->gyro_rad_s), cf_vec(s->accel_m_s2), cf_vec(s->mag_ut));
+    qimu_cf_update_f32(st, cf_vec(s->gyro_rad_s), cf_vec(s->accel_m_s2),
+                       s->mag_new ? cf_vec(s->mag_ut) : NULL);
 }
 
 static void cf_quat(const void *st, uint32_t out[4])
@@ -177,7 +179,7 @@ static void cf_q30_6d(void *st, const bench_sample *s)
 static void cf_q30_9d(void *st, const bench_sample *s)
 {
     qimu_vec3_i32 g = vec_i32(s->gyro_q25), a = vec_i32(s->accel_q16), m = vec_i32(s->mag_q16);
-    qimu_cf_update_q30(st, &g, &a, &m);
+    qimu_cf_update_q30(st, &g, &a, s->mag_new ? &m : NULL);
 }
 
 /* At rest: a fixed tilted pose with a constant gyro bias (0.3, -0.2, 0.1 deg/s), and as noise

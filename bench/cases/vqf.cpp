@@ -22,7 +22,11 @@ template <class Filter> void update6(void *st, const bench_sample *s)
 
 template <class Filter> void update9(void *st, const bench_sample *s)
 {
-    static_cast<Filter *>(st)->update(s->gyro_rad_s, s->accel_m_s2, s->mag_ut);
+    if (s->mag_new) {
+        static_cast<Filter *>(st)->update(s->gyro_rad_s, s->accel_m_s2, s->mag_ut);
+    } else {
+        static_cast<Filter *>(st)->update(s->gyro_rad_s, s->accel_m_s2);
+    }
 }
 
 template <class Filter, bool nine> void quat(const void *st, uint32_t out[4])

@@ -13,6 +13,7 @@
 
 #include "runner.h"
 #include "semihost.h"
+#include "stack_paint.h"
 
 #ifndef BENCH_TARGET
 #define BENCH_TARGET "unknown"
@@ -21,39 +22,9 @@
 void bench_calibrate_empty(void);
 void bench_calibrate_100(void);
 
-extern uint32_t __stack_limit__[];
-
-#define STACK_PAINT 0xC5AC5AC5u
-
 void bench_out(const char *s)
 {
     semihost_puts(s);
-}
-
-/* Inlined, so that painting below the stack pointer never overwrites a live frame (there are
- * no interrupts). */
-static inline __attribute__((always_inline)) uint32_t *stack_pointer(void)
-{
-    uint32_t *sp;
-    __asm__ volatile("mov %0, sp" : "=r"(sp));
-    return sp;
-}
-
-static inline __attribute__((always_inline)) void stack_paint(uint32_t *top)
-{
-    for (volatile uint32_t *p = __stack_limit__; p < top; p++) {
-        *p = STACK_PAINT;
-    }
-}
-
-/* Bytes used below @p top since stack_paint(top). */
-static uint32_t stack_used(uint32_t *top)
-{
-    const volatile uint32_t *p = __stack_limit__;
-    while (p < top && *p == STACK_PAINT) {
-        p++;
-    }
-    return (uint32_t)((uintptr_t)top - (uintptr_t)p);
 }
 
 static uint32_t region;
