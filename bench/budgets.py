@@ -3,15 +3,17 @@
 bench/budgets.json."""
 import json
 
+from common import record_key
+
 
 def check_budgets(path, records):
     with open(path) as fh:
         spec = json.load(fh)
-    index = {(r["impl"], r["target"], r["mode"], r["metric"]): r["value"] for r in records}
+    index = {record_key(r): r["value"] for r in records}
     bad, lines = [], []
     for b in spec["budgets"]:
-        key = (b["impl"], b["target"], b["mode"], b["metric"])
-        name = " ".join(key)
+        key = record_key(b)
+        name = " ".join(k for k in key if k is not None)
         if "pending" in b:
             lines.append(f"pending  {name} <= {b['max']}: {b['pending']}")
             continue

@@ -15,6 +15,15 @@ class BenchError(Exception):
     pass
 
 
+# Fields beyond impl/target/mode/metric that tell records of the phase bench apart.
+KEY_EXTRA = ("seq", "phase", "contract")
+
+
+def record_key(r):
+    """What identifies a record (or a budget entry) of results.json."""
+    return (r["impl"], r["target"], r["mode"], r["metric"]) + tuple(r.get(k) for k in KEY_EXTRA)
+
+
 def record(records, impl, target, mode, metric, value, **extra):
     r = {"impl": impl, "target": target, "mode": mode, "metric": metric, "value": value}
     r.update(extra)

@@ -9,6 +9,7 @@ import cycles
 from common import F32_REPLAY_TOL, TARGETS, record, run
 from host_bench import callgrind_ir, compare_replay, host_list, host_replay
 from impls import IMPL_MODULES, LIST_IMPLS, PEERS, WIRE_IMPL, per
+from phases import measure_phases
 from qemu_target import run_target
 from stack import call_graph, read_su, worst_stack
 
@@ -82,6 +83,7 @@ def measure(args):
                 failures.append(f"{target} {impl} {mode}: replay differs from the host by "
                                 f"{worst:.3g} (tolerance {tol:g}, {differ} words differ)")
         footprint(out, target, args, records)
+    measure_phases(out, TARGETS, plugin, records)
     hcases = host_list(host_bin)
     for c in hcases:
         if c["impl"] != "harness-null":

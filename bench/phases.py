@@ -99,4 +99,22 @@ def measure_phases(out, targets, plugin, records, qemu_timeout=900):
                 if used is not None:
                     record(records, s["impl"], target, s["mode"], "phase_stack_bytes_measured",
                            used - null_stack, phase="all", **extra)
+    summarize(records)
     return layout
+
+
+def summarize(records):
+    """Over every sequence (seq "all"): the first update's maximum, the maximum of every other
+    phase (phase "after-first"), and the deepest measured stack."""
+    worst = {}
+    for r in records:
+        if r["metric"] not in ("phase_insn_max", "phase_stack_bytes_measured") or \
+                r.get("seq") in (None, "all") or r["phase"] == "all" and \
+                r["metric"] == "phase_insn_max":
+            continue
+        phase = r["phase"] if r["phase"] in ("first", "all") else "after-first"
+        key = (r["impl"], r["target"], r["mode"], r["metric"], phase, r["contract"])
+        worst[key] = max(worst.get(key, r["value"]), r["value"])
+    for (impl, target, mode, metric, phase, contract), v in worst.items():
+        record(records, impl, target, mode, metric, v, seq="all", phase=phase,
+               contract=contract)

@@ -3,8 +3,9 @@
 import json
 import os
 
-from common import F32_REPLAY_TOL, TARGET_LABEL, TARGETS
+from common import F32_REPLAY_TOL, TARGET_LABEL, TARGETS, record_key
 from impls import WIRE_FRAME_BYTES, WIRE_IMPL
+from report_phases import phase_sections, target_notes
 
 
 def fmt(v, digits=0):
@@ -16,7 +17,9 @@ def fmt(v, digits=0):
 def write_report(path, records, notes, peers_status, command, extra):
     idx = {}
     for r in records:
-        idx[(r["impl"], r["target"], r["mode"], r["metric"])] = r["value"]
+        if "seq" not in r:
+            idx[(r["impl"], r["target"], r["mode"], r["metric"])] = r["value"]
+    full = {record_key(r): r["value"] for r in records}
     cases = []
     for r in records:
         if r["metric"] == "insn_per_update" and r["target"] == "cortex-m4f" \
@@ -31,7 +34,8 @@ def write_report(path, records, notes, peers_status, command, extra):
              "and magnetometer), with the same flags: the library's own (`-O2`, `-std=c99`, "
              "on Cortex-M `-ffunction-sections -fdata-sections`), peers built with the same "
              "optimisation and target flags (`-std=c99` / `-std=c++14`, so no implicit FMA "
-             "contraction anywhere), VQF with `VQF_SINGLE_PRECISION` (float like every other "
+             "contraction anywhere: `-ffp-contract=off`; the phase section below has every float "
+             "implementation built with `-ffp-contract=off` and with `-ffp-contract=fast`), VQF with `VQF_SINGLE_PRECISION` (float like every other "
              "case). 384 warm-up samples (Fusion's start-up ramp is 3 s) are run before the 128 "
              "measured ones.", "",
              "Instructions per update are exact counts: on target by our qemu TCG plugin "
@@ -133,6 +137,7 @@ def write_report(path, records, notes, peers_status, command, extra):
         b = get(impl, "cortex-m0plus", mode, "replay_max_abs_diff")
         lines.append(f"| {impl} | {mode} | {a:.3g} | {b:.3g} |" if a is not None and b is not None
                      else f"| {impl} | {mode} | – | – |")
+    lines += phase_sections(records, extra.get("phase_layout"))
     lines += cycles_section(cases, get)
     lines += wire_section(records, get)
     lines += trace_check_section(extra.get("trace_check", []))
@@ -147,7 +152,7 @@ def write_report(path, records, notes, peers_status, command, extra):
               "settings. VQF/BasicVQF: default parameters, `VQF_SINGLE_PRECISION`.",
               "- Madgwick (2010 report) and Mahony (Mahony, Hamel, Pflimlin 2008) are the plain "
               "reference implementations in bench/peers/, written from the papers.", ""]
-    lines += closing_note(get)
+    lines += closing_note(get, full, records, extra.get("phase_layout"))
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
@@ -186,10 +191,16 @@ def wire_section(records, get):
     if not modes:
         return []
     lines = ["", "## Wire encoder: instructions per frame", "",
-             "One frame = `qimu_wire_encode_<type>()` (pack the body, header, CRC-32C, COBS, "
+             "One frame = `qimu_wire_encode_<type>()` (header, body, CRC-32C, COBS, "
              "delimiter) into a buffer, with the message filled from the bench sample first "
-             "(bench/cases/wire.c), minus the empty loop, averaged over the 128 measured "
-             "frames (COBS's work depends on the bytes). The frame bytes on target equal the "
+             "(bench/cases/wire.c; the orientation frame sends the sample's true orientation in "
+             "Q2.30), minus the empty loop, averaged over the 128 measured frames (COBS's work "
+             "depends on the bytes). The encoder makes one pass from the fields to the stuffed "
+             "bytes: each payload word goes into the CRC-32C through a 256-entry table (1,024 "
+             "bytes of const data, in flash; `-DQIMU_WIRE_CRC_NIBBLE_TABLE` selects the "
+             "64-byte nibble table, two lookups per byte) and is copied whole unless it holds a "
+             "zero byte (lib/src/wire.c). The orientation and raw frames are encoded from their "
+             "fields, the others from their packed bodies. The frame bytes on target equal the "
              "host's (replay column).", "",
              "| frame | bytes | Cortex-M4F | Cortex-M0+ | host (callgrind) | host ns | "
              "stack M4F / M0+ | target bytes = host |", "|---|---:|---:|---:|---:|---:|---:|---|"]
@@ -288,7 +299,7 @@ def host_rates_section(recs):
     return lines
 
 
-def closing_note(get):
+def closing_note(get, full, records, layout):
     lines = ["## Closing note", ""]
     f6 = get("fusion", "cortex-m4f", "6d", "insn_per_update")
     v6 = get("vqf", "cortex-m4f", "6d", "insn_per_update")
@@ -319,12 +330,14 @@ def closing_note(get):
                          f"M4F {fmt(get(i, 'cortex-m4f', m, 'stack_bytes'))} bytes (Fusion "
                          f"{fmt(get('fusion', 'cortex-m4f', m, 'stack_bytes'))}, VQF "
                          f"{fmt(get('vqf', 'cortex-m4f', m, 'stack_bytes'))}).")
-    lines += target_lines(get)
+    lines += target_notes(records, layout)
+    lines += target_lines(full)
     return lines + [""]
 
 
-def target_lines(get):
-    """The issue's targets that bench/budgets.json lists as pending, against this run."""
+def target_lines(full):
+    """The issue's targets in bench/budgets.json (basis "issue ... target"), against this
+    run."""
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "budgets.json")
     try:
         with open(path) as fh:
@@ -332,16 +345,17 @@ def target_lines(get):
     except (OSError, ValueError, KeyError):
         return []
     out = []
-    key = lambda b: (b["impl"], b["target"], b["mode"], b["metric"])
-    enforced = {key(b) for b in budgets if "pending" not in b}
+    enforced = {record_key(b) for b in budgets if "pending" not in b and
+                "target" not in b.get("basis", "")}
     for b in budgets:
-        v = get(b["impl"], b["target"], b["mode"], b["metric"])
-        if "pending" not in b or v is None:
-            continue
+        v = full.get(record_key(b))
+        if "target" not in b.get("basis", "") or v is None or "phase" in b:
+            continue  # the phase targets are in target_notes
         verdict = "met" if v <= b["max"] else f"NOT met, by {fmt(v - b['max'], 1)}"
         held = ("In CI this figure is held by the regression budget in bench/budgets.json, not "
-                "by the target." if key(b) in enforced else
+                "by the target." if "pending" in b and record_key(b) in enforced else
+                "Enforced in CI." if "pending" not in b else
                 "No enforced budget in bench/budgets.json holds this figure yet.")
         out.append(f"- Target {b['impl']} {b['target']} {b['mode']} {b['metric']} <= {b['max']} "
-                   f"({b.get('basis', b['pending'])}): measured {fmt(v, 1)}, {verdict}. {held}")
+                   f"({b['basis']}): measured {fmt(v, 1)}, {verdict}. {held}")
     return out

@@ -63,6 +63,10 @@ def main():
         extra["host_rates"] = hr["records"]
         records += hr["records"]
         notes += [f"host throughput: {n}" for n in hr.get("notes", [])]
+    phases_json = os.path.join(args.out, "phases.json")
+    if os.path.exists(phases_json):
+        with open(phases_json) as fh:
+            extra["phase_layout"] = json.load(fh)
     if args.skipped:
         with open(args.skipped) as fh:
             extra["skipped"] = [line.split(" ", 2)[2].strip() for line in fh
