@@ -26,6 +26,25 @@ BENCH_WARN  := -std=c99 -Wall -Wextra -Werror
 BENCH_CXX   := -std=c++14 -fno-exceptions -fno-rtti -fno-threadsafe-statics -DVQF_SINGLE_PRECISION
 BOARD_cortex-m4f    := mps2-an386
 BOARD_cortex-m0plus := microbit
+# A third target, RV32IMC (ESP32-C3, CH32V, GD32V class), soft float: Debian's
+# gcc-riscv64-unknown-elf with picolibc-riscv64-unknown-elf, run on qemu-system-riscv32 -M virt
+# (qemu-system-misc), startup and linker script in ports/riscv. Debian's toolchain has no C++
+# standard library for it, so VQF and BasicVQF are not built there.
+RV_CC        := riscv64-unknown-elf-gcc
+QEMU_RV32    := qemu-system-riscv32
+BENCH_TARGETS := $(TARGETS) rv32imc
+# Per bench target: compiler, target flags, startup sources, link command, peers.
+$(foreach t,$(TARGETS),$(eval TCC_$(t) := $(ARM_CC))$(eval TCXX_$(t) := $(ARM_CXX)) \
+    $(eval TFLAGS_$(t) := $(ARM_FLAGS_$(t))) \
+    $(eval STARTUP_SRC_$(t) := ports/cortex-m/startup.c ports/cortex-m/semihost.c) \
+    $(eval LDSCRIPTS_$(t) := ports/cortex-m/sections.ld ports/cortex-m/$(BOARD_$(t)).ld) \
+    $(eval TLINK_$(t) := --specs=nano.specs -nostartfiles -Lports/cortex-m \
+                          -T ports/cortex-m/$(BOARD_$(t)).ld -Wl,--gc-sections))
+TCC_rv32imc         := $(RV_CC)
+TFLAGS_rv32imc      := -march=rv32imc -mabi=ilp32 --specs=picolibc.specs
+STARTUP_SRC_rv32imc := ports/riscv/start.S ports/cortex-m/semihost.c
+LDSCRIPTS_rv32imc   := ports/riscv/virt.ld
+TLINK_rv32imc       := -nostartfiles -T ports/riscv/virt.ld -Wl,--gc-sections
 PEER_DIR    := $(BUILD)/bench/peers
 FUSION_DIR  := $(PEER_DIR)/imufusion/Fusion
 VQF_DIR     := $(PEER_DIR)/vqf/vqf/cpp
@@ -34,11 +53,12 @@ ifeq ($(BENCH_PEERS),yes)
 BENCH_FUSION := $(wildcard $(FUSION_DIR)/FusionAhrs.c)
 BENCH_VQF    := $(if $(BENCH_NO_VQF),,$(wildcard $(VQF_DIR)/vqf.cpp))
 endif
-BENCH_DEFS := $(if $(wildcard lib/src/quat_f32.c),-DBENCH_HAVE_QIMU_F32) \
-              $(if $(wildcard lib/src/quat_q30.c),-DBENCH_HAVE_QIMU_Q30) \
-              $(if $(wildcard lib/src/cf_q30.c),-DBENCH_HAVE_QIMU_CF_Q30) \
-              $(if $(wildcard lib/src/wire.c),-DBENCH_HAVE_QIMU_WIRE) \
-              $(if $(BENCH_FUSION),-DBENCH_HAVE_FUSION) $(if $(BENCH_VQF),-DBENCH_HAVE_VQF)
+BENCH_DEFS_C := $(if $(wildcard lib/src/quat_f32.c),-DBENCH_HAVE_QIMU_F32) \
+                $(if $(wildcard lib/src/quat_q30.c),-DBENCH_HAVE_QIMU_Q30) \
+                $(if $(wildcard lib/src/cf_q30.c),-DBENCH_HAVE_QIMU_CF_Q30) \
+                $(if $(wildcard lib/src/wire.c),-DBENCH_HAVE_QIMU_WIRE) \
+                $(if $(BENCH_FUSION),-DBENCH_HAVE_FUSION)
+BENCH_DEFS := $(BENCH_DEFS_C) $(if $(BENCH_VQF),-DBENCH_HAVE_VQF)
 BENCH_INC  := -Ilib/include -Ibench -Ibench/peers -Ibench/check -Iports/cortex-m \
               $(if $(BENCH_FUSION),-I$(FUSION_DIR)) $(if $(BENCH_VQF),-I$(VQF_DIR))
 # Peer sources (ours in bench/peers, fetched ones in build/) and the case lists that use them.
@@ -49,8 +69,14 @@ CASE_SRC   := bench/cases/qimu.c bench/cases/wire.c bench/cases/peers_ref.c \
               $(if $(BENCH_FUSION),bench/cases/fusion.c) $(if $(BENCH_VQF),bench/cases/vqf.cpp)
 BENCH_OWN_LISTS := qimu_f32 qimu_q30 qimu_cf_q30 qimu_wire madgwick mahony
 CASE_LISTS := $(BENCH_OWN_LISTS) $(if $(BENCH_FUSION),fusion) $(if $(BENCH_VQF),vqf basicvqf)
-BENCH_SRC  := bench/cases/registry.c bench/runner.c bench/firmware/main.c bench/firmware/markers.c \
-              ports/cortex-m/startup.c ports/cortex-m/semihost.c
+# What each target builds of the above (rv32imc: no C++, so no VQF).
+$(foreach t,$(TARGETS),$(eval PEER_SRC_$(t) := $(PEER_SRC))$(eval CASE_SRC_$(t) := $(CASE_SRC)) \
+    $(eval CASE_LISTS_$(t) := $(CASE_LISTS))$(eval BENCH_DEFS_$(t) := $(BENCH_DEFS)))
+PEER_SRC_rv32imc   := $(filter-out %.cpp,$(PEER_SRC))
+CASE_SRC_rv32imc   := $(filter-out %.cpp,$(CASE_SRC))
+CASE_LISTS_rv32imc := $(filter-out vqf basicvqf,$(CASE_LISTS))
+BENCH_DEFS_rv32imc := $(BENCH_DEFS_C)
+BENCH_SRC  := bench/cases/registry.c bench/runner.c bench/firmware/main.c bench/firmware/markers.c
 MINI_SRC   := ports/cortex-m/startup.c ports/cortex-m/semihost.c
 # On-target replay check (bench/check/): the first CHECK_SAMPLES samples of each trace, converted
 # into a C array at build time, through qimu-f32 and qimu-q30 (6D, 9D) on both targets and on the
@@ -59,11 +85,12 @@ CHECK_TRACES  := tests/data/rotations-rests.csv.gz tests/data/fast-rotations.csv
                  tests/data/magnetic-disturbance.csv.gz
 CHECK_SAMPLES := 600
 CHECK_DATA    := $(BENCH_OUT)/trace_data.c
-CHECK_SRC     := bench/check/trace_check.c bench/check/target_main.c $(MINI_SRC)
+CHECK_SRC     := bench/check/trace_check.c bench/check/target_main.c
 bench_obj   = $(patsubst %,$(BENCH_OUT)/$(1)/obj/%.o,$(basename $(2)))
 # Objects depend on a stamp named after the configuration, so they are rebuilt when the set of
 # implementations compiled in changes (for example once the peers have been fetched).
 BENCH_STAMP := $(BENCH_OUT)/config-$(shell echo '$(BENCH_DEFS)' | md5sum | cut -c1-12)
+# The objects of one target's tree: $(call bench_obj,TARGET-DIR,SOURCES).
 $(BENCH_STAMP):
 	@mkdir -p $(@D) && rm -f $(BENCH_OUT)/config-* && touch $@
 # Our bench code is built with warnings as errors; fetched peer code as it comes (-w).
@@ -78,37 +105,41 @@ $(BENCH_OUT)/insn_count.so: bench/plugin/insn_count.c
 	$(CC) -std=gnu11 -O2 -Wall -Wextra -Werror -fPIC -shared -fvisibility=hidden $< -o $@
 
 # Per target: the library built exactly as `make cross` builds it (plus -fstack-usage, which does
-# not change the code), every other source with the same target and optimisation flags.
+# not change the code), every other source with the same target and optimisation flags. Fetched
+# C++ peers (VQF) need a C++ standard library, which only the Arm toolchain has.
 define bench_target
 $(BENCH_OUT)/$(1)/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h lib/src/*.h)
 	@mkdir -p $$(@D)
-	$(ARM_CC) $(ARM_FLAGS_$(1)) $(LIB_WARN) $(ARM_OPT) -fstack-usage -Ilib/include -c $$< -o $$@
+	$(TCC_$(1)) $(TFLAGS_$(1)) $(LIB_WARN) $(ARM_OPT) -fstack-usage -Ilib/include -c $$< -o $$@
 $(BENCH_OUT)/$(1)/obj/%.o: %.c $(wildcard bench/*.h bench/*/*.h ports/cortex-m/*.h lib/include/qimu/*.h) $(BENCH_STAMP)
 	@mkdir -p $$(@D)
-	$(ARM_CC) $(ARM_FLAGS_$(1)) $$(call bench_cflags,$$<) $(ARM_OPT) -fstack-usage $(BENCH_DEFS) \
-	    $(BENCH_INC) -DBENCH_TARGET='"$(1)"' -c $$< -o $$@
+	$(TCC_$(1)) $(TFLAGS_$(1)) $$(call bench_cflags,$$<) $(ARM_OPT) -fstack-usage $(BENCH_DEFS_$(1)) \
+	    $(BENCH_INC) -Ibench/firmware -DBENCH_TARGET='"$(1)"' -c $$< -o $$@
+$(BENCH_OUT)/$(1)/obj/%.o: %.S
+	@mkdir -p $$(@D)
+	$(TCC_$(1)) $(TFLAGS_$(1)) -c $$< -o $$@
 $(BENCH_OUT)/$(1)/obj/%.o: %.cpp $(wildcard bench/*.h) $(BENCH_STAMP)
 	@mkdir -p $$(@D)
-	$(ARM_CXX) $(ARM_FLAGS_$(1)) $(BENCH_CXX) $(ARM_OPT) -fstack-usage -DNDEBUG $(BENCH_DEFS) \
+	$(TCXX_$(1)) $(TFLAGS_$(1)) $(BENCH_CXX) $(ARM_OPT) -fstack-usage -DNDEBUG $(BENCH_DEFS_$(1)) \
 	    $(BENCH_INC) -c $$< -o $$@
 $(BENCH_OUT)/$(1)/obj/minimal-%.o: bench/firmware/minimal.c bench/bench.h $(BENCH_STAMP)
 	@mkdir -p $$(@D)
-	$(ARM_CC) $(ARM_FLAGS_$(1)) $(BENCH_WARN) $(ARM_OPT) $(BENCH_INC) \
+	$(TCC_$(1)) $(TFLAGS_$(1)) $(BENCH_WARN) $(ARM_OPT) $(BENCH_INC) \
 	    $$(if $$(filter-out none,$$*),-DBENCH_MINIMAL_LIST=bench_cases_$$*) -c $$< -o $$@
 $(1)_LIB_OBJ  := $(patsubst lib/src/%.c,$(BENCH_OUT)/$(1)/lib/%.o,$(LIB_SRC))
-$(1)_CORE_OBJ := $$($(1)_LIB_OBJ) $(call bench_obj,$(1),$(PEER_SRC) $(CASE_SRC))
-$(1)_LINK     := $(ARM_CC) $(ARM_FLAGS_$(1)) --specs=nano.specs -nostartfiles -Lports/cortex-m \
-                 -T ports/cortex-m/$(BOARD_$(1)).ld -Wl,--gc-sections
+$(1)_CORE_OBJ := $$($(1)_LIB_OBJ) $(call bench_obj,$(1),$(PEER_SRC_$(1)) $(CASE_SRC_$(1)))
+$(1)_LINK     := $(TCC_$(1)) $(TFLAGS_$(1)) $(TLINK_$(1))
+$(1)_STARTUP  := $(call bench_obj,$(1),$(STARTUP_SRC_$(1)))
 $(BENCH_OUT)/$(1)/bench.elf: $$($(1)_CORE_OBJ) $(call bench_obj,$(1),$(BENCH_SRC) $(BENCH_OUT)/inputs.c) \
-                             ports/cortex-m/sections.ld ports/cortex-m/$(BOARD_$(1)).ld
+                             $$($(1)_STARTUP) $(LDSCRIPTS_$(1))
 	$$($(1)_LINK) -Wl,-Map=$$(@:.elf=.map) $$(filter %.o,$$^) -lm -o $$@
-$(BENCH_OUT)/$(1)/minimal-%.elf: $(BENCH_OUT)/$(1)/obj/minimal-%.o $$($(1)_CORE_OBJ) \
-                                 $(call bench_obj,$(1),$(MINI_SRC))
+$(BENCH_OUT)/$(1)/minimal-%.elf: $(BENCH_OUT)/$(1)/obj/minimal-%.o $$($(1)_CORE_OBJ) $$($(1)_STARTUP)
 	$$($(1)_LINK) $$(filter %.o,$$^) -lm -o $$@
-$(BENCH_OUT)/$(1)/check.elf: $$($(1)_LIB_OBJ) $(call bench_obj,$(1),$(CHECK_SRC) $(CHECK_DATA))
+$(BENCH_OUT)/$(1)/check.elf: $$($(1)_LIB_OBJ) $(call bench_obj,$(1),$(CHECK_SRC) $(CHECK_DATA)) \
+                             $$($(1)_STARTUP)
 	$$($(1)_LINK) $$(filter %.o,$$^) -lm -o $$@
 endef
-$(foreach t,$(TARGETS),$(eval $(call bench_target,$(t))))
+$(foreach t,$(BENCH_TARGETS),$(eval $(call bench_target,$(t))))
 
 # Host: the library as `make` builds it (-O2), everything else with the same -O2.
 HOST_BENCH_OBJ := $(call bench_obj,host,$(PEER_SRC) $(CASE_SRC) $(BENCH_OUT)/inputs.c \
@@ -138,18 +169,18 @@ $(BENCH_OUT)/check/host-fma/trace_check: $(CHECK_HOST_SRC) bench/check/trace_che
                                          $(patsubst lib/src/%.c,$(BENCH_OUT)/check/host-fma/lib/%.o,$(LIB_SRC))
 	$(CC) $(BENCH_WARN) $(OPT_host) -Ilib/include -Ibench -Ibench/check $(filter %.c %.o,$^) -lm -o $@
 CHECK_ARTIFACTS := $(BENCH_OUT)/check/host/trace_check $(BENCH_OUT)/check/host-fma/trace_check \
-                   $(foreach t,$(TARGETS),$(BENCH_OUT)/$(t)/check.elf)
+                   $(foreach t,$(BENCH_TARGETS),$(BENCH_OUT)/$(t)/check.elf)
 
 include bench/phases.mk
 
 BENCH_ARTIFACTS := $(CHECK_ARTIFACTS) $(BENCH_OUT)/insn_count.so $(BENCH_OUT)/host/bench_host \
                    $(PHASE_ELFS) $(PHASE_JSON) \
-                   $(foreach t,$(TARGETS),$(BENCH_OUT)/$(t)/bench.elf \
-                       $(foreach l,none $(CASE_LISTS),$(BENCH_OUT)/$(t)/minimal-$(l).elf))
+                   $(foreach t,$(BENCH_TARGETS),$(BENCH_OUT)/$(t)/bench.elf \
+                       $(foreach l,none $(CASE_LISTS_$(t)),$(BENCH_OUT)/$(t)/minimal-$(l).elf))
 BENCH_RUN := $(PYTHON) bench/run.py --out $(BENCH_OUT) --lists '$(CASE_LISTS)' \
              --lib-src '$(notdir $(basename $(LIB_SRC)))'
 
-.SECONDARY: $(foreach t,$(TARGETS),$(foreach l,none $(CASE_LISTS),$(BENCH_OUT)/$(t)/obj/minimal-$(l).o))
+.SECONDARY: $(foreach t,$(BENCH_TARGETS),$(foreach l,none $(CASE_LISTS_$(t)),$(BENCH_OUT)/$(t)/obj/minimal-$(l).o))
 .PHONY: bench bench-build test-budgets
 bench-build: $(BENCH_ARTIFACTS)
 
@@ -175,7 +206,7 @@ bench-measure:
 	 $(MAKE) --no-print-directory bench-build && \
 	 $(PYTHON) bench/check/trace_check.py --host $(BENCH_OUT)/check/host/trace_check \
 	     --host-fma $(BENCH_OUT)/check/host-fma/trace_check \
-	     $(foreach t,$(TARGETS),--target $(t)=$(BENCH_OUT)/$(t)/check.elf) \
+	     $(foreach t,$(BENCH_TARGETS),--target $(t)=$(BENCH_OUT)/$(t)/check.elf) \
 	     --json $(BENCH_OUT)/trace_check.json || exit 1; \
 	 rm -f $(HOST_RATES); \
 	 if ! skip venv; then \
@@ -189,8 +220,12 @@ bench-measure:
 	     --trace-check $(BENCH_OUT)/trace_check.json $$([ -f $(HOST_RATES) ] && echo --host-rates $(HOST_RATES)) \
 	     --skipped $(BENCH_NOTES) --report $(BENCH_REPORT) --command 'make bench'
 
+RV32_REQUIRE = $(call require,$(RV_CC),gcc-riscv64-unknown-elf); \
+    $(call require,file:/usr/lib/picolibc/riscv64-unknown-elf/picolibc.specs,picolibc-riscv64-unknown-elf); \
+    $(call require,$(QEMU_RV32),qemu-system-misc)
 test-budgets:
 	@$(call require,$(QEMU_ARM),qemu-system-arm); $(call require,$(ARM_CC),gcc-arm-none-eabi); \
+	 $(RV32_REQUIRE); \
 	 $(MAKE) --no-print-directory BENCH_OUT=$(BUILD)/bench-ci BENCH_PEERS=no bench-build && \
 	 $(PYTHON) bench/run.py --out $(BUILD)/bench-ci --lists '$(BENCH_OWN_LISTS)' \
 	     --lib-src '$(notdir $(basename $(LIB_SRC)))' --budgets bench/budgets.json
@@ -204,11 +239,12 @@ EXAMPLES_OUT := $(BUILD)/bench-examples
 .PHONY: test-target-replay
 test-target-replay:
 	@$(call require,$(QEMU_ARM),qemu-system-arm); $(call require,$(ARM_CC),gcc-arm-none-eabi); \
+	 $(RV32_REQUIRE); \
 	 $(MAKE) --no-print-directory BENCH_OUT=$(CHECK_OUT) BENCH_PEERS=no \
 	     $(subst $(BENCH_OUT),$(CHECK_OUT),$(CHECK_ARTIFACTS)) && \
 	 $(PYTHON) bench/check/trace_check.py --host $(CHECK_OUT)/check/host/trace_check \
 	     --host-fma $(CHECK_OUT)/check/host-fma/trace_check \
-	     $(foreach t,$(TARGETS),--target $(t)=$(CHECK_OUT)/$(t)/check.elf) \
+	     $(foreach t,$(BENCH_TARGETS),--target $(t)=$(CHECK_OUT)/$(t)/check.elf) \
 	     --json $(CHECK_OUT)/trace_check.json
 
 # Example firmware (ports/cortex-m/examples): uart_quat prints the fixed-point filter's

@@ -3,8 +3,17 @@
 and running a tool (its failure a BenchError)."""
 import subprocess
 
-TARGETS = {"cortex-m4f": "mps2-an386", "cortex-m0plus": "microbit"}
-TARGET_LABEL = {"cortex-m4f": "Cortex-M4F", "cortex-m0plus": "Cortex-M0+", "host": "host"}
+TARGETS = {"cortex-m4f": "mps2-an386", "cortex-m0plus": "microbit", "rv32imc": "virt"}
+TARGET_LABEL = {"cortex-m4f": "Cortex-M4F", "cortex-m0plus": "Cortex-M0+", "rv32imc": "RV32IMC",
+                "host": "host"}
+# qemu for each target, and the binutils prefix of its toolchain.
+QEMU = {"cortex-m4f": ["qemu-system-arm", "-M", "mps2-an386"],
+        "cortex-m0plus": ["qemu-system-arm", "-M", "microbit"],
+        "rv32imc": ["qemu-system-riscv32", "-M", "virt", "-bios", "none"]}
+TOOL_PREFIX = {"cortex-m4f": "arm-none-eabi-", "cortex-m0plus": "arm-none-eabi-",
+               "rv32imc": "riscv64-unknown-elf-"}
+# Targets whose static stack analysis (stack.py) and cycle tables (cycles.py) exist.
+ARM_TARGETS = ("cortex-m4f", "cortex-m0plus")
 # Float replay on target vs host: the same IEEE single operations in the same order give the
 # same bits; libm calls (sinf, expf, atan2f...) may differ by an ulp or two between newlib and
 # glibc, which after 512 steps stays far below this bound (about 8 ulp of 1.0).

@@ -6,7 +6,7 @@ import shutil
 import tempfile
 
 import cycles
-from common import F32_REPLAY_TOL, TARGETS, record, run
+from common import ARM_TARGETS, F32_REPLAY_TOL, TARGETS, TOOL_PREFIX, record, run
 from host_bench import callgrind_ir, compare_replay, host_list, host_replay
 from impls import IMPL_MODULES, LIST_IMPLS, PEERS, WIRE_IMPL, per
 from phases import measure_phases
@@ -14,8 +14,8 @@ from qemu_target import run_target
 from stack import call_graph, read_su, worst_stack
 
 
-def sizes(paths):
-    out = run(["arm-none-eabi-size"] + paths).stdout.splitlines()[1:]
+def sizes(paths, target):
+    out = run([TOOL_PREFIX[target] + "size"] + paths).stdout.splitlines()[1:]
     res = {}
     for line in out:
         f = line.split()
@@ -30,8 +30,11 @@ def measure(args):
     host_bin = os.path.join(out, "host", "bench_host")
     host_q = host_replay(host_bin)
     targets = {}
-    for target in TARGETS:
-        t = run_target(out, target, plugin, hist=args.cycles)
+    # A target whose firmware was not built (its toolchain missing) is left out.
+    present = [t for t in TARGETS if os.path.exists(os.path.join(out, t, "bench.elf"))]
+    for target in present:
+        arm = target in ARM_TARGETS
+        t = run_target(out, target, plugin, hist=args.cycles and arm)
         targets[target] = t
         core = "cortex-m4" if target == "cortex-m4f" else "cortex-m0plus"
         est = {}
@@ -48,8 +51,8 @@ def measure(args):
         null_stack = t["stacks"][("harness-null", "none")]
         record(records, "harness-null", target, "none", "insn_per_update",
                null_count / null["n"])
-        frames = read_su(out, target)
-        funcs, addr_of = call_graph(t["elf"])
+        frames = read_su(out, target) if arm else None
+        funcs, addr_of = call_graph(t["elf"]) if arm else ({}, {})
         for c in t["cases"]:
             impl, mode = c["impl"], c["mode"]
             insn = (regions[c["region"]] - null_count) / c["n"]
@@ -62,7 +65,9 @@ def measure(args):
                        (hi - nhi) / c["n"], method="estimate")
             record(records, impl, target, mode, "state_bytes", c["state_bytes"])
             root = addr_of.get(c["update"] & ~1)
-            if root is None:
+            if not arm:
+                pass  # static stack analysis reads Arm code only; the measured stack below
+            elif root is None:
                 failures.append(f"{target} {impl} {mode}: update function not found")
             else:
                 stack, why, chain = worst_stack(funcs, frames, root)
@@ -83,7 +88,7 @@ def measure(args):
                 failures.append(f"{target} {impl} {mode}: replay differs from the host by "
                                 f"{worst:.3g} (tolerance {tol:g}, {differ} words differ)")
         footprint(out, target, args, records)
-    measure_phases(out, TARGETS, plugin, records)
+    measure_phases(out, present, plugin, records)
     hcases = host_list(host_bin)
     for c in hcases:
         if c["impl"] != "harness-null":
@@ -130,15 +135,16 @@ def footprint(out, target, args, records):
             base = name[:-2]
             if name.endswith(".o") and any(base in mods for mods in IMPL_MODULES.values()):
                 peer_objs.append(os.path.join(root, name))
-    for path, (text, data, bss) in sizes(lib_objs + peer_objs).items():
+    for path, (text, data, bss) in sizes(lib_objs + peer_objs, target).items():
         base = os.path.basename(path)[:-2]
         impl = next((i for i, mods in IMPL_MODULES.items() if base in mods), "qimu")
         for metric, v in (("module_text_bytes", text), ("module_data_bytes", data),
                           ("module_bss_bytes", bss)):
             record(records, impl, target, "-", metric, v, module=base)
-    lists = args.lists.split()
+    lists = [l for l in args.lists.split()
+             if os.path.exists(os.path.join(out, target, f"minimal-{l}.elf"))]
     elfs = [os.path.join(out, target, f"minimal-{l}.elf") for l in ["none"] + lists]
-    sz = sizes(elfs)
+    sz = sizes(elfs, target)
     base = sz[elfs[0]]
     record(records, "startup", target, "-", "firmware_text_bytes", base[0])
     record(records, "startup", target, "-", "firmware_data_bytes", base[1])

@@ -13,7 +13,7 @@ PHASE_CONTRACTS := off fast
 PHASE_INPUTS    := $(BENCH_OUT)/phase_inputs.c
 PHASE_JSON      := $(BENCH_OUT)/phases.json
 PHASE_SRC       := bench/firmware/phases.c bench/firmware/markers.c bench/runner.c \
-                   bench/cases/registry.c ports/cortex-m/startup.c ports/cortex-m/semihost.c
+                   bench/cases/registry.c
 
 $(PHASE_INPUTS): bench/gen_inputs.py
 	@mkdir -p $(@D)
@@ -25,23 +25,26 @@ define phase_target
 PHASE_DIR_$(1)_$(2) := $(BENCH_OUT)/phase-$(2)/$(1)
 $$(PHASE_DIR_$(1)_$(2))/lib/%.o: lib/src/%.c $(wildcard lib/include/qimu/*.h lib/src/*.h)
 	@mkdir -p $$(@D)
-	$(ARM_CC) $(ARM_FLAGS_$(1)) $(LIB_WARN) $(ARM_OPT) -ffp-contract=$(2) -Ilib/include -c $$< -o $$@
+	$(TCC_$(1)) $(TFLAGS_$(1)) $(LIB_WARN) $(ARM_OPT) -ffp-contract=$(2) -Ilib/include -c $$< -o $$@
 $$(PHASE_DIR_$(1)_$(2))/obj/%.o: %.c $(wildcard bench/*.h bench/*/*.h ports/cortex-m/*.h lib/include/qimu/*.h) $(BENCH_STAMP)
 	@mkdir -p $$(@D)
-	$(ARM_CC) $(ARM_FLAGS_$(1)) $$(call bench_cflags,$$<) $(ARM_OPT) -ffp-contract=$(2) $(BENCH_DEFS) \
+	$(TCC_$(1)) $(TFLAGS_$(1)) $$(call bench_cflags,$$<) $(ARM_OPT) -ffp-contract=$(2) $(BENCH_DEFS_$(1)) \
 	    $(BENCH_INC) -Ibench/firmware -DBENCH_TARGET='"$(1)"' -c $$< -o $$@
 $$(PHASE_DIR_$(1)_$(2))/obj/%.o: %.cpp $(wildcard bench/*.h) $(BENCH_STAMP)
 	@mkdir -p $$(@D)
-	$(ARM_CXX) $(ARM_FLAGS_$(1)) $(BENCH_CXX) $(ARM_OPT) -ffp-contract=$(2) -DNDEBUG $(BENCH_DEFS) \
+	$(TCXX_$(1)) $(TFLAGS_$(1)) $(BENCH_CXX) $(ARM_OPT) -ffp-contract=$(2) -DNDEBUG $(BENCH_DEFS_$(1)) \
 	    $(BENCH_INC) -c $$< -o $$@
+$$(PHASE_DIR_$(1)_$(2))/obj/%.o: %.S
+	@mkdir -p $$(@D)
+	$(TCC_$(1)) $(TFLAGS_$(1)) -c $$< -o $$@
 $$(PHASE_DIR_$(1)_$(2))/phases.elf: \
         $(patsubst lib/src/%.c,$$(PHASE_DIR_$(1)_$(2))/lib/%.o,$(LIB_SRC)) \
-        $(patsubst %,$$(PHASE_DIR_$(1)_$(2))/obj/%.o,$(basename $(PEER_SRC) $(CASE_SRC) $(PHASE_SRC) $(PHASE_INPUTS))) \
-        ports/cortex-m/sections.ld ports/cortex-m/$(BOARD_$(1)).ld
+        $(patsubst %,$$(PHASE_DIR_$(1)_$(2))/obj/%.o,$(basename $(PEER_SRC_$(1)) $(CASE_SRC_$(1)) \
+            $(PHASE_SRC) $(STARTUP_SRC_$(1)) $(PHASE_INPUTS))) $(LDSCRIPTS_$(1))
 	$$($(1)_LINK) $$(filter %.o,$$^) -lm -o $$@
 PHASE_ELFS += $$(PHASE_DIR_$(1)_$(2))/phases.elf
 endef
-$(foreach t,$(TARGETS),$(foreach c,$(PHASE_CONTRACTS),$(eval $(call phase_target,$(t),$(c)))))
+$(foreach t,$(BENCH_TARGETS),$(foreach c,$(PHASE_CONTRACTS),$(eval $(call phase_target,$(t),$(c)))))
 
 .PHONY: bench-phases
 bench-phases: $(PHASE_ELFS) $(PHASE_JSON) $(BENCH_OUT)/insn_count.so

@@ -42,7 +42,7 @@ def parse(text):
 
 
 def run_phases(elf, target, plugin, qemu_timeout):
-    syms = symbols(elf)
+    syms = symbols(elf, target)
     counts_path = os.path.join(os.path.dirname(elf), "regions.txt")
     res = run(qemu_command(target, elf, plugin, syms, counts_path), timeout=qemu_timeout)
     text = res.stdout + res.stderr

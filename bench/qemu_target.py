@@ -1,16 +1,16 @@
 # SPDX-License-Identifier: MIT
-"""On target: the bench firmware in qemu-system-arm with our instruction-counting plugin, its
+"""On target: the bench firmware in qemu (qemu-system-arm, qemu-system-riscv32) with our instruction-counting plugin, its
 printout parsed, the plugin's count checked against its calibration sequence."""
 import os
 import sys
 
-from common import TARGETS, BenchError, run
+from common import QEMU, TOOL_PREFIX, BenchError, run
 
 QEMU_TIMEOUT_S = 600
 
 
-def symbols(elf):
-    out = run(["arm-none-eabi-nm", elf]).stdout
+def symbols(elf, target):
+    out = run([TOOL_PREFIX[target] + "nm", elf]).stdout
     syms = {}
     for line in out.splitlines():
         parts = line.split()
@@ -45,7 +45,7 @@ def parse_firmware(text):
 
 def qemu_command(target, elf, plugin, syms, counts_path, hist=False):
     """qemu running @p elf with the counting plugin between the two marker functions."""
-    return ["qemu-system-arm", "-M", TARGETS[target], "-nographic", "-monitor", "none",
+    return QEMU[target] + ["-nographic", "-monitor", "none",
             "-serial", "none", "-semihosting-config", "enable=on,target=native",
             "-kernel", elf, "-plugin",
             f"{plugin},start={syms['bench_start']:#x},stop={syms['bench_stop']:#x},"
@@ -54,7 +54,7 @@ def qemu_command(target, elf, plugin, syms, counts_path, hist=False):
 
 def run_target(out, target, plugin, hist=False):
     elf = os.path.join(out, target, "bench.elf")
-    syms = symbols(elf)
+    syms = symbols(elf, target)
     counts_path = os.path.join(out, target, "regions.txt")
     cmd = qemu_command(target, elf, plugin, syms, counts_path, hist)
     # qemu writes the semihosting console to stderr; its own messages are not bench lines.

@@ -44,20 +44,28 @@ def write_report(path, records, notes, peers_status, command, extra):
              "calling an empty update) / 128, so it is the cost of one call of the case's "
              "update adapter (argument loads, call, the update itself), not of the bench loop. "
              "Cortex-M0+ code (`-mcpu=cortex-m0plus`, soft float) runs on qemu's `microbit` "
-             "(Cortex-M0, the same ARMv6-M instruction set); Cortex-M4F on `mps2-an386`.", ""]
+             "(Cortex-M0, the same ARMv6-M instruction set); Cortex-M4F on `mps2-an386`. "
+             "RV32IMC (ESP32-C3, CH32V, GD32V class; `-march=rv32imc -mabi=ilp32`, soft float, "
+             "Debian's gcc-riscv64-unknown-elf with picolibc, whose libgcc and libm are its "
+             "rv32im build) runs on qemu-system-riscv32 `virt` with the same plugin "
+             "(ports/riscv: startup and memory map); Debian's toolchain has no C++ library for "
+             "it, so VQF and BasicVQF are not built there.", ""]
     lines += ["## Instructions per update", "",
-              "| impl | mode | Cortex-M4F | Cortex-M0+ | host (callgrind) | host ns | "
-              "state bytes (M4F) |", "|---|---|---:|---:|---:|---:|---:|"]
+              "| impl | mode | Cortex-M4F | Cortex-M0+ | RV32IMC | host (callgrind) | host ns | "
+              "state bytes (M4F) |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for impl, mode in cases:
         lines.append(f"| {impl} | {mode} | {fmt(get(impl, 'cortex-m4f', mode, 'insn_per_update'), 1)} "
                      f"| {fmt(get(impl, 'cortex-m0plus', mode, 'insn_per_update'), 1)} "
+                     f"| {fmt(get(impl, 'rv32imc', mode, 'insn_per_update'), 1)} "
                      f"| {fmt(get(impl, 'host', mode, 'insn_per_update'), 1)} "
                      f"| {fmt(get(impl, 'host', mode, 'ns_per_update'), 1)} "
                      f"| {fmt(get(impl, 'cortex-m4f', mode, 'state_bytes'))} |")
     null4 = get("harness-null", "cortex-m4f", "none", "insn_per_update")
     null0 = get("harness-null", "cortex-m0plus", "none", "insn_per_update")
+    nullr = get("harness-null", "rv32imc", "none", "insn_per_update")
     lines += ["", f"Harness loop overhead removed from every figure: {fmt(null4, 1)} "
-              f"(M4F) and {fmt(null0, 1)} (M0+) instructions per update. Host ns are medians "
+              f"(M4F), {fmt(null0, 1)} (M0+) and {fmt(nullr, 1)} (RV32IMC) instructions per "
+              "update. Host ns are medians "
               "of repeated runs with all cases interleaved in the same run, minus the empty "
               "loop; they vary with the machine and are reported, never asserted.", ""]
     if any(mode.endswith("-rest") or mode.endswith("-rest-mean") for _, mode in cases):
@@ -131,12 +139,13 @@ def write_report(path, records, notes, peers_status, command, extra):
               "The firmware prints the quaternion after each of the 128 measured steps; the "
               "host build of the same sources prints the same. Fixed point must match bit for "
               f"bit; float within {F32_REPLAY_TOL:g} per component.", "",
-              "| impl | mode | max abs diff M4F | max abs diff M0+ |", "|---|---|---:|---:|"]
+              "| impl | mode | max abs diff M4F | max abs diff M0+ | max abs diff RV32IMC |",
+              "|---|---|---:|---:|---:|"]
+    diff = lambda v: "–" if v is None else f"{v:.3g}"
     for impl, mode in cases:
-        a = get(impl, "cortex-m4f", mode, "replay_max_abs_diff")
-        b = get(impl, "cortex-m0plus", mode, "replay_max_abs_diff")
-        lines.append(f"| {impl} | {mode} | {a:.3g} | {b:.3g} |" if a is not None and b is not None
-                     else f"| {impl} | {mode} | – | – |")
+        lines.append(f"| {impl} | {mode} | " + " | ".join(
+            diff(get(impl, t, mode, "replay_max_abs_diff"))
+            for t in ("cortex-m4f", "cortex-m0plus", "rv32imc")) + " |")
     lines += phase_sections(records, extra.get("phase_layout"))
     lines += cycles_section(cases, get)
     lines += wire_section(records, get)
@@ -202,13 +211,15 @@ def wire_section(records, get):
              "zero byte (lib/src/wire.c). The orientation and raw frames are encoded from their "
              "fields, the others from their packed bodies. The frame bytes on target equal the "
              "host's (replay column).", "",
-             "| frame | bytes | Cortex-M4F | Cortex-M0+ | host (callgrind) | host ns | "
-             "stack M4F / M0+ | target bytes = host |", "|---|---:|---:|---:|---:|---:|---:|---|"]
+             "| frame | bytes | Cortex-M4F | Cortex-M0+ | RV32IMC | host (callgrind) | host ns | "
+             "stack M4F / M0+ | target bytes = host |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for m in modes:
-        same = all(get(WIRE_IMPL, t, m, "replay_max_abs_diff") == 0 for t in TARGETS)
+        same = all(get(WIRE_IMPL, t, m, "replay_max_abs_diff") in (0, None) for t in TARGETS)
         lines.append(f"| {m} | {WIRE_FRAME_BYTES.get(m, '–')} "
                      f"| {fmt(get(WIRE_IMPL, 'cortex-m4f', m, 'insn_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'cortex-m0plus', m, 'insn_per_frame'), 1)} "
+                     f"| {fmt(get(WIRE_IMPL, 'rv32imc', m, 'insn_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'host', m, 'insn_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'host', m, 'ns_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'cortex-m4f', m, 'stack_bytes'))} / "

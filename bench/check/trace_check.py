@@ -8,8 +8,8 @@ on the host, and compare every printed step (quaternion words and flags).
     reason for any difference is reported by a second host build that takes the fmaf() path of
     cf_f32 (FP_FAST_FMAF) as the Cortex-M4F does: when the target matches that build bit for bit,
     fused multiply-add (one rounding instead of two per a*b+c) is the whole difference; the M0+
-    (soft float, no FMA) is compared with the plain host build and libm (newlib vs glibc sinf,
-    cosf, atan2f) is then the only possible source.
+    and RV32IMC (soft float, no FMA) are compared with the plain host build and libm (newlib or
+    picolibc vs glibc sinf, cosf, atan2f) is then the only possible source.
 
 usage: trace_check.py --host BIN --host-fma BIN --target NAME=ELF... [--json OUT]
 Exit status 1 when a comparison fails. Standard library only.
@@ -20,7 +20,10 @@ import struct
 import subprocess
 import sys
 
-MACHINES = {"cortex-m4f": "mps2-an386", "cortex-m0plus": "microbit"}
+# qemu and its machine per target (the RV32 firmware: ports/riscv, -bios none starts it).
+MACHINES = {"cortex-m4f": ["qemu-system-arm", "-M", "mps2-an386"],
+            "cortex-m0plus": ["qemu-system-arm", "-M", "microbit"],
+            "rv32imc": ["qemu-system-riscv32", "-M", "virt", "-bios", "none"]}
 # Float tolerance per quaternion component [1]: about 8 ulp of 1.0. The filter is contractive
 # (every correction pulls the estimate towards the measurement), so differences of an ulp per
 # rounding do not accumulate over the steps; a larger difference is a real divergence.
@@ -104,9 +107,9 @@ def main():
         host_fma = parse(run([args.host_fma]), "host (fmaf path)")
         results = {}
         for name, elf in targets:
-            cmd = ["qemu-system-arm", "-M", MACHINES[name], "-nographic", "-monitor", "none",
-                   "-serial", "none", "-semihosting-config", "enable=on,target=native",
-                   "-kernel", elf]
+            cmd = MACHINES[name] + ["-nographic", "-monitor", "none", "-serial", "none",
+                                    "-semihosting-config", "enable=on,target=native",
+                                    "-kernel", elf]
             results[name] = parse(run(cmd), name)
     except CheckError as e:
         print(f"trace_check: {e}", file=sys.stderr)

@@ -15,7 +15,11 @@ extern uint32_t __stack_limit__[];
 static inline __attribute__((always_inline)) uint32_t *stack_pointer(void)
 {
     uint32_t *sp;
+#if defined(__riscv)
+    __asm__ volatile("mv %0, sp" : "=r"(sp));
+#else
     __asm__ volatile("mov %0, sp" : "=r"(sp));
+#endif
     return sp;
 }
 

@@ -7,6 +7,23 @@
 #define ADP_STOPPED_APPLICATION_EXIT 0x20026u
 #define ADP_STOPPED_RUNTIME_ERROR    0x20023u
 
+#if defined(__riscv)
+/* RISC-V semihosting (riscv-non-isa/riscv-semihosting, version 0.2): the same operations and
+ * parameters as 32-bit Arm, a0 = operation, a1 = parameter, result in a0; the trap is the
+ * uncompressed sequence slli x0, x0, 0x1f; ebreak; srai x0, x0, 7, within one page (hence the
+ * alignment). The bench's RV32 firmware (ports/riscv) shares this file. */
+static uint32_t semihost_call(uint32_t op, const void *arg)
+{
+    register uint32_t a0 __asm__("a0") = op;
+    register const void *a1 __asm__("a1") = arg;
+    __asm__ volatile(".option push\n\t.option norvc\n\t.balign 16\n\t"
+                     "slli x0, x0, 0x1f\n\tebreak\n\tsrai x0, x0, 7\n\t.option pop"
+                     : "+r"(a0)
+                     : "r"(a1)
+                     : "memory");
+    return a0;
+}
+#else
 /* r0 = operation, r1 = parameter; the host returns in r0. BKPT 0xAB is the M-profile trap. */
 static uint32_t semihost_call(uint32_t op, const void *arg)
 {
@@ -15,6 +32,7 @@ static uint32_t semihost_call(uint32_t op, const void *arg)
     __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
     return r0;
 }
+#endif
 
 void semihost_puts(const char *s)
 {
