@@ -4,7 +4,8 @@
 # What `make bench` needs, checked all at once before anything is built. Installs nothing.
 # Every missing tool is named with its Debian package and with what is then not measured.
 #   required (exit 1, after listing all of them): qemu-system-arm, the Arm cross compiler and
-#     newlib (nano.specs), python3, cc;
+#     newlib (nano.specs), the RISC-V cross compiler, picolibc and qemu-system-riscv32, python3,
+#     cc;
 #   optional (a line "skip <what> <why>" in NOTES_FILE; the bench still reports the rest):
 #     valgrind (host instruction counts), arm-none-eabi-g++ and its newlib libstdc++ (VQF and
 #     BasicVQF on target, which are C++), a host C++ compiler (VQF on the host), python3-venv
@@ -28,8 +29,14 @@ optional() { # KEY TEST PACKAGE WHAT
 
 need qemu-system-arm qemu-system-arm
 need arm-none-eabi-gcc gcc-arm-none-eabi
+need riscv64-unknown-elf-gcc gcc-riscv64-unknown-elf
+need qemu-system-riscv32 qemu-system-misc
 need python3 python3
 need cc gcc
+if [ ! -f /usr/lib/picolibc/riscv64-unknown-elf/picolibc.specs ]; then
+  echo "make bench: MISSING picolibc for riscv64-unknown-elf (apt-get install picolibc-riscv64-unknown-elf): required" >&2
+  missing=1
+fi
 if command -v arm-none-eabi-gcc >/dev/null 2>&1 &&
    [ ! -f "$(arm-none-eabi-gcc -print-file-name=nano.specs)" ]; then
   echo "make bench: MISSING newlib for arm-none-eabi (apt-get install libnewlib-arm-none-eabi): required" >&2

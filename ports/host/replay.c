@@ -16,6 +16,7 @@
 
 #include "cli_common.h"
 #include "filter_run.h"
+#include "numfmt.h"
 #include "qimu/cf_f32.h"
 #include "qimu/version.h"
 #include "qimu/wire.h"
@@ -384,6 +385,29 @@ static void stream_sample(replay_stream *st, const qimu_filter_run *filt, const 
     }
 }
 
+/* One estimate row, the text of printf "%.6f,%.7f,%.7f,%.7f,%.7f,%u,%.7g,%.7g,%.7g\n"
+ * (numfmt.h: the same bytes without printf's arbitrary-precision cost). */
+static void write_estimate(FILE *out, const qimu_trace_row *row, const qimu_filter_out *fo)
+{
+    char line[9 * (QIMU_NUMFMT_MAX + 1)];
+    const double q[4] = {(double)fo->q.w, (double)fo->q.x, (double)fo->q.y, (double)fo->q.z};
+    const double b[3] = {(double)fo->bias_rad_s.x, (double)fo->bias_rad_s.y,
+                         (double)fo->bias_rad_s.z};
+    size_t n = qimu_fmt_fixed(line, row->t_s, 6);
+    for (int i = 0; i < 4; i++) {
+        line[n++] = ',';
+        n += qimu_fmt_fixed(&line[n], q[i], 7);
+    }
+    line[n++] = ',';
+    n += qimu_fmt_unsigned(&line[n], fo->flags);
+    for (int i = 0; i < 3; i++) {
+        line[n++] = ',';
+        n += qimu_fmt_g(&line[n], b[i], 7);
+    }
+    line[n++] = '\n';
+    fwrite(line, 1, n, out);
+}
+
 /* Every row through the filter, to the CSV (out, may be NULL) and the stream (st, may be NULL);
  * the reader's last return (0 at the end, -1 on an error). */
 static int replay_rows(qimu_trace_reader *rd, qimu_filter_run *filt, const replay_options *o,
@@ -405,9 +429,7 @@ static int replay_rows(qimu_trace_reader *rd, qimu_filter_run *filt, const repla
         t_prev = row.t_s;
         n++;
         if (out != NULL) {
-            fprintf(out, "%.6f,%.7f,%.7f,%.7f,%.7f,%u,%.7g,%.7g,%.7g\n", row.t_s, (double)fo.q.w,
-                    (double)fo.q.x, (double)fo.q.y, (double)fo.q.z, fo.flags,
-                    (double)fo.bias_rad_s.x, (double)fo.bias_rad_s.y, (double)fo.bias_rad_s.z);
+            write_estimate(out, &row, &fo);
             if (ferror(out)) {
                 write_failed(out_name);
             }

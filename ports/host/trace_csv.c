@@ -4,6 +4,8 @@
  * a bad file. */
 #include "trace_csv.h"
 
+#include "numfmt.h"
+
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
@@ -76,37 +78,6 @@ static char *strip(char *s)
     return s;
 }
 
-/* Decimal number as the format defines it: -?(digits[.digits]|.digits)([eE][-+]?digits)? */
-static int is_number(const char *s)
-{
-    int digits = 0;
-    if (*s == '-')
-        s++;
-    while (isdigit((unsigned char)*s)) {
-        s++;
-        digits++;
-    }
-    if (*s == '.') {
-        s++;
-        while (isdigit((unsigned char)*s)) {
-            s++;
-            digits++;
-        }
-    }
-    if (digits == 0)
-        return 0;
-    if (*s == 'e' || *s == 'E') {
-        s++;
-        if (*s == '+' || *s == '-')
-            s++;
-        if (!isdigit((unsigned char)*s))
-            return 0;
-        while (isdigit((unsigned char)*s))
-            s++;
-    }
-    return *s == '\0';
-}
-
 /* "nan", "inf", "infinity" in any case, with signs or spaces around: named in the message. */
 static int is_nan_or_inf_word(const char *s)
 {
@@ -150,7 +121,8 @@ static int check_value(qimu_trace_reader *r, const char *key, const char *value)
         return fail(r, r->line, "source '%s' is not one of sim, recorded", value);
     if (ends_with(key, "_hz") || ends_with(key, "_range_rad_s") || ends_with(key, "_range_m_s2") ||
         ends_with(key, "_range_ut")) {
-        double v = is_number(value) ? strtod(value, NULL) : 0.0;
+        double v = 0.0;
+        (void)qimu_parse_decimal(value, &v);
         if (!(v > 0.0) || !isfinite(v))
             return fail(r, r->line, "%s '%s' is not a positive number", key, value);
     }
@@ -304,8 +276,8 @@ static int parse_fields(qimu_trace_reader *r, char *const field[QIMU_TRACE_COLUM
     for (int i = 0; i < N_NUMBERS; i++) {
         if (field[i][0] == '\0') {
             num[i] = (double)NAN;
-        } else if (is_number(field[i])) {
-            num[i] = strtod(field[i], NULL);
+        } else if (qimu_parse_decimal(field[i], &num[i])) {
+            /* a number */
         } else if (is_nan_or_inf_word(field[i])) {
             return fail(r, r->line,
                         "%s is '%s': NaN/Inf not allowed (leave the field empty for no value)",
@@ -408,24 +380,33 @@ int qimu_trace_write_columns(FILE *f)
     return written(f);
 }
 
-/* ",v" for each of the n values with %.9g, or n empty fields. */
-static void write_values(FILE *f, const double *v, int n, int present)
+/* ",v" for each of the n values as %.9g writes them (numfmt.h), or n empty fields. */
+static size_t put_values(char *out, const double *v, int n, int present)
 {
+    size_t k = 0;
     for (int i = 0; i < n; i++) {
+        out[k++] = ',';
         if (present)
-            fprintf(f, ",%.9g", v[i]);
-        else
-            fputc(',', f);
+            k += qimu_fmt_g(&out[k], v[i], 9);
     }
+    return k;
 }
 
+/* The row as printf "%.9f", then ",%.9g" per value, then the three flags would write it. */
 int qimu_trace_write_row(FILE *f, const qimu_trace_row *row)
 {
-    fprintf(f, "%.9f", row->t_s);
-    write_values(f, row->gyr_rad_s, 3, 1);
-    write_values(f, row->acc_m_s2, 3, 1);
-    write_values(f, row->mag_ut, 3, row->has_mag);
-    write_values(f, row->quat, 4, row->has_quat);
-    fprintf(f, ",%d,%d,%d\n", row->truth != 0, row->eval != 0, row->rest != 0);
+    char line[14 * (QIMU_NUMFMT_MAX + 1) + 8];
+    size_t k = qimu_fmt_fixed(line, row->t_s, 9);
+    k += put_values(&line[k], row->gyr_rad_s, 3, 1);
+    k += put_values(&line[k], row->acc_m_s2, 3, 1);
+    k += put_values(&line[k], row->mag_ut, 3, row->has_mag);
+    k += put_values(&line[k], row->quat, 4, row->has_quat);
+    const int flag[3] = {row->truth != 0, row->eval != 0, row->rest != 0};
+    for (int i = 0; i < 3; i++) {
+        line[k++] = ',';
+        line[k++] = flag[i] ? '1' : '0';
+    }
+    line[k++] = '\n';
+    fwrite(line, 1, k, f);
     return written(f);
 }
