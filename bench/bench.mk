@@ -152,6 +152,12 @@ $(BENCH_OUT)/host/obj/%.o: %.cpp $(wildcard bench/*.h) $(BENCH_STAMP)
 	$(CXX_HOST) $(BENCH_CXX) $(OPT_host) -DNDEBUG $(BENCH_DEFS) $(BENCH_INC) -c $< -o $@
 $(BENCH_OUT)/host/bench_host: $(HOST_BENCH_OBJ) $(BUILD)/host/libqimu.a
 	$(if $(BENCH_VQF),$(CXX_HOST),$(CC)) $^ -lm -o $@
+# The Fusion harness (qimu-replay's job with Fusion, bench/host/fusion_replay.c) for
+# bench/host_rates.py, built with the same -O2.
+FUSION_REPLAY := $(if $(BENCH_FUSION),$(BENCH_OUT)/host/fusion_replay)
+$(BENCH_OUT)/host/fusion_replay: $(call bench_obj,host,bench/host/fusion_replay.c bench/cases/fusion.c \
+                                     $(FUSION_DIR)/FusionAhrs.c $(FUSION_DIR)/FusionBias.c)
+	$(CC) $^ -lm -o $@
 # The replay check on the host: the library as `make` builds it, and a second build whose
 # cf_f32 takes the fmaf() path the Cortex-M4F takes (FP_FAST_FMAF), to show which float
 # differences come from fused multiply-add alone.
@@ -174,6 +180,7 @@ CHECK_ARTIFACTS := $(BENCH_OUT)/check/host/trace_check $(BENCH_OUT)/check/host-f
 include bench/phases.mk
 
 BENCH_ARTIFACTS := $(CHECK_ARTIFACTS) $(BENCH_OUT)/insn_count.so $(BENCH_OUT)/host/bench_host \
+                   $(FUSION_REPLAY) \
                    $(PHASE_ELFS) $(PHASE_JSON) \
                    $(foreach t,$(BENCH_TARGETS),$(BENCH_OUT)/$(t)/bench.elf \
                        $(foreach l,none $(CASE_LISTS_$(t)),$(BENCH_OUT)/$(t)/minimal-$(l).elf))
@@ -212,6 +219,7 @@ bench-measure:
 	 if ! skip venv; then \
 	     if $(MAKE) --no-print-directory venv $(REPLAY) $(WIRE_EMIT); then \
 	         nice $(VENV)/bin/python bench/host_rates.py --emit $(WIRE_EMIT) --replay $(REPLAY) \
+	             $(if $(FUSION_REPLAY),--fusion-harness $(FUSION_REPLAY)) \
 	             --trace tests/data/rotations-rests.csv.gz --json $(HOST_RATES) || rm -f $(HOST_RATES); \
 	     else echo "skip venv make venv failed (pip needs the network): the Python decoder and" \
 	               "qimu-replay throughput not measured" >> $(BENCH_NOTES); fi; \

@@ -8,6 +8,10 @@
             --stream sends them);
   replay    samples per second of qimu-replay over a committed trace, the whole process (read
             the gzip CSV, filter, write the CSV to /dev/null), qimu-f32 and qimu-q30, 6D and 9D;
+  harness   samples per second of the Fusion harness (bench/host/fusion_replay.c: the same job,
+            gzip CSV in, x-io Fusion, CSV out, written the plain way with fgets, strtod and
+            printf), run interleaved with qimu-replay on the same trace: the peer of
+            qimu-replay as a whole program;
   peers     samples per second of the peers' Python packages (imufusion, vqf, as `qimu eval`
             runs them) over the same trace, in memory (the trace read once before timing). They
             are the closest thing to a peer of qimu-replay; the ratio compares a whole program
@@ -73,17 +77,32 @@ def trace_samples(path):
         return sum(1 for line in fh if line[:1].isdigit())
 
 
-def replay_rates(replay, trace, runs):
+def replay_rates(replay, trace, runs, harness=None):
+    """qimu-replay (both filters, 6D and 9D) and the Fusion harness, every program once per
+    round, so that a change of the machine's load during the runs hits all of them alike."""
     n = trace_samples(trace)
-    out = []
+    progs = []
     for filt in ("f32", "q30"):
         for mode in ("6d", "9d"):
-            cmd = [replay, "--filter", filt, "--mode", mode, "-o", os.devnull, trace]
-            t = median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), runs)
-            out.append({"impl": f"qimu-{filt}", "target": "host", "mode": mode,
-                        "metric": "replay_samples_per_s", "value": n / t, "samples": n,
-                        "trace": os.path.basename(trace), "runs": runs,
-                        "what": "qimu-replay process: gzip CSV in, CSV out"})
+            progs.append((f"qimu-{filt}", mode, [replay, "--filter", filt, "--mode", mode,
+                                                 "-o", os.devnull, trace],
+                          "qimu-replay process: gzip CSV in, CSV out"))
+    if harness:
+        for mode in ("6d", "9d"):
+            progs.append(("fusion-harness", mode, [harness, mode, trace],
+                          "bench/host/fusion_replay.c process: gzip CSV in, Fusion, CSV out"))
+    times = {i: [] for i in range(len(progs))}
+    with open(os.devnull, "w") as null:
+        for _ in range(runs):
+            for i, (_, _, cmd, _) in enumerate(progs):
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, stdout=null, stderr=subprocess.PIPE)
+                times[i].append(time.perf_counter() - t0)
+    out = []
+    for i, (impl, mode, _, what) in enumerate(progs):
+        out.append({"impl": impl, "target": "host", "mode": mode,
+                    "metric": "replay_samples_per_s", "value": n / statistics.median(times[i]),
+                    "samples": n, "trace": os.path.basename(trace), "runs": runs, "what": what})
     return out, n
 
 
@@ -112,6 +131,7 @@ def main():
     ap.add_argument("--emit", required=True, help="qimu-wire-emit program")
     ap.add_argument("--replay", required=True, help="qimu-replay program")
     ap.add_argument("--trace", required=True, help="trace to replay")
+    ap.add_argument("--fusion-harness", help="bench/host/fusion_replay program")
     ap.add_argument("--samples", type=int, default=25000,
                     help="samples in the decoder stream, 2 frames each (default: %(default)s)")
     ap.add_argument("--runs", type=int, default=11, help="repetitions (default: %(default)s)")
@@ -123,11 +143,13 @@ def main():
         if not os.path.exists(p):
             ap.error(f"{p} does not exist")
     records = decoder_rate(args.emit, args.samples, args.runs)
-    rep, _ = replay_rates(args.replay, args.trace, args.runs)
+    rep, _ = replay_rates(args.replay, args.trace, args.runs, args.fusion_harness)
+    harness = [r for r in rep if r["impl"] == "fusion-harness"]
+    rep = [r for r in rep if r["impl"] != "fusion-harness"]
     peers, notes = peer_rates(args.trace, args.runs)
-    records += rep + peers
+    records += rep + harness + peers
     for r in rep:
-        for p in peers:
+        for p in harness + peers:
             if p["mode"] == r["mode"]:
                 records.append({"impl": r["impl"], "target": "host", "mode": r["mode"],
                                 "metric": "replay_rate_ratio", "value": r["value"] / p["value"],

@@ -296,9 +296,16 @@ def host_rates_section(recs):
         peers = sorted({r["peer"] for r in recs if "peer" in r})
         lines += ["", f"`qimu-replay` over {r0['trace']} ({r0['samples']:,} samples), the whole "
                   "process (read the gzip CSV, filter, write the CSV to /dev/null), median of "
-                  f"{r0['runs']} runs. Peers: their Python packages on the same samples as "
-                  "`qimu eval` runs them, in memory (trace read before timing), so the ratio "
-                  "compares a whole program with a library call and favours the peers.", "",
+                  f"{r0['runs']} runs, every program once per round. `fusion-harness` is the "
+                  "same job with x-io Fusion as the filter (bench/host/fusion_replay.c: gzip -dc, "
+                  "fgets, strtod, the bench's Fusion case, printf of qimu-replay's columns), the "
+                  "peer of qimu-replay as a program. `fusion` and `vqf`: their Python packages "
+                  "on the same samples as `qimu eval` runs them, in memory (trace read before "
+                  "timing), so that ratio compares a whole program with a library call and "
+                  "favours the peers. qimu-replay reads and writes numbers through "
+                  "ports/host/numfmt.c (the bytes and values of strtod and printf without their "
+                  "arbitrary-precision work, which took 2/3 of its instructions: callgrind over "
+                  "this trace, 238 M instructions before, 84 M after).", "",
                   "| impl | mode | samples/s | " + " | ".join(f"/ {p}" for p in peers) + " |",
                   "|---|---|---:|" + "---:|" * len(peers)]
         for r in rep:
@@ -342,8 +349,23 @@ def closing_note(get, full, records, layout):
                          f"{fmt(get('fusion', 'cortex-m4f', m, 'stack_bytes'))}, VQF "
                          f"{fmt(get('vqf', 'cortex-m4f', m, 'stack_bytes'))}).")
     lines += target_notes(records, layout)
+    lines += replay_target(records)
     lines += target_lines(full)
     return lines + [""]
+
+
+def replay_target(records):
+    """Issue 15: qimu-replay at least as many samples/s as the Fusion harness (same mode)."""
+    ratios = [r for r in records if r["metric"] == "replay_rate_ratio" and
+              r.get("peer") == "fusion-harness"]
+    if not ratios:
+        return []
+    worst = min(ratios, key=lambda r: r["value"])
+    return [f"- Target qimu-replay >= the Fusion harness in samples/s (same trace, same mode, "
+            f"wall clock of this run): lowest ratio {worst['value']:.2f} ({worst['impl']} "
+            f"{worst['mode']}; " + ", ".join(f"{r['impl']} {r['mode']} {r['value']:.2f}"
+                                           for r in ratios) + "), "
+            + ("met." if worst["value"] >= 1.0 else "NOT met.")]
 
 
 def target_lines(full):
