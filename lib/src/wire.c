@@ -70,10 +70,22 @@ static const uint32_t crc32c_byte[256] = {
     0xBE2DA0A5u, 0x4C4623A6u, 0x5F16D052u, 0xAD7D5351u,
 };
 
+#if defined(__ARM_ARCH_6M__)
+/* ARMv6-M loads have no scaled register offset: the byte offset of the entry, (crc & 0xFF) * 4,
+ * is two shifts, where the index form costs a mask constant, a copy and a shift. */
+static uint32_t crc_step8(uint32_t crc)
+{
+    const unsigned char *table = (const unsigned char *)crc32c_byte;
+    uint32_t entry;
+    memcpy(&entry, table + ((crc << 24) >> 22), sizeof entry);
+    return (crc >> 8) ^ entry;
+}
+#else
 static uint32_t crc_step8(uint32_t crc)
 {
     return (crc >> 8) ^ crc32c_byte[(uint8_t)crc];
 }
+#endif
 #endif
 
 uint32_t qimu_wire_crc32c_update(uint32_t crc, const uint8_t *data, size_t len)
