@@ -187,6 +187,8 @@ test-cross:
 # Benchmarks and on-target checks: make bench, make test-budgets (bench/bench.mk).
 # ---------------------------------------------------------------------------------------------
 include bench/bench.mk
+# The wire tests with the encoder's nibble CRC table: make test-wire-nibble.
+include tests/c/wire_variants.mk
 
 # ---------------------------------------------------------------------------------------------
 # Install: headers, static library, pkg-config file.

@@ -194,11 +194,15 @@ def target_notes(records, layout):
     for mode in ("6d", "9d"):
         for c in ("off", "fast"):
             w = worst_ratio(px, "cortex-m4f", mode, c)
+            ours = px.get("qimu-f32", "cortex-m4f", mode, "phase_insn_max", "all", "after-first", c)
+            theirs = px.get("fusion", "cortex-m4f", mode, "phase_insn_max", "all", "after-first", c)
             if w:
+                overall = (f"; the largest update after the first, any phase: {fmt(ours)} vs "
+                           f"{fmt(theirs)} ({ours / theirs:.2f}x)" if ours and theirs else "")
                 lines.append(f"- Target Cortex-M4F float <= 0.9x Fusion per {mode.upper()} "
                              f"update, every phase's maximum, both `-ffp-contract={c}`: worst "
-                             f"{w[0]:.2f}x ({w[1]}/{w[2]}: {fmt(w[3])} vs {fmt(w[4])}), "
-                             + ("met." if w[0] <= 0.9 else "NOT met."))
+                             f"phase {w[0]:.2f}x ({w[1]}/{w[2]}: {fmt(w[3])} vs {fmt(w[4])})"
+                             f"{overall}: " + ("met." if w[0] <= 0.9 else "NOT met."))
     for mode, limit in (("6d", 2000), ("9d", 2600)):
         v = px.get("qimu-q30", "cortex-m0plus", mode, "phase_insn_max", "all", "after-first")
         first = px.get("qimu-q30", "cortex-m0plus", mode, "phase_insn_max", "all", "first")
