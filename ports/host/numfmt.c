@@ -6,6 +6,7 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 /* 10^0 .. 10^22: every one exactly a double (5^22 < 2^53). */
 static const double P10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
@@ -53,21 +54,42 @@ static int scaled_round(double a, int k, double *r)
     return 1;
 }
 
-/* The decimal digits of n, at least min_digits (zero-padded); their number. */
+/* "00" .. "99" */
+static const char DIGIT_PAIRS[201] = "00010203040506070809101112131415161718192021222324252627282930"
+                                     "31323334353637383940414243444546474849505152535455565758596061"
+                                     "62636465666768697071727374757677787980818283848586878889909192"
+                                     "93949596979899";
+
+/* The decimal digits of n, at least min_digits (zero-padded, at most 20); their number. Two
+ * digits per division, in 32 bits once n fits. */
 static size_t put_digits(char *out, uint64_t n, size_t min_digits)
 {
     char tmp[24];
-    size_t k = 0;
-    do {
-        tmp[k++] = (char)('0' + (int)(n % 10u));
-        n /= 10u;
-    } while (n > 0u);
-    while (k < min_digits) {
-        tmp[k++] = '0';
+    char *p = tmp + sizeof tmp;
+    while (n > UINT32_MAX) {
+        unsigned d = (unsigned)(n % 100u);
+        n /= 100u;
+        p -= 2;
+        memcpy(p, &DIGIT_PAIRS[2u * d], 2);
     }
-    for (size_t i = 0; i < k; i++) {
-        out[i] = tmp[k - 1 - i];
+    uint32_t m = (uint32_t)n;
+    while (m >= 100u) {
+        unsigned d = m % 100u;
+        m /= 100u;
+        p -= 2;
+        memcpy(p, &DIGIT_PAIRS[2u * d], 2);
     }
+    if (m >= 10u) {
+        p -= 2;
+        memcpy(p, &DIGIT_PAIRS[2u * m], 2);
+    } else {
+        *--p = (char)('0' + m);
+    }
+    while ((size_t)(tmp + sizeof tmp - p) < min_digits) {
+        *--p = '0';
+    }
+    size_t k = (size_t)(tmp + sizeof tmp - p);
+    memcpy(out, p, k);
     return k;
 }
 
@@ -206,7 +228,10 @@ size_t qimu_fmt_g(char *out, double v, int precision)
 
 /* The digits at *pp into m (significant ones, at most PARSE_MAX_DIGITS, else *exact = 0),
  * each one after the point (frac) lowering *e10; the number of digits read. */
-static int scan_digits(const char **pp, uint64_t *m, int *nd, int *e10, int frac, int *exact)
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline int scan_digits(const char **pp, uint64_t *m, int *nd, int *e10, int frac, int *exact)
 {
     const char *p = *pp;
     for (; *p >= '0' && *p <= '9'; p++) {

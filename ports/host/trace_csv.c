@@ -38,29 +38,39 @@ static int fail(qimu_trace_reader *r, long line, const char *fmt, ...)
 }
 
 /* Reads one line into r->buf without its newline. 1: a line, 0: end of file, -1: error. A line
- * with a NUL byte or a CR LF end is named as such (the format is text with \n line ends). */
+ * with a NUL byte or a CR LF end is named as such (the format is text with \n line ends).
+ * fgets() reads the line at once; the buffer is filled with a byte that is neither NUL nor a
+ * newline first, so that its newline, or without one the NUL fgets() ends with (the last NUL
+ * in the buffer: the line's own NULs come before it), gives the line's length. */
+#define READ_FILL 0x01
 static int read_line(qimu_trace_reader *r)
 {
-    size_t len = 0;
-    int c, nul = 0;
-    flockfile(r->f);
-    while ((c = getc_unlocked(r->f)) != EOF && c != '\n' && len <= QIMU_TRACE_MAX_LINE) {
-        r->buf[len++] = (char)c;
-        nul |= c == '\0';
-    }
-    funlockfile(r->f);
-    r->buf[len] = '\0';
-    if (c == EOF && ferror(r->f))
-        return fail(r, r->line + 1, "read error: %s", strerror(errno));
-    if (c == EOF && len == 0)
+    const size_t cap = sizeof r->buf; /* QIMU_TRACE_MAX_LINE + 1 characters, then the NUL */
+    memset(r->buf, READ_FILL, cap);
+    if (fgets(r->buf, (int)cap, r->f) == NULL) {
+        if (ferror(r->f))
+            return fail(r, r->line + 1, "read error: %s", strerror(errno));
         return 0;
+    }
+    const char *nl = memchr(r->buf, '\n', cap - 1);
+    size_t len;
+    if (nl != NULL) {
+        len = (size_t)(nl - r->buf);
+    } else {
+        len = cap - 1;
+        while (len > 0 && r->buf[len] != '\0')
+            len--;
+    }
+    if (nl == NULL && ferror(r->f))
+        return fail(r, r->line + 1, "read error: %s", strerror(errno));
     r->line++;
     if (len > QIMU_TRACE_MAX_LINE)
         return fail(r, r->line, "line longer than %d characters", QIMU_TRACE_MAX_LINE);
-    if (nul)
+    if (memchr(r->buf, '\0', len) != NULL)
         return fail(r, r->line, "the line contains a NUL byte (a binary file?)");
-    if (c == EOF)
+    if (nl == NULL)
         return fail(r, r->line, "the last line does not end with a newline (truncated file?)");
+    r->buf[len] = '\0';
     if (len > 0 && r->buf[len - 1] == '\r')
         return fail(r, r->line,
                     "the line ends with CR LF; traces have \\n line ends (convert with dos2unix)");
