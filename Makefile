@@ -14,6 +14,7 @@
 #   make format         clang-format the C sources
 #   make accuracy       docs/accuracy.md: every estimator on BROAD and the simulated traces
 #   make accuracy-draws docs/accuracy-draws.md: the same on five more draws of each scenario
+#   make accuracy-bank  docs/accuracy-bank.md: every estimator on draws of failure classes
 #   make readme-figures the demo transcripts README.md quotes, rerun and rewritten
 #
 # Build variants (VARIANT=host|o0|asan|m32) go to build/<variant>/; `make test` runs them all.
@@ -59,8 +60,9 @@ endif
 # ---------------------------------------------------------------------------------------------
 # The library: every lib/src/*.c is one module with one public header in lib/include/qimu/.
 # Fixed-point modules (fix*.c, *_q30.c) must not use floating point or division at all.
+# The sources are listed once, in lib/sources.txt, which CMakeLists.txt reads too.
 # ---------------------------------------------------------------------------------------------
-LIB_SRC   := $(wildcard lib/src/*.c)
+LIB_SRC   := $(addprefix lib/,$(shell grep -v '^\#' lib/sources.txt))
 FIXED_SRC := $(wildcard lib/src/fix*.c lib/src/*_q30.c)
 LIB_OBJ   := $(patsubst lib/src/%.c,$(OUT)/lib/%.o,$(LIB_SRC))
 LIBQIMU   := $(OUT)/libqimu.a
@@ -122,6 +124,9 @@ $(TEST_BIN): $(TEST_SRC) $(wildcard tests/c/*.h ports/host/*.h) $(LIBQIMU_HOST) 
 # fails. Use as the first command of a recipe line: $(call require,COMMAND,PACKAGE); ...
 # COMMAND may be pkg:MODULE for a library found by pkg-config, or file:PATH for a file.
 require = tests/tools/require.sh $(1) $(2) || { [ $$? = 77 ] && exit 0; exit 1; }
+# The same for a build target (make cross, make examples): a missing tool is an error naming
+# the Debian package. Use as the first command of a recipe: $(call require_build,COMMAND,PACKAGE)
+require_build = tests/tools/require.sh --build $(1) $(2)
 
 # `make test` runs every group below, one after the other, each as `make GROUP` (usable alone),
 # whatever the earlier groups did; then it prints which passed, failed or skipped, with their
@@ -163,8 +168,10 @@ ARM_FLAGS_cortex-m0plus := -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft
 ARM_OPT  := -O2 -ffunction-sections -fdata-sections
 TARGETS  := cortex-m4f cortex-m0plus
 
-.PHONY: cross
-cross: $(foreach t,$(TARGETS),$(BUILD)/$(t)/libqimu.a)
+.PHONY: cross cross-build
+cross:
+	@$(call require_build,$(ARM_CC),gcc-arm-none-eabi) && $(MAKE) --no-print-directory cross-build
+cross-build: $(foreach t,$(TARGETS),$(BUILD)/$(t)/libqimu.a)
 	@for t in $(TARGETS); do echo "== $$t"; arm-none-eabi-size $(BUILD)/$$t/lib/*.o; done
 
 define cross_target
@@ -408,12 +415,22 @@ accuracy: $(VENV)/.installed $(REPLAY)
 	    --plot $(ACCURACY_OUT)/plots $(ACCURACY_TRACES)
 
 include tests/accuracy/accuracy.mk
+# The scenario bank of failure classes: make accuracy-bank (docs/accuracy-bank.md).
+include tests/accuracy/bank.mk
 include ports/sensors/sensors.mk
 # The Linux daemon qimud (i2c-dev, libgpiod): make qimud, make test-linux.
 include ports/linux/linux.mk
+# The Arduino library (make arduino) and the ATmega328P runs in simavr: ports/arduino/arduino.mk.
+include ports/arduino/arduino.mk
+# Firmware that streams wire frames from qemu over a pty (make test-stream, make run-example).
+include ports/cortex-m/stream.mk
 # The real-kernel test (qemu, gpio-sim, an emulated MPU-6050, qimud inside): make test-kernel.
 include tests/kernel/kernel.mk
 TEST_GROUPS += test-kernel
+# Linking qimu into other builds (C++, CMake, PlatformIO, the float-free M0+ configuration).
+include tests/integration/integration.mk
+# qimu view, the live 3D view in the browser, in headless Chromium: make test-view.
+include tests/view/view.mk
 
 # ---------------------------------------------------------------------------------------------
 # Static analysis and formatting

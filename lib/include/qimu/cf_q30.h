@@ -16,7 +16,9 @@
  *
  * Configuration: fill a qimu_cf_config_f32 (cf_config.h) and convert it once with
  * qimu_cf_config_to_q30() (a float function, lib/src/cf_q30_config.c, not part of the fixed-point
- * object), then qimu_cf_init_q30(). The update path itself uses integers only.
+ * object), then qimu_cf_init_q30(). The update path itself uses integers only. With no float on
+ * the target, `qimu config --q30` (host tools) writes the same qimu_cf_config_q30 as a C
+ * initializer to compile in instead (docs/fixed-point.md).
  *
  * Internal formats: the quaternion Q2.30, the bias Q2.30 rad/s (so bias_limit_rad_s < 2), the
  * gyro low-pass Q7.25, the earth-frame accelerometer low-pass Q10.22 m/s^2, the magnetic
@@ -33,6 +35,10 @@
 #include "qimu/cf_config.h"
 #include "qimu/fix.h"
 #include "qimu/types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /** Fraction bits of the magnetic-field input format Q16.16 [uT]. */
 #define QIMU_MAG_FRAC_Q30 16
@@ -200,5 +206,9 @@ typedef struct {
  */
 void qimu_cf_get_internals_q30(const qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
                                qimu_cf_internals_q30 *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QIMU_CF_Q30_H */
