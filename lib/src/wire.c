@@ -9,9 +9,11 @@
  * next byte (or the low byte of a little-endian word) xored in first, that is one byte of the
  * message. Two tables, chosen at compile time, both const (in flash on a microcontroller):
  *   default                      256 entries (1024 bytes), one lookup per byte;
- *   QIMU_WIRE_CRC_NIBBLE_TABLE   16 entries (64 bytes), two lookups per byte.
+ *   QIMU_WIRE_CRC_NIBBLE_TABLE   16 entries (64 bytes), two lookups per byte (AVR's default).
  * Entry i is the CRC register after shifting the byte (or nibble) i through the polynomial. */
-#ifdef QIMU_WIRE_CRC_NIBBLE_TABLE
+#if defined(QIMU_WIRE_CRC_NIBBLE_TABLE) || defined(__AVR__)
+/* (AVR keeps const data in its 2-16 KB of RAM unless placed with PROGMEM, which is not C: the
+ * nibble table is the default there.) */
 static const uint32_t crc32c_nibble[16] = {
     0x00000000u, 0x105EC76Fu, 0x20BD8EDEu, 0x30E349B1u, 0x417B1DBCu, 0x5125DAD3u,
     0x61C69362u, 0x7198540Du, 0x82F63B78u, 0x92A8FC17u, 0xA24BB5A6u, 0xB21572C9u,
