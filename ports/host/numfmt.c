@@ -55,10 +55,11 @@ static int scaled_round(double a, int k, double *r)
 }
 
 /* "00" .. "99" */
-static const char DIGIT_PAIRS[201] = "00010203040506070809101112131415161718192021222324252627282930"
-                                     "31323334353637383940414243444546474849505152535455565758596061"
-                                     "62636465666768697071727374757677787980818283848586878889909192"
-                                     "93949596979899";
+static const char DIGIT_PAIRS[201] =
+    "00010203040506070809101112131415161718192021222324252627282930"
+    "31323334353637383940414243444546474849505152535455565758596061"
+    "62636465666768697071727374757677787980818283848586878889909192"
+    "93949596979899";
 
 /* The decimal digits of n, at least min_digits (zero-padded, at most 20); their number. Two
  * digits per division, in 32 bits once n fits. */
@@ -231,7 +232,8 @@ size_t qimu_fmt_g(char *out, double v, int precision)
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
-static inline int scan_digits(const char **pp, uint64_t *m, int *nd, int *e10, int frac, int *exact)
+static inline int
+scan_digits(const char **pp, uint64_t *m, int *nd, int *e10, int frac, int *exact)
 {
     const char *p = *pp;
     for (; *p >= '0' && *p <= '9'; p++) {

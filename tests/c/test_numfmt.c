@@ -90,11 +90,11 @@ Test(numfmt, g_equals_printf)
 
 Test(numfmt, edge_cases_equal_printf)
 {
-    static const double v[] = {0.0,     -0.0,      0.5,       1.5,        2.5,       0.125,
-                               -0.125,  0.375,     9.9999999, 99999995.0, 9999999.5, -5e-8,
-                               -4e-8,   1e-5,      1.25e-5,   0.0001,     1e15,      -1e15,
-                               1e16,    123456789, 1e-300,    5e-324,     1e300,     INFINITY,
-                               -INFINITY, NAN,     0.9999999999, 0.00012345675, 1e22, 1e-22};
+    static const double v[] = {
+        0.0,       -0.0,       0.5,          1.5,           2.5,    0.125,  -0.125,  0.375,
+        9.9999999, 99999995.0, 9999999.5,    -5e-8,         -4e-8,  1e-5,   1.25e-5, 0.0001,
+        1e15,      -1e15,      1e16,         123456789,     1e-300, 5e-324, 1e300,   INFINITY,
+        -INFINITY, NAN,        0.9999999999, 0.00012345675, 1e22,   1e-22};
     for (size_t i = 0; i < sizeof v / sizeof v[0]; i++) {
         for (int d = 0; d <= 9; d++) {
             nf_check('f', v[i], d);
@@ -119,18 +119,33 @@ Test(numfmt, unsigned_equals_printf)
 
 Test(numfmt, parse_equals_strtod)
 {
-    static const char *const fixed[] = {"0",       "-0",        "0.0",      ".5",      "5.",
-                                        "00012.3400", "1e-05",  "1E+05",    "-1e5",    "1e22",
-                                        "1e23",    "1e-22",     "1e-23",    "123456789012345",
-                                        "1234567890123456", "0.000000000000000000000001",
-                                        "9007199254740993", "4.9e-324", "1.7976931348623157e308",
-                                        "-0.01234567", "3.14159265358979"};
+    static const char *const fixed[] = {"0",
+                                        "-0",
+                                        "0.0",
+                                        ".5",
+                                        "5.",
+                                        "00012.3400",
+                                        "1e-05",
+                                        "1E+05",
+                                        "-1e5",
+                                        "1e22",
+                                        "1e23",
+                                        "1e-22",
+                                        "1e-23",
+                                        "123456789012345",
+                                        "1234567890123456",
+                                        "0.000000000000000000000001",
+                                        "9007199254740993",
+                                        "4.9e-324",
+                                        "1.7976931348623157e308",
+                                        "-0.01234567",
+                                        "3.14159265358979"};
     for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; i++) {
         nf_check_parse(fixed[i]);
     }
-    static const char *const not_numbers[] = {"", "-", ".", "-.", "+1", "1e", "1e+", "e5", "1.2.3",
-                                               "1 ", " 1", "0x10", "nan", "inf", "1,5", "--1",
-                                               "1e5.0", "1d5"};
+    static const char *const not_numbers[] = {"",    "-",   ".",     "-.",  "+1",    "1e",
+                                              "1e+", "e5",  "1.2.3", "1 ",  " 1",    "0x10",
+                                              "nan", "inf", "1,5",   "--1", "1e5.0", "1d5"};
     for (size_t i = 0; i < sizeof not_numbers / sizeof not_numbers[0]; i++) {
         double v = 42.0;
         cr_assert_eq(qimu_parse_decimal(not_numbers[i], &v), 0, "'%s' read", not_numbers[i]);
