@@ -239,7 +239,7 @@ def trace_check_section(recs):
              f"bench/check/: the first {steps} samples of {', '.join(traces)} (tests/data, "
              "converted into a C array at build time) through qimu-f32 and qimu-q30, 6D and 9D, "
              "exactly as qimu-replay feeds them (per-row dt, Q formats via quat_q30_float.h), "
-             "on both targets in qemu and on the host; every step's quaternion and flags are "
+             "on every target in qemu and on the host; every step's quaternion and flags are "
              "compared (also `make test-target-replay`). Fixed point must match bit for bit, "
              f"float within {tol:g} per component. The last column compares with a host build "
              "whose cf_f32 takes the `fmaf()` path (FP_FAST_FMAF) that the Cortex-M4F's VFMA "
@@ -260,7 +260,7 @@ def trace_check_section(recs):
     m4 = [a for (t, i, m), a in agg.items() if t == "cortex-m4f" and i == "qimu-f32"]
     m0 = [a for (t, i, m), a in agg.items() if t == "cortex-m0plus" and i == "qimu-f32"]
     fixed_exact = all(a[1] == 0 for (t, i, m), a in agg.items() if i == "qimu-q30")
-    lines += ["", "Fixed point: " + ("bit-exact on both targets." if fixed_exact
+    lines += ["", "Fixed point: " + ("bit-exact on every target." if fixed_exact
                                      else "NOT bit-exact (see the table).")]
     if m4:
         why = ("it matches the fmaf host build bit for bit, so fused multiply-add (one rounding "
@@ -273,6 +273,11 @@ def trace_check_section(recs):
         lines.append("Float on Cortex-M0+ (soft float, no FMA, newlib's libm): "
                      + ("bit-exact with the host." if all(a[1] == 0 for a in m0) else
                         f"max {max(a[0] for a in m0):.3g} (libm differences)."))
+    rv = [a for (t, i, m), a in agg.items() if t == "rv32imc" and i == "qimu-f32"]
+    if rv:
+        lines.append("Float on RV32IMC (soft float, no FMA, picolibc's libm): "
+                     + ("bit-exact with the host." if all(a[1] == 0 for a in rv) else
+                        f"max {max(a[0] for a in rv):.3g} (libm differences)."))
     return lines
 
 
