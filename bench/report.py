@@ -3,8 +3,9 @@
 import json
 import os
 
-from common import F32_REPLAY_TOL, TARGET_LABEL, TARGETS
+from common import F32_REPLAY_TOL, TARGET_LABEL, TARGETS, record_key
 from impls import WIRE_FRAME_BYTES, WIRE_IMPL
+from report_phases import phase_sections, target_notes
 
 
 def fmt(v, digits=0):
@@ -16,7 +17,9 @@ def fmt(v, digits=0):
 def write_report(path, records, notes, peers_status, command, extra):
     idx = {}
     for r in records:
-        idx[(r["impl"], r["target"], r["mode"], r["metric"])] = r["value"]
+        if "seq" not in r:
+            idx[(r["impl"], r["target"], r["mode"], r["metric"])] = r["value"]
+    full = {record_key(r): r["value"] for r in records}
     cases = []
     for r in records:
         if r["metric"] == "insn_per_update" and r["target"] == "cortex-m4f" \
@@ -31,7 +34,8 @@ def write_report(path, records, notes, peers_status, command, extra):
              "and magnetometer), with the same flags: the library's own (`-O2`, `-std=c99`, "
              "on Cortex-M `-ffunction-sections -fdata-sections`), peers built with the same "
              "optimisation and target flags (`-std=c99` / `-std=c++14`, so no implicit FMA "
-             "contraction anywhere), VQF with `VQF_SINGLE_PRECISION` (float like every other "
+             "contraction anywhere: `-ffp-contract=off`; the phase section below has every float "
+             "implementation built with `-ffp-contract=off` and with `-ffp-contract=fast`), VQF with `VQF_SINGLE_PRECISION` (float like every other "
              "case). 384 warm-up samples (Fusion's start-up ramp is 3 s) are run before the 128 "
              "measured ones.", "",
              "Instructions per update are exact counts: on target by our qemu TCG plugin "
@@ -40,20 +44,28 @@ def write_report(path, records, notes, peers_status, command, extra):
              "calling an empty update) / 128, so it is the cost of one call of the case's "
              "update adapter (argument loads, call, the update itself), not of the bench loop. "
              "Cortex-M0+ code (`-mcpu=cortex-m0plus`, soft float) runs on qemu's `microbit` "
-             "(Cortex-M0, the same ARMv6-M instruction set); Cortex-M4F on `mps2-an386`.", ""]
+             "(Cortex-M0, the same ARMv6-M instruction set); Cortex-M4F on `mps2-an386`. "
+             "RV32IMC (ESP32-C3, CH32V, GD32V class; `-march=rv32imc -mabi=ilp32`, soft float, "
+             "Debian's gcc-riscv64-unknown-elf with picolibc, whose libgcc and libm are its "
+             "rv32im build) runs on qemu-system-riscv32 `virt` with the same plugin "
+             "(ports/riscv: startup and memory map); Debian's toolchain has no C++ library for "
+             "it, so VQF and BasicVQF are not built there.", ""]
     lines += ["## Instructions per update", "",
-              "| impl | mode | Cortex-M4F | Cortex-M0+ | host (callgrind) | host ns | "
-              "state bytes (M4F) |", "|---|---|---:|---:|---:|---:|---:|"]
+              "| impl | mode | Cortex-M4F | Cortex-M0+ | RV32IMC | host (callgrind) | host ns | "
+              "state bytes (M4F) |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for impl, mode in cases:
         lines.append(f"| {impl} | {mode} | {fmt(get(impl, 'cortex-m4f', mode, 'insn_per_update'), 1)} "
                      f"| {fmt(get(impl, 'cortex-m0plus', mode, 'insn_per_update'), 1)} "
+                     f"| {fmt(get(impl, 'rv32imc', mode, 'insn_per_update'), 1)} "
                      f"| {fmt(get(impl, 'host', mode, 'insn_per_update'), 1)} "
                      f"| {fmt(get(impl, 'host', mode, 'ns_per_update'), 1)} "
                      f"| {fmt(get(impl, 'cortex-m4f', mode, 'state_bytes'))} |")
     null4 = get("harness-null", "cortex-m4f", "none", "insn_per_update")
     null0 = get("harness-null", "cortex-m0plus", "none", "insn_per_update")
+    nullr = get("harness-null", "rv32imc", "none", "insn_per_update")
     lines += ["", f"Harness loop overhead removed from every figure: {fmt(null4, 1)} "
-              f"(M4F) and {fmt(null0, 1)} (M0+) instructions per update. Host ns are medians "
+              f"(M4F), {fmt(null0, 1)} (M0+) and {fmt(nullr, 1)} (RV32IMC) instructions per "
+              "update. Host ns are medians "
               "of repeated runs with all cases interleaved in the same run, minus the empty "
               "loop; they vary with the machine and are reported, never asserted.", ""]
     if any(mode.endswith("-rest") or mode.endswith("-rest-mean") for _, mode in cases):
@@ -128,12 +140,14 @@ def write_report(path, records, notes, peers_status, command, extra):
               "The firmware prints the quaternion after each of the 128 measured steps; the "
               "host build of the same sources prints the same. Fixed point must match bit for "
               f"bit; float within {F32_REPLAY_TOL:g} per component.", "",
-              "| impl | mode | max abs diff M4F | max abs diff M0+ |", "|---|---|---:|---:|"]
+              "| impl | mode | max abs diff M4F | max abs diff M0+ | max abs diff RV32IMC |",
+              "|---|---|---:|---:|---:|"]
+    diff = lambda v: "–" if v is None else f"{v:.3g}"
     for impl, mode in cases:
-        a = get(impl, "cortex-m4f", mode, "replay_max_abs_diff")
-        b = get(impl, "cortex-m0plus", mode, "replay_max_abs_diff")
-        lines.append(f"| {impl} | {mode} | {a:.3g} | {b:.3g} |" if a is not None and b is not None
-                     else f"| {impl} | {mode} | – | – |")
+        lines.append(f"| {impl} | {mode} | " + " | ".join(
+            diff(get(impl, t, mode, "replay_max_abs_diff"))
+            for t in ("cortex-m4f", "cortex-m0plus", "rv32imc")) + " |")
+    lines += phase_sections(records, extra.get("phase_layout"))
     lines += cycles_section(cases, get)
     lines += wire_section(records, get)
     lines += trace_check_section(extra.get("trace_check", []))
@@ -148,7 +162,7 @@ def write_report(path, records, notes, peers_status, command, extra):
               "settings. VQF/BasicVQF: default parameters, `VQF_SINGLE_PRECISION`.",
               "- Madgwick (2010 report) and Mahony (Mahony, Hamel, Pflimlin 2008) are the plain "
               "reference implementations in bench/peers/, written from the papers.", ""]
-    lines += closing_note(get)
+    lines += closing_note(get, full, records, extra.get("phase_layout"))
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
@@ -187,18 +201,26 @@ def wire_section(records, get):
     if not modes:
         return []
     lines = ["", "## Wire encoder: instructions per frame", "",
-             "One frame = `qimu_wire_encode_<type>()` (pack the body, header, CRC-32C, COBS, "
+             "One frame = `qimu_wire_encode_<type>()` (header, body, CRC-32C, COBS, "
              "delimiter) into a buffer, with the message filled from the bench sample first "
-             "(bench/cases/wire.c), minus the empty loop, averaged over the 128 measured "
-             "frames (COBS's work depends on the bytes). The frame bytes on target equal the "
+             "(bench/cases/wire.c; the orientation frame sends the sample's true orientation in "
+             "Q2.30), minus the empty loop, averaged over the 128 measured frames (COBS's work "
+             "depends on the bytes). The encoder makes one pass from the fields to the stuffed "
+             "bytes: each payload word goes into the CRC-32C through a 256-entry table (1,024 "
+             "bytes of const data, in flash; `-DQIMU_WIRE_CRC_NIBBLE_TABLE` selects the "
+             "64-byte nibble table, two lookups per byte) and is copied whole unless it holds a "
+             "zero byte (lib/src/wire.c). The orientation and raw frames are encoded from their "
+             "fields, the others from their packed bodies. The frame bytes on target equal the "
              "host's (replay column).", "",
-             "| frame | bytes | Cortex-M4F | Cortex-M0+ | host (callgrind) | host ns | "
-             "stack M4F / M0+ | target bytes = host |", "|---|---:|---:|---:|---:|---:|---:|---|"]
+             "| frame | bytes | Cortex-M4F | Cortex-M0+ | RV32IMC | host (callgrind) | host ns | "
+             "stack M4F / M0+ | target bytes = host |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for m in modes:
-        same = all(get(WIRE_IMPL, t, m, "replay_max_abs_diff") == 0 for t in TARGETS)
+        same = all(get(WIRE_IMPL, t, m, "replay_max_abs_diff") in (0, None) for t in TARGETS)
         lines.append(f"| {m} | {WIRE_FRAME_BYTES.get(m, '–')} "
                      f"| {fmt(get(WIRE_IMPL, 'cortex-m4f', m, 'insn_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'cortex-m0plus', m, 'insn_per_frame'), 1)} "
+                     f"| {fmt(get(WIRE_IMPL, 'rv32imc', m, 'insn_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'host', m, 'insn_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'host', m, 'ns_per_frame'), 1)} "
                      f"| {fmt(get(WIRE_IMPL, 'cortex-m4f', m, 'stack_bytes'))} / "
@@ -217,7 +239,7 @@ def trace_check_section(recs):
              f"bench/check/: the first {steps} samples of {', '.join(traces)} (tests/data, "
              "converted into a C array at build time) through qimu-f32 and qimu-q30, 6D and 9D, "
              "exactly as qimu-replay feeds them (per-row dt, Q formats via quat_q30_float.h), "
-             "on both targets in qemu and on the host; every step's quaternion and flags are "
+             "on every target in qemu and on the host; every step's quaternion and flags are "
              "compared (also `make test-target-replay`). Fixed point must match bit for bit, "
              f"float within {tol:g} per component. The last column compares with a host build "
              "whose cf_f32 takes the `fmaf()` path (FP_FAST_FMAF) that the Cortex-M4F's VFMA "
@@ -238,7 +260,7 @@ def trace_check_section(recs):
     m4 = [a for (t, i, m), a in agg.items() if t == "cortex-m4f" and i == "qimu-f32"]
     m0 = [a for (t, i, m), a in agg.items() if t == "cortex-m0plus" and i == "qimu-f32"]
     fixed_exact = all(a[1] == 0 for (t, i, m), a in agg.items() if i == "qimu-q30")
-    lines += ["", "Fixed point: " + ("bit-exact on both targets." if fixed_exact
+    lines += ["", "Fixed point: " + ("bit-exact on every target." if fixed_exact
                                      else "NOT bit-exact (see the table).")]
     if m4:
         why = ("it matches the fmaf host build bit for bit, so fused multiply-add (one rounding "
@@ -251,6 +273,11 @@ def trace_check_section(recs):
         lines.append("Float on Cortex-M0+ (soft float, no FMA, newlib's libm): "
                      + ("bit-exact with the host." if all(a[1] == 0 for a in m0) else
                         f"max {max(a[0] for a in m0):.3g} (libm differences)."))
+    rv = [a for (t, i, m), a in agg.items() if t == "rv32imc" and i == "qimu-f32"]
+    if rv:
+        lines.append("Float on RV32IMC (soft float, no FMA, picolibc's libm): "
+                     + ("bit-exact with the host." if all(a[1] == 0 for a in rv) else
+                        f"max {max(a[0] for a in rv):.3g} (libm differences)."))
     return lines
 
 
@@ -275,9 +302,16 @@ def host_rates_section(recs):
         peers = sorted({r["peer"] for r in recs if "peer" in r})
         lines += ["", f"`qimu-replay` over {r0['trace']} ({r0['samples']:,} samples), the whole "
                   "process (read the gzip CSV, filter, write the CSV to /dev/null), median of "
-                  f"{r0['runs']} runs. Peers: their Python packages on the same samples as "
-                  "`qimu eval` runs them, in memory (trace read before timing), so the ratio "
-                  "compares a whole program with a library call and favours the peers.", "",
+                  f"{r0['runs']} runs, every program once per round. `fusion-harness` is the "
+                  "same job with x-io Fusion as the filter (bench/host/fusion_replay.c: gzip -dc, "
+                  "fgets, strtod, the bench's Fusion case, printf of qimu-replay's columns), the "
+                  "peer of qimu-replay as a program. `fusion` and `vqf`: their Python packages "
+                  "on the same samples as `qimu eval` runs them, in memory (trace read before "
+                  "timing), so that ratio compares a whole program with a library call and "
+                  "favours the peers. qimu-replay reads and writes numbers through "
+                  "ports/host/numfmt.c (the bytes and values of strtod and printf without their "
+                  "arbitrary-precision work, which took 2/3 of its instructions: callgrind over "
+                  "this trace, 238 M instructions before, 84 M after).", "",
                   "| impl | mode | samples/s | " + " | ".join(f"/ {p}" for p in peers) + " |",
                   "|---|---|---:|" + "---:|" * len(peers)]
         for r in rep:
@@ -289,7 +323,7 @@ def host_rates_section(recs):
     return lines
 
 
-def closing_note(get):
+def closing_note(get, full, records, layout):
     lines = ["## Closing note", ""]
     f6 = get("fusion", "cortex-m4f", "6d", "insn_per_update")
     v6 = get("vqf", "cortex-m4f", "6d", "insn_per_update")
@@ -320,12 +354,29 @@ def closing_note(get):
                          f"M4F {fmt(get(i, 'cortex-m4f', m, 'stack_bytes'))} bytes (Fusion "
                          f"{fmt(get('fusion', 'cortex-m4f', m, 'stack_bytes'))}, VQF "
                          f"{fmt(get('vqf', 'cortex-m4f', m, 'stack_bytes'))}).")
-    lines += target_lines(get)
+    lines += target_notes(records, layout)
+    lines += replay_target(records)
+    lines += target_lines(full)
     return lines + [""]
 
 
-def target_lines(get):
-    """The issue's targets that bench/budgets.json lists as pending, against this run."""
+def replay_target(records):
+    """Issue 15: qimu-replay at least as many samples/s as the Fusion harness (same mode)."""
+    ratios = [r for r in records if r["metric"] == "replay_rate_ratio" and
+              r.get("peer") == "fusion-harness"]
+    if not ratios:
+        return []
+    worst = min(ratios, key=lambda r: r["value"])
+    return [f"- Target qimu-replay >= the Fusion harness in samples/s (same trace, same mode, "
+            f"wall clock of this run): lowest ratio {worst['value']:.2f} ({worst['impl']} "
+            f"{worst['mode']}; " + ", ".join(f"{r['impl']} {r['mode']} {r['value']:.2f}"
+                                           for r in ratios) + "), "
+            + ("met." if worst["value"] >= 1.0 else "NOT met.")]
+
+
+def target_lines(full):
+    """The issue's targets in bench/budgets.json (basis "issue ... target"), against this
+    run."""
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "budgets.json")
     try:
         with open(path) as fh:
@@ -333,16 +384,17 @@ def target_lines(get):
     except (OSError, ValueError, KeyError):
         return []
     out = []
-    key = lambda b: (b["impl"], b["target"], b["mode"], b["metric"])
-    enforced = {key(b) for b in budgets if "pending" not in b}
+    enforced = {record_key(b) for b in budgets if "pending" not in b and
+                "target" not in b.get("basis", "")}
     for b in budgets:
-        v = get(b["impl"], b["target"], b["mode"], b["metric"])
-        if "pending" not in b or v is None:
-            continue
+        v = full.get(record_key(b))
+        if "target" not in b.get("basis", "") or v is None or "phase" in b:
+            continue  # the phase targets are in target_notes
         verdict = "met" if v <= b["max"] else f"NOT met, by {fmt(v - b['max'], 1)}"
         held = ("In CI this figure is held by the regression budget in bench/budgets.json, not "
-                "by the target." if key(b) in enforced else
+                "by the target." if "pending" in b and record_key(b) in enforced else
+                "Enforced in CI." if "pending" not in b else
                 "No enforced budget in bench/budgets.json holds this figure yet.")
         out.append(f"- Target {b['impl']} {b['target']} {b['mode']} {b['metric']} <= {b['max']} "
-                   f"({b.get('basis', b['pending'])}): measured {fmt(v, 1)}, {verdict}. {held}")
+                   f"({b['basis']}): measured {fmt(v, 1)}, {verdict}. {held}")
     return out

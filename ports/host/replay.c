@@ -17,6 +17,7 @@
 
 #include "cli_common.h"
 #include "filter_run.h"
+#include "numfmt.h"
 #include "qimu/cf_f32.h"
 #include "qimu/version.h"
 #include "qimu/wire.h"

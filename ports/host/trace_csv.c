@@ -4,6 +4,8 @@
  * a bad file. */
 #include "trace_csv.h"
 
+#include "numfmt.h"
+
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
@@ -38,29 +40,39 @@ static int fail(qimu_trace_reader *r, long line, const char *fmt, ...)
 }
 
 /* Reads one line into r->buf without its newline. 1: a line, 0: end of file, -1: error. A line
- * with a NUL byte or a CR LF end is named as such (the format is text with \n line ends). */
+ * with a NUL byte or a CR LF end is named as such (the format is text with \n line ends).
+ * fgets() reads the line at once; the buffer is filled with a byte that is neither NUL nor a
+ * newline first, so that its newline, or without one the NUL fgets() ends with (the last NUL
+ * in the buffer: the line's own NULs come before it), gives the line's length. */
+#define READ_FILL 0x01
 static int read_line(qimu_trace_reader *r)
 {
-    size_t len = 0;
-    int c, nul = 0;
-    flockfile(r->f);
-    while ((c = getc_unlocked(r->f)) != EOF && c != '\n' && len <= QIMU_TRACE_MAX_LINE) {
-        r->buf[len++] = (char)c;
-        nul |= c == '\0';
-    }
-    funlockfile(r->f);
-    r->buf[len] = '\0';
-    if (c == EOF && ferror(r->f))
-        return fail(r, r->line + 1, "read error: %s", strerror(errno));
-    if (c == EOF && len == 0)
+    const size_t cap = sizeof r->buf; /* QIMU_TRACE_MAX_LINE + 1 characters, then the NUL */
+    memset(r->buf, READ_FILL, cap);
+    if (fgets(r->buf, (int)cap, r->f) == NULL) {
+        if (ferror(r->f))
+            return fail(r, r->line + 1, "read error: %s", strerror(errno));
         return 0;
+    }
+    const char *nl = memchr(r->buf, '\n', cap - 1);
+    size_t len;
+    if (nl != NULL) {
+        len = (size_t)(nl - r->buf);
+    } else {
+        len = cap - 1;
+        while (len > 0 && r->buf[len] != '\0')
+            len--;
+    }
+    if (nl == NULL && ferror(r->f))
+        return fail(r, r->line + 1, "read error: %s", strerror(errno));
     r->line++;
     if (len > QIMU_TRACE_MAX_LINE)
         return fail(r, r->line, "line longer than %d characters", QIMU_TRACE_MAX_LINE);
-    if (nul)
+    if (memchr(r->buf, '\0', len) != NULL)
         return fail(r, r->line, "the line contains a NUL byte (a binary file?)");
-    if (c == EOF)
+    if (nl == NULL)
         return fail(r, r->line, "the last line does not end with a newline (truncated file?)");
+    r->buf[len] = '\0';
     if (len > 0 && r->buf[len - 1] == '\r')
         return fail(r, r->line,
                     "the line ends with CR LF; traces have \\n line ends (convert with dos2unix)");
@@ -76,37 +88,6 @@ static char *strip(char *s)
     while (n > 0 && isspace((unsigned char)s[n - 1]))
         s[--n] = '\0';
     return s;
-}
-
-/* Decimal number as the format defines it: -?(digits[.digits]|.digits)([eE][-+]?digits)? */
-static int is_number(const char *s)
-{
-    int digits = 0;
-    if (*s == '-')
-        s++;
-    while (isdigit((unsigned char)*s)) {
-        s++;
-        digits++;
-    }
-    if (*s == '.') {
-        s++;
-        while (isdigit((unsigned char)*s)) {
-            s++;
-            digits++;
-        }
-    }
-    if (digits == 0)
-        return 0;
-    if (*s == 'e' || *s == 'E') {
-        s++;
-        if (*s == '+' || *s == '-')
-            s++;
-        if (!isdigit((unsigned char)*s))
-            return 0;
-        while (isdigit((unsigned char)*s))
-            s++;
-    }
-    return *s == '\0';
 }
 
 /* "nan", "inf", "infinity" in any case, with signs or spaces around: named in the message. */
@@ -152,7 +133,8 @@ static int check_value(qimu_trace_reader *r, const char *key, const char *value)
         return fail(r, r->line, "source '%s' is not one of sim, recorded", value);
     if (ends_with(key, "_hz") || ends_with(key, "_range_rad_s") || ends_with(key, "_range_m_s2") ||
         ends_with(key, "_range_ut")) {
-        double v = is_number(value) ? strtod(value, NULL) : 0.0;
+        double v = 0.0;
+        (void)qimu_parse_decimal(value, &v);
         if (!(v > 0.0) || !isfinite(v))
             return fail(r, r->line, "%s '%s' is not a positive number", key, value);
     }
@@ -315,8 +297,8 @@ static int parse_number(qimu_trace_reader *r, const char *name, const char *s, d
 {
     if (s[0] == '\0') {
         *v = (double)NAN;
-    } else if (is_number(s)) {
-        *v = strtod(s, NULL);
+    } else if (qimu_parse_decimal(s, v)) {
+        /* a number */
     } else if (is_nan_or_inf_word(s)) {
         return fail(r, r->line,
                     "%s is '%s': NaN/Inf not allowed (leave the field empty for no value)", name,
@@ -493,45 +475,57 @@ int qimu_trace_write_columns_estimate(FILE *f)
     return written(f);
 }
 
-/* ",v" for each of the n values with %.9g, or n empty fields. */
-static void write_values(FILE *f, const double *v, int n, int present)
+/* ",v" for each of the n values as %.9g writes them (numfmt.h), or n empty fields. */
+static size_t put_values(char *out, const double *v, int n, int present)
 {
+    size_t k = 0;
     for (int i = 0; i < n; i++) {
+        out[k++] = ',';
         if (present)
-            fprintf(f, ",%.9g", v[i]);
-        else
-            fputc(',', f);
+            k += qimu_fmt_g(&out[k], v[i], 9);
     }
+    return k;
 }
 
-/* The v1 fields of a row, without the line end. */
-static void write_fields(FILE *f, const qimu_trace_row *row)
+/* The v1 fields of a row as printf "%.9f", then ",%.9g" per value, then the three flags would
+ * write them, without the line end; returns the length. */
+static size_t put_fields(char *line, const qimu_trace_row *row)
 {
-    fprintf(f, "%.9f", row->t_s);
-    write_values(f, row->gyr_rad_s, 3, 1);
-    write_values(f, row->acc_m_s2, 3, 1);
-    write_values(f, row->mag_ut, 3, row->has_mag);
-    write_values(f, row->quat, 4, row->has_quat);
-    fprintf(f, ",%d,%d,%d", row->truth != 0, row->eval != 0, row->rest != 0);
+    size_t k = qimu_fmt_fixed(line, row->t_s, 9);
+    k += put_values(&line[k], row->gyr_rad_s, 3, 1);
+    k += put_values(&line[k], row->acc_m_s2, 3, 1);
+    k += put_values(&line[k], row->mag_ut, 3, row->has_mag);
+    k += put_values(&line[k], row->quat, 4, row->has_quat);
+    const int flag[3] = {row->truth != 0, row->eval != 0, row->rest != 0};
+    for (int i = 0; i < 3; i++) {
+        line[k++] = ',';
+        line[k++] = flag[i] ? '1' : '0';
+    }
+    return k;
 }
 
 int qimu_trace_write_row(FILE *f, const qimu_trace_row *row)
 {
-    write_fields(f, row);
-    fputc('\n', f);
+    char line[14 * (QIMU_NUMFMT_MAX + 1) + 8];
+    size_t k = put_fields(line, row);
+    line[k++] = '\n';
+    fwrite(line, 1, k, f);
     return written(f);
 }
 
+/* The row, then the estimate: its quaternion and bias as ",%.9g" per value, its flags as
+ * ",%ld" (or an empty field). */
 int qimu_trace_write_row_estimate(FILE *f, const qimu_trace_row *row,
                                   const qimu_trace_estimate *est)
 {
-    write_fields(f, row);
-    write_values(f, est->quat, 4, 1);
+    char line[22 * (QIMU_NUMFMT_MAX + 1) + 8];
+    size_t k = put_fields(line, row);
+    k += put_values(&line[k], est->quat, 4, 1);
+    line[k++] = ',';
     if (est->flags >= 0)
-        fprintf(f, ",%ld", est->flags);
-    else
-        fputc(',', f);
-    write_values(f, est->bias_rad_s, 3, est->has_bias);
-    fputc('\n', f);
+        k += qimu_fmt_unsigned(&line[k], (unsigned long)est->flags);
+    k += put_values(&line[k], est->bias_rad_s, 3, est->has_bias);
+    line[k++] = '\n';
+    fwrite(line, 1, k, f);
     return written(f);
 }
