@@ -576,7 +576,11 @@ static void align_step(qimu_magcal_f32 *mc)
                 r[i][0] * mc->align[0][j] + r[i][1] * mc->align[1][j] + r[i][2] * mc->align[2][j];
         }
     }
-    memcpy(mc->align, out, sizeof out);
+    for (int i = 0; i < 3; ++i) { /* (element-wise: GCC 12 -O3 misreads a memcpy of it) */
+        for (int j = 0; j < 3; ++j) {
+            mc->align[i][j] = out[i][j];
+        }
+    }
 }
 
 /* The candidate of the last sweep, now that this sweep measured it: coverage, residual, and
