@@ -55,6 +55,9 @@ FIGURES = ("total_deg", "inclination_deg")
 # The family targets: 6D inclination (heading is not observable) and 9D total.
 FAMILY_TARGETS = (("6d", "inclination_deg"), ("9d", "total_deg"))
 ALT_SUFFIX = "-alt"
+# A run that fails is tried again once before the bank gives up (a program that could not
+# start on a loaded machine should not cost the other runs of a long bank).
+RUN_ATTEMPTS = 2
 # Relative cost per sample, to start the slow runs first (ahrs' filters loop in Python).
 SLOW_PEERS = ("madgwick", "mahony")
 
@@ -160,10 +163,13 @@ def _run_one(job):
     name, path, mode, alt, meta = job
     rec = _load(path)
     t0 = time.perf_counter()
-    try:
-        out = _estimator(name, alt).run(rec, mode)
-    except estimators.EstimatorError as e:
-        return {"error": str(e)}, None
+    for attempt in range(RUN_ATTEMPTS):
+        try:
+            out = _estimator(name, alt).run(rec, mode)
+            break
+        except estimators.EstimatorError as e:
+            if attempt == RUN_ATTEMPTS - 1:
+                return {"error": str(e)}, None
     runtime = time.perf_counter() - t0
     fig, _ = qeval.figures(rec, out, mode)
     r = dict(meta, estimator=name, mode=mode, rows=len(rec), runtime_s=runtime)
