@@ -272,3 +272,15 @@ def test_line_progress_prints_each_tenth_once(capsys):
     lines = capsys.readouterr().err.splitlines()
     assert [ln.split(" (")[0] for ln in lines] == [
         f"evaluating: {k} of 35" for k in (4, 7, 11, 14, 18, 21, 25, 28, 32, 35)]
+
+
+def test_every_description_fits_the_c_trace_reader():
+    """The description is a header value of every draw: qimu-replay's reader keeps at most
+    QIMU_TRACE_MAX_VALUE - 1 characters of one (ports/host/trace_csv.h)."""
+    import re
+    from conftest import REPO
+
+    text = (REPO / "ports" / "host" / "trace_csv.h").read_text()
+    limit = int(re.search(r"#define QIMU_TRACE_MAX_VALUE\s+(\d+)", text).group(1))
+    for fam in bank.FAMILIES.values():
+        assert len(fam.description) < limit, fam.name

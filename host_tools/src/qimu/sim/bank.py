@@ -201,8 +201,7 @@ def _handheld(rng, t0, t1, amp_rad, acc_m_s2, fmax_hz=0.6):
 # The families
 # ------------------------------------------------------------------------------------------
 @family("car-drive", "minutes of driving, never at rest: 15-45 s straights with speed "
-                     "changes, 10-30 s turns at 5-15 deg/s with 2.5-4.5 m/s^2 centripetal "
-                     "acceleration, suspension")
+                     "changes, 10-30 s turns at 5-15 deg/s and 2.5-4.5 m/s^2 centripetal")
 def _car_drive(rng):
     duration = rng.uniform(120.0, 180.0)
     m = Motion(**_drive(rng, duration))
@@ -341,9 +340,8 @@ def _sustained(rng):
     return Scenario("", "", m, duration, 100.0, 25.0, _preset(rng))
 
 
-@family("mag-slow-change", "the magnetic field moves slowly, over 10-40 s at a time, to "
-                           "another disturbance of 5-25 uT or back to the earth field (steel "
-                           "building, vehicle surroundings) during handheld turns")
+@family("mag-slow-change", "the field moves over 10-40 s to another 5-25 uT disturbance or "
+                           "back to the earth's (steel building, vehicle) during handheld turns")
 def _mag_slow(rng):
     duration = rng.uniform(120.0, 180.0)
     kw = _handheld(rng, SETTLE_S, duration, 60 * DEG, 0.5, 0.2)
