@@ -299,6 +299,16 @@ def is_ours(name: str) -> bool:
     return name.startswith(OURS_PREFIX)
 
 
+def sort_records(records: Records, names: Sequence[str]) -> Records:
+    """The runs in the order of the families, splits, seeds, modes and estimators (the pool
+    finishes them in any order)."""
+    fam = {f: i for i, f in enumerate(families.FAMILIES)}
+    split = {s: i for i, s in enumerate(SPLITS)}
+    est = {n: i for i, n in enumerate(names)}
+    return sorted(records, key=lambda r: (fam.get(r["family"], len(fam)), split[r["split"]],
+                                          r["seed"], r["mode"], est.get(r["estimator"], len(est))))
+
+
 def summarize(records: Records, names: Sequence[str]) -> Records:
     """Per (family, split, mode, estimator): mean and worst draw of each figure."""
     out = []
@@ -571,6 +581,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"{args.out}: {e.strerror or e}") from None
         wall = time.perf_counter() - t0
         command = command_line(args)
+    records = sort_records(records, names)
     summary = summarize(records, names)
     print_summary(summary, names)
     if args.json:

@@ -24,10 +24,9 @@ from qimu.sim.scenarios import Scenario
 DEG = np.pi / 180.0
 G = 9.80665
 SETTLE_S = 3.0  # rows before this are not evaluated (the filters' start-up), as in scenarios
-IMUS = ("mpu6050", "icm42688p", "lsm6dsox")
 # A bias of the MPU-6050's size (+-20 deg/s before calibration, sensors.py) is learned only at
-# rest, and no peer learns it in a few seconds: the families draw from the parts with small
-# offsets, except temp-drift, whose first rest lasts 8-23 s.
+# rest, and VQF does not even detect a rest with it (its gyro rest threshold is 2 deg/s): the
+# families draw from the parts with small offsets, so that the figures show the class.
 LOW_BIAS_IMUS = ("icm42688p", "lsm6dsox")
 MAG_PART = "lis3mdl"
 
@@ -363,7 +362,7 @@ def _mag_slow(rng):
                       "temperature coefficients) during rests and turns, at 50 Hz")
 def _temp_drift(rng):
     duration = rng.uniform(200.0, 300.0)
-    preset = _preset(rng, parts=IMUS)
+    preset = _preset(rng)
     tempco = GYRO_TEMPCO_DPS_K[preset.split("+")[0]] * DEG
     bias = TempBias(rng.uniform(-1.0, 1.0, 3) * tempco, rng.uniform(10.0, 30.0),
                     rng.uniform(60.0, 200.0), rng.uniform(-0.01, 0.01))
