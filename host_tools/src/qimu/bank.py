@@ -55,6 +55,9 @@ FIGURES = ("total_deg", "inclination_deg")
 # The family targets: 6D inclination (heading is not observable) and 9D total.
 FAMILY_TARGETS = (("6d", "inclination_deg"), ("9d", "total_deg"))
 ALT_SUFFIX = "-alt"
+# A run that fails is tried again once before the bank gives up (a program that could not
+# start on a loaded machine should not cost the other runs of a long bank).
+RUN_ATTEMPTS = 2
 # Relative cost per sample, to start the slow runs first (ahrs' filters loop in Python).
 SLOW_PEERS = ("madgwick", "mahony")
 
@@ -160,10 +163,13 @@ def _run_one(job):
     name, path, mode, alt, meta = job
     rec = _load(path)
     t0 = time.perf_counter()
-    try:
-        out = _estimator(name, alt).run(rec, mode)
-    except estimators.EstimatorError as e:
-        return {"error": str(e)}, None
+    for attempt in range(RUN_ATTEMPTS):
+        try:
+            out = _estimator(name, alt).run(rec, mode)
+            break
+        except estimators.EstimatorError as e:
+            if attempt == RUN_ATTEMPTS - 1:
+                return {"error": str(e)}, None
     runtime = time.perf_counter() - t0
     fig, _ = qeval.figures(rec, out, mode)
     r = dict(meta, estimator=name, mode=mode, rows=len(rec), runtime_s=runtime)
@@ -291,6 +297,16 @@ def _sel(records, **kw):
 
 def is_ours(name: str) -> bool:
     return name.startswith(OURS_PREFIX)
+
+
+def sort_records(records: Records, names: Sequence[str]) -> Records:
+    """The runs in the order of the families, splits, seeds, modes and estimators (the pool
+    finishes them in any order)."""
+    fam = {f: i for i, f in enumerate(families.FAMILIES)}
+    split = {s: i for i, s in enumerate(SPLITS)}
+    est = {n: i for i, n in enumerate(names)}
+    return sorted(records, key=lambda r: (fam.get(r["family"], len(fam)), split[r["split"]],
+                                          r["seed"], r["mode"], est.get(r["estimator"], len(est))))
 
 
 def summarize(records: Records, names: Sequence[str]) -> Records:
@@ -565,6 +581,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"{args.out}: {e.strerror or e}") from None
         wall = time.perf_counter() - t0
         command = command_line(args)
+    records = sort_records(records, names)
     summary = summarize(records, names)
     print_summary(summary, names)
     if args.json:
