@@ -57,7 +57,7 @@ test-sensors: test-sensors-cross
 # library would need its runtime preloaded first).
 I2CEMU_SO     := $(OUT)/lib/libqimu_i2cemu.so
 I2CEMU_CLIENT := $(OUT)/tests/i2cemu_client
-I2CEMU_SRC    := tests/emu/i2cemu_preload.c $(EMU_SRC) ports/host/trace_csv.c
+I2CEMU_SRC    := tests/emu/i2cemu_preload.c $(EMU_SRC) ports/host/trace_csv.c ports/host/numfmt.c
 I2CEMU_INC    := -Iports/sensors -Iports/host -Itests/emu
 i2cemu: $(I2CEMU_SO) $(I2CEMU_CLIENT)
 
@@ -66,10 +66,10 @@ $(I2CEMU_SO): $(I2CEMU_SRC) $(EMU_HDR) $(SENSORS_HDR) ports/host/trace_csv.h
 	$(CC) $(TEST_WARN) $(OPT) -fPIC -shared $(I2CEMU_INC) $(I2CEMU_SRC) -ldl -lpthread -lm -o $@
 
 $(I2CEMU_CLIENT): tests/emu/i2cemu_client.c tests/emu/emu_trace.c ports/host/trace_csv.c \
-                  $(EMU_HDR) $(LIBSENSORS)
+                  ports/host/numfmt.c $(EMU_HDR) $(LIBSENSORS)
 	@mkdir -p $(@D)
 	$(CC) $(TEST_WARN) $(OPT) $(I2CEMU_INC) tests/emu/i2cemu_client.c tests/emu/emu_trace.c \
-	    ports/host/trace_csv.c $(LIBSENSORS) -lm -o $@
+	    ports/host/trace_csv.c ports/host/numfmt.c $(LIBSENSORS) -lm -o $@
 
 test-sensors-preload:
 	$(MAKE) --no-print-directory VARIANT=host i2cemu && \

@@ -90,9 +90,9 @@ $(KT_EMU): $(wildcard tests/kernel/mpu6050-emu/*) $(KT_FETCHED)
 
 # The feeder runs in the guest: static, so it needs no libraries there.
 $(KT_FEEDER): tests/kernel/feeder.c tests/kernel/mpu6050-emu/mpu6050_emu.h ports/host/trace_csv.c \
-              ports/host/trace_csv.h $(KT_FETCHED)
+              ports/host/trace_csv.h ports/host/numfmt.c $(KT_FETCHED)
 	$(CC) $(KT_WARN) -O2 -static -Iports/host -Itests/kernel/mpu6050-emu tests/kernel/feeder.c \
-	    ports/host/trace_csv.c -lm -o $@
+	    ports/host/trace_csv.c ports/host/numfmt.c -lm -o $@
 
 $(KT)/trace.csv: $(KT_TRACE)
 	@mkdir -p $(@D)
