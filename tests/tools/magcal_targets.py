@@ -152,7 +152,9 @@ def one_seed(seed: int, magcal_run: str, tmp: Path) -> dict:
     cal_nd, _, fit_nd = run_calibrator(magcal_run, nd.mag)
     r["no_dance_published"] = fit_nd["published"]
     r["no_dance_heading_with_deg"] = heading_rmse(with_mag(nd, cal_nd), tmp / f"nd-cal-{seed}.csv")
-    r["no_dance_heading_without_deg"] = heading_rmse(nd, tmp / f"nd-raw-{seed}.csv")
+    # without it: the same samples as the calibrator read them (run_calibrator's 4 decimals)
+    r["no_dance_heading_without_deg"] = heading_rmse(with_mag(nd, np.round(nd.mag, 4)),
+                                                     tmp / f"nd-raw-{seed}.csv")
     r["no_dance_ratio"] = r["no_dance_heading_with_deg"] / r["no_dance_heading_without_deg"]
     return r
 

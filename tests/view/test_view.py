@@ -318,7 +318,13 @@ def test_the_page_is_package_data_of_the_wheel(tmp_path):
 
     src = tmp_path / "host_tools"
     shutil.copytree(REPO / "host_tools", src,
-                    ignore=shutil.ignore_patterns("build", "__pycache__", "*.egg-info"))
+                    ignore=shutil.ignore_patterns("build", "__pycache__", "*.egg-info", "*.so"))
+    # the C sources the extension is built from, beside it as in the repository
+    shutil.copytree(REPO / "lib", tmp_path / "lib")
+    (tmp_path / "ports" / "host").mkdir(parents=True)
+    for name in ("filter_run.c", "filter_run.h"):
+        shutil.copy(REPO / "ports" / "host" / name, tmp_path / "ports" / "host" / name)
+    shutil.copy(REPO / "LICENSE", tmp_path / "LICENSE")
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", str(src),
                     "-w", str(tmp_path / "dist")], check=True, timeout=300)
     (wheel,) = (tmp_path / "dist").glob("qimu-*.whl")
