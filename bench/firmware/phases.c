@@ -52,18 +52,24 @@ static void expand(const bench_raw_sample *r, uint32_t mag_new, bench_sample *s)
     s->mag_new = mag_new;
 }
 
+/* " IMPL MODE SEQUENCE": the words that name a case on a sequence. */
+static void case_words(const bench_case *c, const bench_sequence *q)
+{
+    bench_out(" ");
+    bench_out(c->impl);
+    bench_out(" ");
+    bench_out(c->mode);
+    bench_out(" ");
+    bench_out(q->name);
+}
+
 static void header(const char *tag, const bench_case *c, const bench_sequence *q)
 {
     bench_out(tag);
     bench_out(" ");
     bench_out_u32(region);
     if (c != NULL) {
-        bench_out(" ");
-        bench_out(c->impl);
-        bench_out(" ");
-        bench_out(c->mode);
-        bench_out(" ");
-        bench_out(q->name);
+        case_words(c, q);
     }
     bench_out(" ");
     bench_out_u32(q->n);
@@ -110,12 +116,8 @@ int main(void)
                 }
                 header("seq", c, q);
                 uint32_t used = run_sequence(c, q);
-                bench_out("stack ");
-                bench_out(c->impl);
-                bench_out(" ");
-                bench_out(c->mode);
-                bench_out(" ");
-                bench_out(q->name);
+                bench_out("stack");
+                case_words(c, q);
                 bench_out(" ");
                 bench_out_u32(used);
                 bench_out("\n");
