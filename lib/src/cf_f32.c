@@ -92,6 +92,18 @@ static uint16_t sat_inc(uint16_t n)
     return (uint16_t)(n < 0xFFFFu ? n + 1u : n);
 }
 
+/* How far the accelerometer reads gravity alone, from its norm (Valenti et al. 2015, "Keeping a
+ * Good Attitude", Sensors 15(8), eq. (60): a gain factor 1 below one magnitude error, falling
+ * linearly to 0 at a second): 1 while |a|^2 is within GRAVITY_TOL1 of g^2, 0 beyond
+ * GRAVITY_TOL2. */
+COLD static float gravity_weight(float a2)
+{
+    const float g2 = QIMU_STANDARD_GRAVITY_M_S2 * QIMU_STANDARD_GRAVITY_M_S2;
+    float e = fabsf(a2 - g2) * (1.0f / g2);
+    float w = (GRAVITY_TOL2 - e) * (1.0f / (GRAVITY_TOL2 - GRAVITY_TOL1));
+    return w >= 1.0f ? 1.0f : (w > 0.0f ? w : 0.0f);
+}
+
 static float clampf(float x, float lim)
 {
     return x > lim ? lim : (x < -lim ? -lim : x);
@@ -179,7 +191,6 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
     cf->mag_ref_h = cf->mag_ref_z = 0.0f;
     cf->acc_lp_x = cf->acc_lp_y = 0.0f;
     cf->t_startup = cf->t_rest = cf->t_accel_rej = cf->t_mag_rej = 0.0f;
-    cf->gyro_range2 = fabsf(cf->gyro_range2); /* no over-range pending */
     cf->skipped.samples = cf->skipped.accel = cf->skipped.mag = 0;
     cf->bits =
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
@@ -335,34 +346,31 @@ COLD static void skip_sample(qimu_cf_f32 *cf, uint16_t b, float dt_s)
         }
     }
     if (b & QIMU_CF_FLAG_GAP) {
-        b |= QIMU_CF_FLAG_INITIALIZING;
+        b = (uint16_t)((b | QIMU_CF_FLAG_INITIALIZING) & ~QIMU_CF_FLAG_GYRO_OVERRANGE);
         cf->t_startup = 0.0f;
         cf->t_rest = 0.0f;
     } else {
-        b |= (uint16_t)(cf->bits & (QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_AT_REST));
+        b |= (uint16_t)(cf->bits & (QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_AT_REST |
+                                    QIMU_CF_FLAG_GYRO_OVERRANGE));
     }
     cf->bits = b;
 }
 
 /* A gyro sample that failed the update's combined test (|gyro|^2 below gyro_range2, the
- * over-range threshold squared, negative while an over-range is pending): NaN/Inf skips the
+ * over-range threshold squared): NaN/Inf skips the
  * sample (BAD_GYRO in the result), an axis at the threshold is over-range; out is the sample
  * saturated at QIMU_CF_GYRO_LIMIT_RAD_S.
  * - Over-range: the rotation beyond the full scale is lost, so the orientation is off by an
- *   unknown angle. The clipped rate is integrated and the filter runs on, flagged; restarting
- *   with the start-up gains mid-swing would pull the tilt towards the swing's centripetal
- *   force (docs/filter.md, "Gyro over range").
- * - Pending (after an over-range, gyro_range2 negated, so that every sample comes here and the
- *   update's common path pays nothing): the flag is carried while any axis of the rest
- *   detector's gyro low-pass (time constant rest_tau_s / 4: a swing's turning points do not
- *   count) exceeds OVERRANGE_CALM_RAD_S; then the start-up phase begins, whose gains and open
- *   rejection re-converge the orientation. */
+ *   unknown angle. The clipped rate is integrated and the start-up phase begins again (flagged
+ *   GYRO_OVERRANGE until it ends), but its correction runs only on samples where the
+ *   accelerometer reads gravity alone (gravity_only(): a swing's centripetal force would pull
+ *   the tilt towards it, docs/filter.md, "Gyro over range"); the others are rejected and do not
+ *   count towards startup_s. The bias is not learned meanwhile (start-up). */
 COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_t b, float out[3],
                                 float dt_s)
 {
     const float v[3] = {g->x, g->y, g->z};
-    const float calm = OVERRANGE_CALM_RAD_S;
-    float r2 = fabsf(cf->gyro_range2), lim = sqrtf(r2);
+    float lim = sqrtf(cf->gyro_range2);
     int over = 0;
     /* (a sum beyond the float range, |g| near 1e38, counts as non-finite too) */
     if (!isfinite(v[0] + v[1] + v[2])) {
@@ -375,17 +383,8 @@ COLD static uint16_t check_gyro(qimu_cf_f32 *cf, const qimu_vec3_f32 *g, uint16_
         out[i] = clampf(v[i], QIMU_CF_GYRO_LIMIT_RAD_S);
     }
     if (over) {
-        cf->gyro_range2 = -r2;
-        b |= QIMU_CF_FLAG_GYRO_OVERRANGE;
-    } else if (!(cf->gyro_range2 < 0.0f)) {
-        /* (|g| beyond the threshold, no axis at it: in range) */
-    } else if (fabsf(cf->gyro_lp.x) < calm && fabsf(cf->gyro_lp.y) < calm &&
-               fabsf(cf->gyro_lp.z) < calm) {
-        cf->gyro_range2 = r2;
         cf->t_startup = 0.0f;
-        b |= QIMU_CF_FLAG_INITIALIZING;
-    } else {
-        b |= QIMU_CF_FLAG_GYRO_OVERRANGE;
+        b |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
     }
     return b;
 }
@@ -553,7 +552,7 @@ static INLINE unsigned advance_startup(qimu_cf_f32 *cf, int fast, float hdt, uns
         float t = cf->t_startup + (hdt + hdt);
         if (!(t * cf->gain.fast < (2.0f * STARTUP_TAUS) * cf->gain.half_dt_s)) {
             t = 0.0f;
-            bits &= ~(unsigned)QIMU_CF_FLAG_INITIALIZING;
+            bits &= ~(unsigned)(QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_GYRO_OVERRANGE);
         }
         cf->t_startup = t;
     }
@@ -703,7 +702,7 @@ static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k,
  *   is applied about up only: the magnetometer cannot tilt (Valenti et al. 2015;
  *   docs/filter.md item 5). */
 static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, cf_rows r,
-                                   const qimu_vec3_f32 *mag_ut, int fast, float hdt,
+                                   const qimu_vec3_f32 *mag_ut, int fast, float kf, float hdt,
                                    unsigned *bitsp, float *cx, float *cy, float *cz)
 {
     unsigned bits = *bitsp;
@@ -727,7 +726,7 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
             float h = sqrtf(fabsf(h2)); /* h2 > 0 here; fabsf lets the compiler see it */
             float dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
             int ok = MADD(dmz, dmz, dmh * dmh) <= cf->mag_tol2 * me2;
-            float km = fast ? 0.5f * k->fast : k->mag;
+            float km = fast ? 0.5f * kf : k->mag; /* (kf: the start-up gain, k->fast or less) */
             if (fast) {
                 km *= mag_interval(cf, hdt) / (hdt + hdt); /* within GAIN_MAX / 2 (init) */
                 ok = 1;
@@ -807,7 +806,8 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     unsigned prev = cf->bits;
     /* MAG_REJECTED is carried: without a new magnetometer sample the last verdict holds. */
     unsigned bits = prev & (FRAME_MASK | STATE_INIT | STATE_HEADING | QIMU_CF_FLAG_BIAS_VALID |
-                            QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_MAG_REJECTED);
+                            QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_MAG_REJECTED |
+                            QIMU_CF_FLAG_GYRO_OVERRANGE);
     unsigned was_rej = prev & QIMU_CF_FLAG_ACCEL_REJECTED;
     float hdt = k->half_dt_s;
     float gx = gyro_rad_s->x, gy = gyro_rad_s->y, gz = gyro_rad_s->z;
@@ -815,10 +815,9 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     float a2 = NORM2(ax, ay, az);
 
     /* Check the inputs: a bad gyro sample skips the whole sample (nothing can be propagated).
-     * gyro_range2 is finite (an unknown full scale stands for QIMU_CF_GYRO_LIMIT_RAD_S; negated
-     * while an over-range is pending), so
-     * the squared test also catches NaN and Inf; a norm below the threshold implies every axis
-     * is below it. */
+     * gyro_range2 is finite (an unknown full scale stands for QIMU_CF_GYRO_LIMIT_RAD_S), so the
+     * squared test also catches NaN and Inf; a norm below the threshold implies every axis is
+     * below it. */
     float g2 = NORM2(gx, gy, gz);
     if (!(g2 < cf->gyro_range2)) {
         float gs[3];
@@ -838,7 +837,18 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
 
     float bx = cf->bias.x, by = cf->bias.y, bz = cf->bias.z; /* written back once */
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;      /* the start-up phase */
-    float k2 = fast ? k->fast : k->accel;                    /* second stage: the correction */
+    float kf = k->fast, hdt_startup = hdt; /* the start-up gain and the time it counts */
+    if (fast && (bits & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
+        /* re-converging after an over-range: on the samples that read gravity alone (their
+         * share of the start-up gains, and of the start-up time) */
+        float w = gravity_weight(a2);
+        kf *= w;
+        hdt_startup *= w;
+        if (!(w > 0.0f)) {
+            bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
+        }
+    }
+    float k2 = fast ? kf : k->accel; /* second stage: the correction */
     /* Half the correction rotation (rad) over this step: the exponential map takes half
      * angles, and halving a gain first is exact. */
     float cx = 0.0f, cy = 0.0f, cz = 0.0f;
@@ -850,10 +860,10 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
 
     bits = rest_and_bias(cf, accel_m_s2, k, still, bits, &bx, &by, &bz);
 
-    correct_heading(cf, k, r, mag_ut, fast, hdt, &bits, &cx, &cy, &cz);
+    correct_heading(cf, k, r, mag_ut, fast, kf, hdt, &bits, &cx, &cy, &cz);
 
     propagate(cf, r.n2, gx - bx, gy - by, gz - bz, hdt, cx, cy, cz);
-    bits = advance_startup(cf, fast, hdt, bits);
+    bits = advance_startup(cf, fast, hdt_startup, bits);
     cf->bits = (uint16_t)bits;
 }
 

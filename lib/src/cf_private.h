@@ -30,11 +30,14 @@
 #define REST_LP_RATIO 4.0f
 /* Over-range when an axis reaches this fraction of the full scale. */
 #define OVERRANGE_FRACTION 0.98f
-/* After an over-range the start-up phase begins once every gyro axis is below this [rad/s]
- * (29 deg/s: a hand that has stopped swinging; the centripetal force at 0.5 m is then below
- * 0.13 m/s^2). cf_q30.c uses it in Q7.25 (OVERRANGE_CALM_Q25). */
-#define OVERRANGE_CALM_RAD_S 0.5f
-#define OVERRANGE_CALM_Q25   ((int32_t)1 << 24)
+/* After an over-range the start-up phase re-converges the orientation on the samples whose
+ * |a|^2 is within this fraction of g^2 (|a| within about 5 %: the accelerometer reads gravity
+ * alone, not a swing's centripetal force); the others are rejected and do not count towards
+ * startup_s. cf_q30.c uses it in Q12 (gravity_only()). */
+#ifndef GRAVITY_TOL1
+#define GRAVITY_TOL1 0.05f
+#define GRAVITY_TOL2 0.15f
+#endif
 /* Largest gain per sample of the tilt, heading and start-up corrections. */
 #define GAIN_MAX 0.5f
 

@@ -670,9 +670,9 @@ static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, i
  * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
  * out of the 6D update). */
 NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
-                                         const q30_rows *rw, int fast, uint32_t dt24,
-                                         const uint16_t *gm, const uint8_t *gs, int32_t corr[3],
-                                         uint16_t bits)
+                                         const q30_rows *rw, int fast, uint32_t w,
+                                         uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
+                                         int32_t corr[3], uint16_t bits)
 {
     const int32_t *r1 = rw->r1, *r2 = rw->r2;
     const int32_t half28 = (int32_t)1 << 27;
@@ -714,6 +714,9 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
     if (fast && c->mag_dt != 0u) {
         gain_scale(c->gain_m[G_FAST], c->gain_s[G_FAST], dt_ratio(cf, (uint32_t)c->mag_dt << 16),
                    &kmm, &kms);
+    }
+    if (w != 65536u) {
+        kmm = (uint16_t)(((uint32_t)kmm * w) >> 16);
     }
     int32_t ke = mul16(e, kmm, kms + 1u); /* km e / 2, Q2.30 */
     for (unsigned i = 0; i < 3u; i++) {
@@ -983,16 +986,33 @@ static INLINE int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, int acce
     return 1;
 }
 
+/* How far the accelerometer reads gravity alone, Q16 (as cf_f32.c, gravity_weight()): from a in
+ * Q16 m/s^2 (clamped at ACCEL_LIM) taken to Q6 (|a| < 256 m/s^2: the squares sum below 2^30 in
+ * Q12), 1 while |a|^2 is within GRAVITY_TOL1 of g^2, falling linearly to 0 at GRAVITY_TOL2. */
+COLD static uint32_t gravity_weight(const qimu_vec3_i32 *a)
+{
+    /* g^2, GRAVITY_TOL1 g^2 and GRAVITY_TOL2 g^2 in Q12 (m/s^2)^2; 2^31 / (TOL2 - TOL1) g^2 */
+    const int32_t g2 = 393914, t1 = 19696, t2 = 59087, inv = 54517;
+    int32_t x = a->x >> 10, y = a->y >> 10, z = a->z >> 10;
+    int32_t e = abs32((int32_t)((uint32_t)(x * x) + (uint32_t)(y * y) + (uint32_t)(z * z)) - g2);
+    if (e <= t1) {
+        return 65536u;
+    }
+    return e >= t2 ? 0u : (uint32_t)((t2 - e) * inv) >> 15;
+}
+
 /* Tilt correction (docs/filter.md, item 2, eqs. (3)-(5)) with the gain ka (start-up or
  * running): the specific force in the earth frame (Q2.14 rows x Q8 m/s^2 = Q10.22), its
  * low-passed horizontal part the tilt innovation; adds half the correction rotation to corr and,
  * in motion, moves the bias b. Returns the flags. */
 static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const qimu_vec3_i32 *a,
                                     int accel_ok, int fast, unsigned ka, uint16_t was_rej,
-                                    uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
-                                    int32_t corr[3], int32_t b[3], uint16_t bits)
+                                    uint32_t dt24, uint32_t w, const uint16_t *gm,
+                                    const uint8_t *gs, int32_t corr[3], int32_t b[3], uint16_t bits)
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
+    /* (the gain weighted by w, Q16, re-converging after an over-range: as cf_f32.c) */
+    int32_t km = w == 65536u ? gm[ka] : (int32_t)(((uint32_t)gm[ka] * w) >> 16);
     if (!accel_ok) {
         /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
          * accelerometer sample (as cf_f32.c). */
@@ -1005,8 +1025,8 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     int32_t aey = row_dot_accel(rw->r2, a8, ar);
     int32_t ddx = sub_sat(aex, cf->acc_lp_x), ddy = sub_sat(aey, cf->acc_lp_y);
     /* k1 = 2 k2 */
-    cf->acc_lp_x += 2 * mul16(ddx, gm[ka], gs[ka]);
-    cf->acc_lp_y += 2 * mul16(ddy, gm[ka], gs[ka]);
+    cf->acc_lp_x += 2 * mul16(ddx, km, gs[ka]);
+    cf->acc_lp_y += 2 * mul16(ddy, km, gs[ka]);
     /* f = acc_lp / g in Q2.14, saturated at +-1.4. */
     int32_t fx = clamp32(mul16(cf->acc_lp_x, FG_M, FG_S), F_LIM);
     int32_t fy = clamp32(mul16(cf->acc_lp_y, FG_M, FG_S), F_LIM);
@@ -1026,7 +1046,7 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     for (unsigned i = 0; i < 3u; i++) {
         /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
         int32_t e = (fy * rw->r1[i] - fx * rw->r2[i]) * 4;
-        corr[i] = mul16(e, gm[ka], gs[ka] + 1u); /* k2 e / 2 */
+        corr[i] = mul16(e, km, gs[ka] + 1u); /* k2 e / 2 */
         if (!fast) {
             b[i] -= mul16(e, gm[G_BIAS], gs[G_BIAS]);
         }
@@ -1087,23 +1107,6 @@ static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t 
     }
 }
 
-/* After an over-range sample: the flag is carried while any axis of the rest detector's gyro
- * low-pass exceeds OVERRANGE_CALM_Q25, then the start-up phase begins (as cf_f32.c). Returns
- * the flags. */
-COLD static uint16_t overrange_pending(qimu_cf_q30 *cf, uint16_t bits)
-{
-    const int32_t *g = cf->gyro_lp;
-    if (bits & QIMU_CF_FLAG_GYRO_OVERRANGE) {
-        return bits; /* still clipping */
-    }
-    if (abs32(g[0]) < OVERRANGE_CALM_Q25 && abs32(g[1]) < OVERRANGE_CALM_Q25 &&
-        abs32(g[2]) < OVERRANGE_CALM_Q25) {
-        cf->t_phase = 0u;
-        return (uint16_t)(bits | QIMU_CF_FLAG_INITIALIZING);
-    }
-    return (uint16_t)(bits | QIMU_CF_FLAG_GYRO_OVERRANGE);
-}
-
 /* The start-up phase ends at startup_s (as cf_f32.c). Returns the flags. */
 static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24, uint16_t bits)
 {
@@ -1111,7 +1114,7 @@ static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24,
         uint32_t t = time_add(cf->t_phase, dt24);
         if (t >= time24(cf->cfg.startup)) {
             t = 0u;
-            bits &= (uint16_t)~QIMU_CF_FLAG_INITIALIZING;
+            bits &= (uint16_t)~(QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_GYRO_OVERRANGE);
         }
         cf->t_phase = t;
     }
@@ -1130,7 +1133,8 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     const qimu_cf_config_q30 *c = &cf->cfg;
     /* INITIALIZING is the start-up phase's state and is carried, as in cf_f32.c. */
     uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
-                                           QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING));
+                                           QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING |
+                                           QIMU_CF_FLAG_GYRO_OVERRANGE));
     uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
     int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
@@ -1139,13 +1143,11 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     if (c->gyro_range != 0u) {
         int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
         if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {
-            /* The rotation beyond the full scale is lost: the filter runs on, flagged, and
-             * re-converges once the motion calms down (overrange_pending(), as cf_f32.c). */
-            bits |= QIMU_CF_FLAG_GYRO_OVERRANGE;
+            /* The rotation beyond the full scale is lost: the start-up phase re-converges,
+             * on gravity-only samples (as cf_f32.c, check_gyro()). */
+            bits |= QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING;
+            cf->t_phase = 0u;
         }
-    }
-    if (cf->bits & QIMU_CF_FLAG_GYRO_OVERRANGE) {
-        bits = overrange_pending(cf, bits);
     }
     if (!first_sample(cf, &a, accel_ok, g, mag_q16, &bits)) {
         return;
@@ -1157,18 +1159,28 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
     int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
     int still = detect_rest(cf, g, b, gm, gs, bits);
-    bits = correct_tilt(cf, &rw, &a, accel_ok, fast, ka, was_rej, dt24, gm, gs, corr, b, bits);
+    uint32_t w = 65536u, dt_start = dt24; /* the start-up time this sample counts */
+    if (fast && (bits & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
+        /* re-converging after an over-range: the start-up gains and time weighted by how far
+         * the sample reads gravity alone (as cf_f32.c) */
+        w = accel_ok ? gravity_weight(&a) : 0u;
+        dt_start = (uint32_t)(((uint64_t)dt24 * w) >> 16);
+        if (w == 0u) {
+            bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
+        }
+    }
+    bits = correct_tilt(cf, &rw, &a, accel_ok, fast, ka, was_rej, dt24, w, gm, gs, corr, b, bits);
     bits = rest_and_bias(cf, &a, still, gm, gs, dt24, b, bits);
     int resplit = 0;
     if (mag_q16 != NULL) {
         uint16_t before = bits;
-        bits = correct_heading(cf, mag_q16, &rw, fast, dt24, gm, gs, corr, bits);
+        bits = correct_heading(cf, mag_q16, &rw, fast, w, dt24, gm, gs, corr, bits);
         resplit = (bits & STATE_HEADING) && !(before & STATE_HEADING);
     } else if (cf->bits & QIMU_CF_FLAG_MAG_REJECTED) {
         bits |= QIMU_CF_FLAG_MAG_REJECTED;
     }
     propagate(cf, &rw, g, dt, corr, resplit);
-    cf->bits = advance_startup(cf, fast, dt24, bits);
+    cf->bits = advance_startup(cf, fast, dt_start, bits);
 }
 
 void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
@@ -1188,7 +1200,8 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         cf->skipped.samples = sat_inc(cf->skipped.samples);
         if (dt == 0u) {
             bits |= QIMU_CF_FLAG_DT_INVALID;
-            bits |= (uint16_t)(cf->bits & (QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_AT_REST));
+            bits |= (uint16_t)(cf->bits & (QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_AT_REST |
+                                           QIMU_CF_FLAG_GYRO_OVERRANGE));
         } else {
             bits |= QIMU_CF_FLAG_GAP | QIMU_CF_FLAG_INITIALIZING;
             cf->t_phase = 0u;

@@ -105,10 +105,9 @@
 #define CF_MAG_TILT_TOL_Q30_DEG 0.01
 #define CF_MAG_TILT_TOL_DEG(k)  CFA_PICK(k, CF_MAG_TILT_TOL_F32_DEG, CF_MAG_TILT_TOL_Q30_DEG)
 #define CF_MAG_FOLLOWED_MIN_DEG 10.0
-/* A clipped 0.5 s spin leaves the estimate at least CF_CLIPPED_SPIN_MIN off [deg]; once the
- * rest detector's gyro low-pass is below OVERRANGE_CALM_RAD_S (1.1 s after a clipped 4 rad/s),
- * the start-up gains bring it within CF_OVERRANGE_RECOVER_TOL 5 s after the spin [deg] (a
- * 100 deg error: the start-up phase leaves some of it to the running gains). */
+/* A clipped 0.5 s spin leaves the estimate at least CF_CLIPPED_SPIN_MIN off [deg] without the
+ * re-convergence; the start-up gains, on from the first clipped sample, bring it within
+ * CF_OVERRANGE_RECOVER_TOL 0.9 s after the spin while the hand still turns [deg]. */
 #define CF_CLIPPED_SPIN_MIN_DEG          30.0
 #define CF_OVERRANGE_RECOVER_TOL_F32_DEG 4.0
 #define CF_OVERRANGE_RECOVER_TOL_Q30_DEG 4.0
@@ -618,7 +617,9 @@ CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
     cfg.gyro_range_rad_s = 4.0f;
     cfa_filter cf;
     cft_truth t = cf_settled(&cf, k, &cfg, 0.0, 0.0, 0.0);
-    /* 0.5 s spin at 8 rad/s that the gyro clips to 4 rad/s. */
+    /* 0.5 s spin at 8 rad/s that the gyro clips to 4 rad/s, about the sensor itself: the
+     * accelerometer reads gravity alone, and the start-up phase re-converges from the first
+     * clipped sample on. */
     for (int i = 0; i < 50; i++) {
         qimu_vec3_f32 g, a, m;
         t.w.x = 8.0;
@@ -626,17 +627,56 @@ CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
         g.x = 4.0f;
         cfa_update(&cf, &g, &a, &m);
         cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE);
+        cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, "re-converging at once");
         cft_advance(&t);
     }
+    /* The hand still turns, within the range: the estimate is back long before it stops. */
+    t.w.x = 2.0;
+    cf_run(&cf, &t, 90);
+    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, "carried through the start-up");
+    cr_assert_lt(cfa_err_deg(&cf, t.q), CF_OVERRANGE_RECOVER_TOL_DEG(k), "%g deg 0.9 s after",
+                 cfa_err_deg(&cf, t.q));
     t.w.x = 0.0;
-    cr_assert_gt(cfa_err_deg(&cf, t.q), CF_CLIPPED_SPIN_MIN_DEG);
-    /* No restart mid-motion: the flag is carried while the low-pass says the gyro is fast. */
-    cf_run(&cf, &t, 50);
-    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, "carried until calm");
-    cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
-    cf_run(&cf, &t, 450);
-    cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, 0);
-    cr_assert_lt(cfa_err_deg(&cf, t.q), CF_OVERRANGE_RECOVER_TOL_DEG(k), "%g deg 5 s after",
+    cf_run(&cf, &t, 100);
+    cr_assert_eq(cfa_flags(&cf) & (QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING), 0);
+    cr_assert_lt(cfa_err_deg(&cf, t.q), CF_SKIP_RECOVER_TOL_DEG(k), "%g deg 1.7 s after",
+                 cfa_err_deg(&cf, t.q));
+}
+
+/* A swing at a lever arm: the accelerometer reads a centripetal force beside gravity through
+ * the clipped spin and after it. The re-convergence skips those samples (flagged
+ * ACCEL_REJECTED; they do not count towards startup_s), so the tilt is not pulled towards the
+ * force, and converges once the accelerometer reads gravity alone. */
+CF_BOTH(overrange_recovery_skips_a_centripetal_force)
+{
+    qimu_cf_config_f32 cfg = cf_defaults();
+    cfg.gyro_range_rad_s = 4.0f;
+    cfa_filter cf;
+    cft_truth t = cf_settled(&cf, k, &cfg, 0.0, 0.0, 0.0);
+    double lost_deg = 0.0;
+    for (int i = 0; i < 200; i++) {
+        qimu_vec3_f32 g, a, m;
+        t.w.x = i < 50 ? 6.0 : 2.0; /* clipped for 0.5 s, then in range */
+        t.lin.y = 15.0;             /* 1.5 g horizontal */
+        cft_sense(&t, &g, &a, &m);
+        g.x = (float)(i < 50 ? 4.0 : t.w.x);
+        cfa_update(&cf, &g, &a, &m);
+        uint16_t f = cfa_flags(&cf);
+        cr_assert(f & QIMU_CF_FLAG_INITIALIZING, "sample %d", i);
+        cr_assert(f & QIMU_CF_FLAG_ACCEL_REJECTED, "sample %d", i);
+        cft_advance(&t);
+        if (i == 49) {
+            lost_deg = cfa_err_deg(&cf, t.q);
+        }
+    }
+    /* The error is the rotation lost in the clip, carried by the gyro: not pulled away. */
+    cr_assert_lt(fabs(cfa_err_deg(&cf, t.q) - lost_deg), 1.0, "%g deg, %g lost",
+                 cfa_err_deg(&cf, t.q), lost_deg);
+    t.w.x = 0.0;
+    t.lin.y = 0.0;
+    cf_run(&cf, &t, 300);
+    cr_assert_eq(cfa_flags(&cf) & (QIMU_CF_FLAG_GYRO_OVERRANGE | QIMU_CF_FLAG_INITIALIZING), 0);
+    cr_assert_lt(cfa_err_deg(&cf, t.q), CF_OVERRANGE_RECOVER_TOL_DEG(k), "%g deg 3 s after",
                  cfa_err_deg(&cf, t.q));
 }
 
@@ -653,12 +693,9 @@ CF_BOTH(overrange_gap_and_bad_inputs_are_flagged_and_skipped)
     cfa_update(&cf, &big, &a, &m);
     uint16_t f = cfa_flags(&cf);
     cr_assert(f & QIMU_CF_FLAG_GYRO_OVERRANGE);
-    cr_assert_eq(f & QIMU_CF_FLAG_INITIALIZING, 0, "no restart on the over-range sample");
-    /* The real orientation moved by 9.9 rad/s over 10 ms; the gyro is calm at once (its
-     * low-pass took 2 % of the sample): the start-up gains re-acquire it fast. */
+    cr_assert(f & QIMU_CF_FLAG_INITIALIZING, "fast gains from the over-range sample on");
+    /* The real orientation moved by 9.9 rad/s over 10 ms: the start-up gains re-acquire it. */
     t.q = qref_normalize(qref_mul(t.q, qref_axis_angle(1, 0, 0, 9.9 * CF_DT)));
-    cf_run(&cf, &t, 1);
-    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, "fast gains after over-range");
     cf_run(&cf, &t, 149);
     cr_assert_lt(cfa_err_deg(&cf, t.q), CF_SKIP_RECOVER_TOL_DEG(k), "%g deg",
                  cfa_err_deg(&cf, t.q));

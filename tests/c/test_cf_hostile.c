@@ -175,8 +175,7 @@ Test(cf_hostile, huge_accel_samples_are_skipped_and_counted, .timeout = 10.0)
 }
 
 /* A gyro sample beyond QIMU_CF_GYRO_LIMIT_RAD_S with an unknown full scale is over-range and
- * saturated: the flag is carried until the motion has calmed down, then the start-up gains
- * re-converge the estimate. */
+ * saturated: the start-up gains re-converge the estimate, flagged until the start-up ends. */
 Test(cf_hostile, gyro_beyond_the_bound_is_over_range, .timeout = 10.0)
 {
     qimu_cf_f32 cf;
@@ -190,16 +189,21 @@ Test(cf_hostile, gyro_beyond_the_bound_is_over_range, .timeout = 10.0)
     qimu_cf_update_f32(&cf, &g, &a, NULL);
     uint16_t f = qimu_cf_flags_f32(&cf);
     cr_expect(f & QIMU_CF_FLAG_GYRO_OVERRANGE);
-    cr_expect_eq(f & QIMU_CF_FLAG_INITIALIZING, 0, "no restart while the gyro is fast");
+    cr_expect(f & QIMU_CF_FLAG_INITIALIZING, "re-converging from the over-range sample on");
     cr_expect_eq(f & QIMU_CF_FLAG_BAD_GYRO, 0);
     host_check_state(&cf, "gyro 1e10 rad/s");
-    /* (host_run() tumbles at up to 1 rad/s: never calm; the hand stops here) */
-    for (int i = 0; i < 100; i++) {
+    /* the hand stops here: the start-up phase ends after startup_s (1 s) */
+    for (int i = 0; i < 90; i++) {
         qimu_vec3_f32 still = {0.0f, 0.0f, 0.0f};
         qimu_cf_update_f32(&cf, &still, &a, NULL);
     }
-    cr_expect(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_INITIALIZING, "start-up once calm");
-    cr_expect_eq(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, 0);
+    cr_expect(qimu_cf_flags_f32(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE, "carried while re-converging");
+    for (int i = 0; i < 20; i++) {
+        qimu_vec3_f32 still = {0.0f, 0.0f, 0.0f};
+        qimu_cf_update_f32(&cf, &still, &a, NULL);
+    }
+    cr_expect_eq(qimu_cf_flags_f32(&cf) & (QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_GYRO_OVERRANGE),
+                 0);
     /* 98 % of the bound is over-range, just below it is not. */
     qimu_cf_f32 c2;
     host_make(&c2);
