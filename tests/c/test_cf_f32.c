@@ -457,11 +457,12 @@ Test(cf_f32_trace, gap_is_flagged_and_recovered)
  * start-up phase: the 25 Hz magnetometer gets the 400 Hz per-sample gain (docs/filter.md,
  * "Known limits"). */
 #define TRACE_CLIP_RAD_S 8.0f
-/* After an over-range stretch the filter waits until the gyro low-pass is calm (up to 1.4 s
- * after an 8 rad/s clip), then re-converges with the start-up gains: within
- * TRACE_CLIP_AFTER_DEG [deg] TRACE_CLIP_AFTER_S [s] after the stretch (before the next spin). */
-#define TRACE_CLIP_AFTER_S           4.0
-#define TRACE_CLIP_AFTER_DEG         12.0
+/* From the first clipped sample on the start-up gains re-converge the estimate, and the flag is
+ * held until the start-up phase ends (1 s after the last clipped sample here, the accelerometer
+ * reading gravity alone): TRACE_CLIP_AFTER_S [s] after the flag clears the inclination is
+ * within TRACE_CLIP_AFTER_DEG [deg] (measured up to 2.38; the next spin starts 1.5 s later). */
+#define TRACE_CLIP_AFTER_S           0.0
+#define TRACE_CLIP_AFTER_DEG         3.0
 #define TRACE_CLIP_UNCHECKED_MIN_DEG 20.0
 
 static int cf_mut_clip(double t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f32 *m, int *has_mag)
@@ -473,8 +474,8 @@ static int cf_mut_clip(double t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f
     return 1;
 }
 
-/* Smallest and largest inclination error [deg] 2 s after the end of each over-range stretch of
- * c, in the run r. */
+/* Smallest and largest inclination error [deg] TRACE_CLIP_AFTER_S after the end of each
+ * over-range stretch of c (its flag), in the run r. */
 static void cf_trace_after_overrange(const cf_trace_run *r, const cf_trace_run *c, int *episodes,
                                      double *least, double *worst)
 {
@@ -505,7 +506,7 @@ Test(cf_f32_trace, clipping_gyro_is_flagged_and_recovered)
     double least, worst, least_unchecked, worst_unchecked;
     cf_trace_after_overrange(&r, &r, &episodes, &least, &worst);
     cf_trace_after_overrange(&n, &r, &same, &least_unchecked, &worst_unchecked);
-    cr_log_info("clipping gyro: %d over-range stretches, inclination %.0f s after them up to %.2f "
+    cr_log_info("clipping gyro: %d over-range stretches, inclination %.1f s after them up to %.2f "
                 "deg, at least %.2f deg without the check",
                 episodes, TRACE_CLIP_AFTER_S, worst, least_unchecked);
     cr_expect_geq(episodes, 3);
