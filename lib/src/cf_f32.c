@@ -502,6 +502,16 @@ COLD static float mag_interval(const qimu_cf_f32 *cf, float hdt)
     return cf->mag_dt_b16 != 0u ? from_b16(cf->mag_dt_b16) : hdt + hdt;
 }
 
+/* A long time step (LONG_STEP_S, cf_private.h): once the filter runs, the start-up phase
+ * begins with this sample (docs/filter.md, "Timing faults"). */
+COLD static void long_step(qimu_cf_f32 *cf)
+{
+    if (cf->bits & STATE_INIT) {
+        cf->t_startup = 0.0f;
+        cf->bits |= QIMU_CF_FLAG_INITIALIZING;
+    }
+}
+
 COLD static void gains_for(const qimu_cf_f32 *cf, float dt, qimu_cf_gains_f32 *k)
 {
     float r = dt / (cf->gain.half_dt_s + cf->gain.half_dt_s);
@@ -895,6 +905,9 @@ void qimu_cf_update_dt_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     }
     qimu_cf_gains_f32 k;
     gains_for(cf, dt, &k);
+    if (dt > LONG_STEP_S && dt > (float)(2u * LONG_STEP_PERIODS) * cf->gain.half_dt_s) {
+        long_step(cf);
+    }
     update(cf, gyro_rad_s, accel_m_s2, mag_ut, &k);
 }
 

@@ -38,6 +38,14 @@
 #define GRAVITY_TOL1 0.05f
 #define GRAVITY_TOL2 0.15f
 #endif
+/* A time step longer than LONG_STEP_S and LONG_STEP_PERIODS configured periods (within
+ * max_gap_s: integrated, not a gap) is followed by the start-up phase: the rotation over it is
+ * the zeroth-order hold of one gyro sample, off by about alpha dt^2 / 2 for an angular
+ * acceleration alpha (3 deg for 0.1 s of 10 rad/s^2), which the running gains would leave to
+ * the acceleration rejection for accel_recovery_s. cf_q30.c uses it in Q0.32 s. */
+#define LONG_STEP_S       0.05f
+#define LONG_STEP_Q32     214748365u
+#define LONG_STEP_PERIODS 4u
 /* Largest gain per sample of the tilt, heading and start-up corrections. */
 #define GAIN_MAX 0.5f
 

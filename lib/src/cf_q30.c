@@ -1214,6 +1214,11 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         update(cf, gyro_q25, accel_q16, mag_q16, dt, c->gain_m, c->gain_s);
         return;
     }
+    if (dt > LONG_STEP_Q32 && dt / LONG_STEP_PERIODS > c->dt && (cf->bits & STATE_INIT)) {
+        /* a long time step: the start-up phase begins with this sample (as cf_f32.c) */
+        cf->t_phase = 0u;
+        cf->bits |= QIMU_CF_FLAG_INITIALIZING;
+    }
     uint32_t rho = dt_ratio(cf, dt); /* dt / dt_cfg, Q16.16 */
     uint16_t gm[QIMU_CF_Q30_GAINS];
     uint8_t gs[QIMU_CF_Q30_GAINS];

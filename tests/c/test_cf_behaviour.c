@@ -118,6 +118,14 @@
 #define CF_SKIP_RECOVER_TOL_Q30_DEG 1.0
 #define CF_SKIP_RECOVER_TOL_DEG(k)                                                                 \
     CFA_PICK(k, CF_SKIP_RECOVER_TOL_F32_DEG, CF_SKIP_RECOVER_TOL_Q30_DEG)
+/* A long time step (0.4 s of a fast tumble as one step) leaves the inclination at least
+ * CF_LONG_STEP_OFF_MIN off [deg]; 1 s of the start-up phase after it brings it within
+ * CF_LONG_STEP_RECOVER_TOL [deg]. */
+#define CF_LONG_STEP_OFF_MIN_DEG         5.0
+#define CF_LONG_STEP_RECOVER_TOL_F32_DEG 1.0
+#define CF_LONG_STEP_RECOVER_TOL_Q30_DEG 1.0
+#define CF_LONG_STEP_RECOVER_TOL_DEG(k)                                                            \
+    CFA_PICK(k, CF_LONG_STEP_RECOVER_TOL_F32_DEG, CF_LONG_STEP_RECOVER_TOL_Q30_DEG)
 /* After a gap the first sample re-initializes the estimate to within this [deg]. */
 #define CF_GAP_INIT_TOL_F32_DEG 0.01
 #define CF_GAP_INIT_TOL_Q30_DEG 0.01
@@ -741,6 +749,42 @@ static void cf_tumble(cfa_filter *cf, cft_truth *t, double *time_s, double secon
         cft_advance(t);
         *time_s += CFT_DT;
     }
+}
+
+/* A long time step within max_gap_s (rows lost in transfer, a stalled driver): the rotation
+ * over it is one gyro sample held, off by the change of the rate meanwhile, so the start-up
+ * phase re-converges after it (the running gains would leave the error to the acceleration
+ * rejection); a dropped sample or two are no long step. */
+CF_BOTH(long_time_step_restarts_startup)
+{
+    cfa_filter cf;
+    cft_truth t = cft_at(0.0, 0.2, 0.1);
+    double time_s = 0.0;
+    cfa_make(&cf, k, NULL);
+    cf_tumble(&cf, &t, &time_s, 20.0, (float)CF_DT);
+    cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, 0);
+    /* Two periods (one dropped row): the running gains. */
+    cf_tumble(&cf, &t, &time_s, 0.01, (float)(2.0 * CF_DT));
+    cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, 0, "a dropped row");
+    /* 0.4 s of the tumble reaches the filter as one step, the rate at its end held. */
+    for (int i = 0; i < 40; i++) {
+        t.w.x = 2.4 * sin(2.1 * time_s);
+        t.w.y = 1.8 * cos(1.5 * time_s);
+        t.w.z = 1.0 * sin(0.3 * time_s + 0.4);
+        cft_advance(&t);
+        time_s += CFT_DT;
+    }
+    qimu_vec3_f32 g, a, m;
+    cft_sense(&t, &g, &a, &m);
+    cfa_update_dt(&cf, &g, &a, NULL, 0.4f);
+    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, "a long step");
+    double off = cfa_incl_deg(&cf, t.q);
+    cf_tumble(&cf, &t, &time_s, 1.0, (float)CF_DT);
+    cr_log_info("long step: %.2f deg inclination after it, %.2f deg 1 s later", off,
+                cfa_incl_deg(&cf, t.q));
+    cr_assert_gt(off, CF_LONG_STEP_OFF_MIN_DEG, "%g deg", off);
+    cr_assert_lt(cfa_incl_deg(&cf, t.q), CF_LONG_STEP_RECOVER_TOL_DEG(k), "%g deg 1 s after",
+                 cfa_incl_deg(&cf, t.q));
 }
 
 /* A run of zero time steps spans no time, however long: nothing is carried, the state stays
