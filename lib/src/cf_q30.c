@@ -39,8 +39,8 @@
 /* Input saturation: accel +-256 m/s^2 (Q16.16), mag +-4096 uT (Q16.16). */
 #define ACCEL_LIM ((int32_t)1 << 24)
 #define MAG_LIM   ((int32_t)1 << 28)
-/* Half-angle series range of the exponential map, 0.0625 rad^2 in Q2.30. */
-#define EXP_SERIES_MAX2 ((int32_t)1 << 26)
+/* Half-angle series range of the exponential map, 0.0625 rad^2 in Q32 (theta in Q16.16). */
+#define EXP_SERIES_MAX2 ((int32_t)1 << 28)
 /* Fast exponential map: every half-angle component below 2^-4 rad (Q2.30). */
 #define FAST_TH_LIM ((int32_t)1 << 26)
 /* Tiny steps: every half-angle component below 2^15 LSB of Q2.30 (3e-5 rad). */
@@ -123,12 +123,6 @@ static inline int32_t q16(int32_t v, unsigned n)
     int32_t lim = ((int32_t)1 << (15u + n)) - 1;
     v = v > lim ? lim : (v < -lim ? -lim : v);
     return rnd32(v, n);
-}
-
-/* round(a b / 2^sh), 1 <= sh <= 62; the caller keeps the result within int32 (cold paths). */
-static int32_t mulr(int32_t a, int32_t b, unsigned sh)
-{
-    return (int32_t)qimu_rshift_round((int64_t)a * b, sh);
 }
 
 static int32_t clamp32(int32_t x, int32_t lim)
@@ -343,33 +337,72 @@ COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_v
     }
 }
 
-/* q <- q * exp(theta), theta the half rotation vector in Q2.30 (docs/filter.md,
- * "Propagation"), with the fourth-order series of cf_f32.c; |theta|^2 <= 0.0625 here. The
- * exact 64-bit step, for the rare steps beyond the fast path. */
-static void integrate_step(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
+
+/*
+ * q <- q exp(theta) for the steps beyond the fast path within the series range, every
+ * |theta_i| <= 2^-2 rad and |theta|^2 <= 0.0625 (docs/fixed-point.md, "Wide steps"): the
+ * fourth-order series of cf_f32.c as in integrate_fast(), in 32 bits. t2 from theta in Q16.16
+ * (Q32, truncation of the series below 3.4e-7 at |theta| = 0.25, as the 2^n halved steps have);
+ * theta (1 + sm1) from the 16-bit halves of theta and sm1 (Q32; the dropped low x low product is
+ * below 1 LSB); q (0, v) and q h as in integrate_fast() from the halves of q, which are formed
+ * here (q may have changed since the update's rows). Then the first-order normalization.
+ */
+NOINLINE static void integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
 {
-    int32_t t2 = mulr(tx, tx, 30u) + mulr(ty, ty, 30u) + mulr(tz, tz, 30u);
-    int32_t c = ONE + mulr(t2, -(ONE >> 1) + mulr(t2, ONE / 24, 30u), 30u);
-    int32_t s = ONE + mulr(t2, -(ONE / 6) + mulr(t2, ONE / 120, 30u), 30u);
-    tx = mulr(tx, s, 30u);
-    ty = mulr(ty, s, 30u);
-    tz = mulr(tz, s, 30u);
-    int64_t w = q->w, x = q->x, y = q->y, z = q->z;
-    int32_t nw = (int32_t)qimu_rshift_round(w * c - x * tx - y * ty - z * tz, 30u);
-    int32_t nx = (int32_t)qimu_rshift_round(x * c + w * tx + y * tz - z * ty, 30u);
-    int32_t ny = (int32_t)qimu_rshift_round(y * c + w * ty - x * tz + z * tx, 30u);
-    int32_t nz = (int32_t)qimu_rshift_round(z * c + w * tz + x * ty - y * tx, 30u);
-    /* One Newton step of 1/sqrt(n2) about 1, as in cf_f32.c. */
-    int64_t n2 = (int64_t)nw * nw + (int64_t)nx * nx + (int64_t)ny * ny + (int64_t)nz * nz;
-    int32_t k = (int32_t)(((int64_t)3 << 29) - qimu_rshift_round(n2, 31u));
-    q->w = mulr(nw, k, 30u);
-    q->x = mulr(nx, k, 30u);
-    q->y = mulr(ny, k, 30u);
-    q->z = mulr(nz, k, 30u);
+    int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
+    int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
+    int32_t t16[3], vh[3], vl[3];
+    for (unsigned i = 0; i < 3u; i++) {
+        t16[i] = rnd32(th[i], 14u); /* Q16.16, |t16| <= 2^14 */
+    }
+    int32_t t2 = t16[0] * t16[0] + t16[1] * t16[1] + t16[2] * t16[2]; /* Q32, <= 2^28 */
+    int32_t t2h = t2 >> 16;                                           /* Q16 */
+    int32_t t4 = (t2h * t2h) >> 8;                                    /* t2^2, Q24 */
+    /* t2^2 / 24 and t2^2 / 120 in Q32 (2731 / 2^8 = 256 / 24, 546 / 2^8 = 256 / 120); t2 / 6
+     * from both halves of t2. */
+    int32_t h = (t2 >> 1) - ((t4 * 2731) >> 8);
+    int32_t sm1 = ((t4 * 546) >> 8) - (t2h * 10923 + (((t2 & 0xFFFF) * 10923) >> 16));
+    int32_t h16 = rnd32(h, 12u); /* Q20, <= 2^15 */
+    int32_t sh = hi16(sm1), sl = lo16(sm1);
+    for (unsigned i = 0; i < 3u; i++) {
+        /* v = theta (1 + sm1): theta (Q30) sm1 (Q32) / 2^32 from the halves. */
+        int32_t th_h = hi16(th[i]), th_l = lo16(th[i]);
+        int32_t v = th[i] + th_h * sh + rnd32(th_h * sl + th_l * sh, 16u);
+        vh[i] = hi16(v);
+        vl[i] = lo16(v);
+    }
+#define PH(a, b) (qh[a] * vh[b])
+#define PM(a, b) (qh[a] * vl[b] + ql[a] * vh[b])
+    int32_t n[4] = {
+        q->w - (PH(1, 0) + PH(2, 1) + PH(3, 2)) * 4 - rnd32(PM(1, 0) + PM(2, 1) + PM(3, 2), 14u),
+        q->x + (PH(0, 0) + PH(2, 2) - PH(3, 1)) * 4 + rnd32(PM(0, 0) + PM(2, 2) - PM(3, 1), 14u),
+        q->y + (PH(0, 1) - PH(1, 2) + PH(3, 0)) * 4 + rnd32(PM(0, 1) - PM(1, 2) + PM(3, 0), 14u),
+        q->z + (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 + rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u)};
+#undef PH
+#undef PM
+    for (unsigned i = 0; i < 4u; i++) {
+        n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
+    }
+    renorm_store(q, n);
+}
+
+/* Whether theta is in integrate_wide()'s range: every |theta_i| <= 2^28 (Q2.30) and
+ * |theta|^2 <= 0.0625 (the series range of the exact path), t2 from theta in Q16.16. */
+static int wide_ok(const int32_t th[3])
+{
+    const int32_t lim = (int32_t)1 << 28;
+    if (th[0] > lim || th[0] < -lim || th[1] > lim || th[1] < -lim || th[2] > lim ||
+        th[2] < -lim) {
+        return 0;
+    }
+    int32_t t0 = rnd32(th[0], 14u), t1 = rnd32(th[1], 14u), t2 = rnd32(th[2], 14u);
+    return t0 * t0 + t1 * t1 + t2 * t2 <= EXP_SERIES_MAX2;
 }
 
 /* The exact propagation (cold): theta = u dt / 2 + corr from the 64-bit products, any size;
- * beyond the series range it is applied as 2^n equal steps (no sin/cos, no division). */
+ * beyond integrate_wide()'s range it is applied as 2^n equal steps (no sin/cos, no
+ * division). */
 COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t dt,
                                  const int32_t corr[3])
 {
@@ -378,12 +411,15 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
         th[i] = qimu_rshift_round((int64_t)u[i] * (int64_t)dt, 28u) + corr[i];
     }
     unsigned n = 0;
+    int32_t t[3];
     for (;;) {
         int64_t lim = (int64_t)1 << 30;
         if (th[0] < lim && th[0] > -lim && th[1] < lim && th[1] > -lim && th[2] < lim &&
             th[2] > -lim) {
-            uint64_t t2 = sq64((int32_t)th[0]) + sq64((int32_t)th[1]) + sq64((int32_t)th[2]);
-            if (t2 <= (uint64_t)EXP_SERIES_MAX2 << 30) {
+            t[0] = (int32_t)th[0];
+            t[1] = (int32_t)th[1];
+            t[2] = (int32_t)th[2];
+            if (wide_ok(t)) {
                 break;
             }
         }
@@ -393,7 +429,7 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
         n++;
     }
     for (uint32_t i = 0; i < ((uint32_t)1 << n); i++) {
-        integrate_step(q, (int32_t)th[0], (int32_t)th[1], (int32_t)th[2]);
+        integrate_wide(q, t);
     }
 }
 
@@ -412,8 +448,6 @@ COLD static void normalize_state(qimu_quat_q30 *q)
  * Then one first-order normalization step q <- q (1 + e/2), e = 1 - |q|^2 (exact to
  * 1.5 e^2 / 4; |e| <= 2^-16 here), with |q|^2 from the 16-bit halves.
  */
-static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
-
 NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const int32_t ql[4],
                                     const int32_t th[3])
 {
@@ -1054,7 +1088,8 @@ static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, in
 
 /* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
  * from four 16 x 16 products. Steps beyond the fast range (or a heading just set: big) take the
- * exact path (docs/filter.md, "Propagation"). */
+ * exact path (docs/filter.md, "Propagation"), which applies integrate_wide() once within its
+ * range (a 2000 deg/s gyro at 100 Hz: over-range). */
 static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t g[3], uint32_t dt,
                              const int32_t corr[3], int big)
 {
