@@ -1018,33 +1018,6 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
     return still;
 }
 
-/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
- * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
- * ends here. */
-static INLINE int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, int accel_ok,
-                               const int32_t g[3], const qimu_vec3_i32 *mag_q16, uint16_t *bits)
-{
-    if (!(*bits & STATE_INIT)) {
-        if (!accel_ok) {
-            cf->skipped.accel = sat_inc(cf->skipped.accel);
-            cf->bits = (uint16_t)(*bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
-            return 0;
-        }
-        qimu_vec3_i32 m0 = {0, 0, 0};
-        if (mag_q16 != NULL) {
-            m0 = clamp_vec(mag_q16, MAG_LIM);
-        }
-        cf->bits = *bits;
-        init_from(cf, a, mag_q16 != NULL ? &m0 : NULL);
-        /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
-        cf->gyro_lp[0] = g[0];
-        cf->gyro_lp[1] = g[1];
-        cf->gyro_lp[2] = g[2];
-        *bits = cf->bits;
-    }
-    return 1;
-}
-
 /* Tilt correction (docs/filter.md, item 2, eqs. (3)-(5)) with the gain ka (start-up or
  * running): the specific force in the earth frame (Q2.14 rows x Q8 m/s^2 = Q10.22), its
  * low-passed horizontal part the tilt innovation; adds half the correction rotation to corr and,
@@ -1184,24 +1157,13 @@ static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24,
     return bits;
 }
 
-/* One update with a valid time step dt and its per-step gains gm / gs (docs/filter.md, "One
- * update"); both entry points share it. It checks the inputs (saturated by their formats;
- * over-range against the full scale), then runs the named steps in the order cf_f32.c's
- * update runs them: first_sample, rotation_rows, detect_rest, correct_tilt, rest_and_bias,
- * correct_heading, propagate, advance_startup. */
-NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+/* The flags an update starts from: the carried state (INITIALIZING is the start-up phase's
+ * state and is carried, as in cf_f32.c) and the gyro's over-range against the full scale. */
+static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
-    /* INITIALIZING is the start-up phase's state and is carried, as in cf_f32.c. */
     uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
                                            QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING));
-    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
-    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
-    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
-    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
-    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
     if (c->gyro_range != 0u) {
         int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
         if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {
@@ -1213,9 +1175,53 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     if (cf->bits & QIMU_CF_FLAG_GYRO_OVERRANGE) {
         bits = overrange_pending(cf, bits);
     }
-    if (!first_sample(cf, &a, accel_ok, g, mag_q16, &bits)) {
-        return;
+    return bits;
+}
+
+/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
+ * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
+ * ends here; otherwise update() follows with the filter initialized. Called by the entry
+ * points before update(), so that the initialization's calls (64-bit square roots, the
+ * heading snap) do not stack on the update's frame. */
+COLD static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                             const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    uint16_t bits = input_bits(cf, g);
+    if (a.x == 0 && a.y == 0 && a.z == 0) {
+        cf->skipped.accel = sat_inc(cf->skipped.accel);
+        cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
+        return 0;
     }
+    qimu_vec3_i32 m0 = {0, 0, 0};
+    if (mag_q16 != NULL) {
+        m0 = clamp_vec(mag_q16, MAG_LIM);
+    }
+    cf->bits = bits;
+    init_from(cf, &a, mag_q16 != NULL ? &m0 : NULL);
+    /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
+    cf->gyro_lp[0] = g[0];
+    cf->gyro_lp[1] = g[1];
+    cf->gyro_lp[2] = g[2];
+    return 1;
+}
+
+/* One update of an initialized filter (first_sample()) with a valid time step dt and its
+ * per-step gains gm / gs (docs/filter.md, "One update"); both entry points share it. It checks
+ * the inputs (saturated by their formats; over-range against the full scale), then runs the
+ * named steps in the order cf_f32.c's update runs them: rotation_rows, detect_rest,
+ * correct_tilt, rest_and_bias, correct_heading, propagate, advance_startup. */
+NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+{
+    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
+    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
+    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
+    uint16_t bits = input_bits(cf, g);
     q30_rows rw;
     rotation_rows(cf, &rw);
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
@@ -1240,6 +1246,9 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
 void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                         const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
+    if (!(cf->bits & STATE_INIT) && !first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
+        return;
+    }
     update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
 }
 
@@ -1261,6 +1270,9 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
             cf->t_rest = 0u;
         }
         cf->bits = bits;
+        return;
+    }
+    if (!(cf->bits & STATE_INIT) && !first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
         return;
     }
     if (dt == c->dt) {
