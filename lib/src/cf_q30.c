@@ -1183,8 +1183,8 @@ static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
  * ends here; otherwise update() follows with the filter initialized. Called by the entry
  * points before update(), so that the initialization's calls (64-bit square roots, the
  * heading snap) do not stack on the update's frame. */
-COLD static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                             const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                                 const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
     int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
