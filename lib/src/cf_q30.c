@@ -45,8 +45,8 @@
 #define FAST_TH_LIM ((int32_t)1 << 26)
 /* Tiny steps: every half-angle component below 2^15 LSB of Q2.30 (3e-5 rad). */
 #define TINY_TH_LIM ((int32_t)1 << 15)
-/* Small steps: every half-angle component below 2^17 LSB of Q2.30 (1.2e-4 rad). */
-#define SMALL_TH_LIM ((int32_t)1 << 17)
+/* Small steps: every half-angle component below 2^18 LSB of Q2.30 (2.4e-4 rad). */
+#define SMALL_TH_LIM ((int32_t)1 << 18)
 /* Fast normalization: |1 - |q|^2| at most 2^14 LSB of Q2.30 (1.5e-5). */
 #define FAST_NORM_LIM 16384
 /* sqrt(1/2) in Q2.30. */
@@ -529,29 +529,29 @@ static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const i
     renorm_store(q, n);
 }
 
-/* q <- q exp(theta) for every |theta_i| < 2^17 LSB of Q2.30 (1.2e-4 rad: a gyro bias not yet
+/* q <- q exp(theta) for every |theta_i| < 2^18 LSB of Q2.30 (2.4e-4 rad: a gyro bias not yet
  * learned, slow motion): as integrate_tiny(), exp(theta) replaced by (1, theta), a rotation
- * error t - atan(t) < t^3/3 < 3.2e-12 rad (t = |theta| < 2.1e-4) and a scale, which the
- * normalization removes (docs/fixed-point.md, "Small steps"). q = qa 2^17 + qb (qa in Q2.13,
- * 0 <= qb < 2^17): q theta / 2^30 = qa theta / 2^13 + qb theta / 2^30, the sums of three
- * qa theta below 2^13 sqrt(3) 2^17 < 2^31; theta >> 5 in the second (the dropped part below
- * 2^-8 LSB). */
+ * error t - atan(t) < t^3/3 < 2.5e-11 rad (t = |theta| < 4.2e-4) and a scale, which the
+ * normalization removes (docs/fixed-point.md, "Small steps"). q = qa 2^18 + qb (qa in Q2.12,
+ * 0 <= qb < 2^18): q theta / 2^30 = qa theta / 2^12 + qb theta / 2^30, the sums of three
+ * qa theta below 2^12 sqrt(3) 2^18 < 2^31; theta >> 7 in the second (the dropped part below
+ * 2^-5 LSB). */
 NOINLINE static void integrate_small(qimu_quat_q30 *q, const int32_t th[3])
 {
     int32_t tx = th[0], ty = th[1], tz = th[2];
-    int32_t sx = asr32(tx, 5u), sy = asr32(ty, 5u), sz = asr32(tz, 5u);
-    int32_t aw = asr32(q->w, 17u), ax = asr32(q->x, 17u), ay = asr32(q->y, 17u),
-            az = asr32(q->z, 17u);
-    int32_t bw = (int32_t)((uint32_t)q->w & 0x1FFFFu), bx = (int32_t)((uint32_t)q->x & 0x1FFFFu),
-            by = (int32_t)((uint32_t)q->y & 0x1FFFFu), bz = (int32_t)((uint32_t)q->z & 0x1FFFFu);
-    int32_t n[4] = {q->w - rnd32(ax * tx + ay * ty + az * tz, 13u) -
-                        rnd32(bx * sx + by * sy + bz * sz, 25u),
-                    q->x + rnd32(aw * tx + ay * tz - az * ty, 13u) +
-                        rnd32(bw * sx + by * sz - bz * sy, 25u),
-                    q->y + rnd32(aw * ty - ax * tz + az * tx, 13u) +
-                        rnd32(bw * sy - bx * sz + bz * sx, 25u),
-                    q->z + rnd32(aw * tz + ax * ty - ay * tx, 13u) +
-                        rnd32(bw * sz + bx * sy - by * sx, 25u)};
+    int32_t sx = asr32(tx, 7u), sy = asr32(ty, 7u), sz = asr32(tz, 7u);
+    int32_t aw = asr32(q->w, 18u), ax = asr32(q->x, 18u), ay = asr32(q->y, 18u),
+            az = asr32(q->z, 18u);
+    int32_t bw = (int32_t)((uint32_t)q->w & 0x3FFFFu), bx = (int32_t)((uint32_t)q->x & 0x3FFFFu),
+            by = (int32_t)((uint32_t)q->y & 0x3FFFFu), bz = (int32_t)((uint32_t)q->z & 0x3FFFFu);
+    int32_t n[4] = {q->w - rnd32(ax * tx + ay * ty + az * tz, 12u) -
+                        rnd32(bx * sx + by * sy + bz * sz, 23u),
+                    q->x + rnd32(aw * tx + ay * tz - az * ty, 12u) +
+                        rnd32(bw * sx + by * sz - bz * sy, 23u),
+                    q->y + rnd32(aw * ty - ax * tz + az * tx, 12u) +
+                        rnd32(bw * sy - bx * sz + bz * sx, 23u),
+                    q->z + rnd32(aw * tz + ax * ty - ay * tx, 12u) +
+                        rnd32(bw * sz + bx * sy - by * sx, 23u)};
     renorm_store(q, n);
 }
 
