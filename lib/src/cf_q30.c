@@ -1243,10 +1243,21 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     cf->bits = advance_startup(cf, fast, dt24, bits);
 }
 
+/* The first sample, then (a tail call) the update; apart, so that the entry point stays a
+ * test and a tail call (no registers saved for the first_sample() call). */
+COLD static void update_first(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                              const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    if (first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
+        update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+    }
+}
+
 void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                         const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
-    if (!(cf->bits & STATE_INIT) && !first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
+    if (!(cf->bits & STATE_INIT)) {
+        update_first(cf, gyro_q25, accel_q16, mag_q16);
         return;
     }
     update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
