@@ -394,8 +394,7 @@ NOINLINE static void integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
 static int wide_ok(const int32_t th[3])
 {
     const int32_t lim = (int32_t)1 << 28;
-    if (th[0] > lim || th[0] < -lim || th[1] > lim || th[1] < -lim || th[2] > lim ||
-        th[2] < -lim) {
+    if (th[0] > lim || th[0] < -lim || th[1] > lim || th[1] < -lim || th[2] > lim || th[2] < -lim) {
         return 0;
     }
     int32_t t0 = rnd32(th[0], 14u), t1 = rnd32(th[1], 14u), t2 = rnd32(th[2], 14u);
@@ -544,14 +543,11 @@ NOINLINE static void integrate_small(qimu_quat_q30 *q, const int32_t th[3])
             az = asr32(q->z, 18u);
     int32_t bw = (int32_t)((uint32_t)q->w & 0x3FFFFu), bx = (int32_t)((uint32_t)q->x & 0x3FFFFu),
             by = (int32_t)((uint32_t)q->y & 0x3FFFFu), bz = (int32_t)((uint32_t)q->z & 0x3FFFFu);
-    int32_t n[4] = {q->w - rnd32(ax * tx + ay * ty + az * tz, 12u) -
-                        rnd32(bx * sx + by * sy + bz * sz, 23u),
-                    q->x + rnd32(aw * tx + ay * tz - az * ty, 12u) +
-                        rnd32(bw * sx + by * sz - bz * sy, 23u),
-                    q->y + rnd32(aw * ty - ax * tz + az * tx, 12u) +
-                        rnd32(bw * sy - bx * sz + bz * sx, 23u),
-                    q->z + rnd32(aw * tz + ax * ty - ay * tx, 12u) +
-                        rnd32(bw * sz + bx * sy - by * sx, 23u)};
+    int32_t n[4] = {
+        q->w - rnd32(ax * tx + ay * ty + az * tz, 12u) - rnd32(bx * sx + by * sy + bz * sz, 23u),
+        q->x + rnd32(aw * tx + ay * tz - az * ty, 12u) + rnd32(bw * sx + by * sz - bz * sy, 23u),
+        q->y + rnd32(aw * ty - ax * tz + az * tx, 12u) + rnd32(bw * sy - bx * sz + bz * sx, 23u),
+        q->z + rnd32(aw * tz + ax * ty - ay * tx, 12u) + rnd32(bw * sz + bx * sy - by * sx, 23u)};
     renorm_store(q, n);
 }
 
