@@ -339,6 +339,12 @@ COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_v
     }
 }
 
+COLD static void normalize_state(qimu_quat_q30 *q)
+{
+    *q = qimu_quat_normalize_q30(*q);
+}
+
+static INLINE int renorm_try(qimu_quat_q30 *q, const int32_t n[4]);
 static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
 
 /*
@@ -348,9 +354,10 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
  * (Q32, truncation of the series below 3.4e-7 at |theta| = 0.25, as the 2^n halved steps have);
  * theta (1 + sm1) from the 16-bit halves of theta and sm1 (Q32; the dropped low x low product is
  * below 1 LSB); q (0, v) and q h as in integrate_fast() from the halves of q, which are formed
- * here (q may have changed since the update's rows). Then the first-order normalization.
+ * here (q may have changed since the update's rows). Then the first-order normalization;
+ * returns 0 when the full one is needed (renorm_try()).
  */
-NOINLINE static void integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
+NOINLINE static int integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
 {
     int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
     int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
@@ -386,7 +393,7 @@ NOINLINE static void integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
     for (unsigned i = 0; i < 4u; i++) {
         n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
     }
-    renorm_store(q, n);
+    return renorm_try(q, n);
 }
 
 /* Whether theta is in integrate_wide()'s range: every |theta_i| <= 2^28 (Q2.30) and
@@ -430,13 +437,10 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
         n++;
     }
     for (uint32_t i = 0; i < ((uint32_t)1 << n); i++) {
-        integrate_wide(q, t);
+        if (!integrate_wide(q, t)) {
+            normalize_state(q);
+        }
     }
-}
-
-COLD static void normalize_state(qimu_quat_q30 *q)
-{
-    *q = qimu_quat_normalize_q30(*q);
 }
 
 /*
@@ -489,8 +493,9 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const
 
 /* The first-order normalization of docs/fixed-point.md ("Normalization"): q <- n (1 + e/2),
  * e = 1 - |n|^2 from the 16-bit halves of n; a norm further from 1 takes the full
- * normalization. */
-static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
+ * normalization (renorm_try() then stores n and returns 0, so that a caller can run it without
+ * its own frame below). */
+static INLINE int renorm_try(qimu_quat_q30 *q, const int32_t n[4])
 {
     int32_t h0 = hi16(n[0]), h1 = hi16(n[1]), h2 = hi16(n[2]), h3 = hi16(n[3]);
     int32_t s = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
@@ -503,13 +508,20 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
         q->x = n[1];
         q->y = n[2];
         q->z = n[3];
-        normalize_state(q);
-        return;
+        return 0;
     }
     q->w = n[0] + rnd32(h0 * e, 15u);
     q->x = n[1] + rnd32(h1 * e, 15u);
     q->y = n[2] + rnd32(h2 * e, 15u);
     q->z = n[3] + rnd32(h3 * e, 15u);
+    return 1;
+}
+
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
+{
+    if (!renorm_try(q, n)) {
+        normalize_state(q);
+    }
 }
 
 /* q <- q exp(theta) for every |theta_i| < 2^15 LSB of Q2.30 (3e-5 rad: rest and slow motion).
