@@ -39,12 +39,14 @@
 /* Input saturation: accel +-256 m/s^2 (Q16.16), mag +-4096 uT (Q16.16). */
 #define ACCEL_LIM ((int32_t)1 << 24)
 #define MAG_LIM   ((int32_t)1 << 28)
-/* Half-angle series range of the exponential map, 0.0625 rad^2 in Q2.30. */
-#define EXP_SERIES_MAX2 ((int32_t)1 << 26)
+/* Half-angle series range of the exponential map, 0.0625 rad^2 in Q32 (theta in Q16.16). */
+#define EXP_SERIES_MAX2 ((int32_t)1 << 28)
 /* Fast exponential map: every half-angle component below 2^-4 rad (Q2.30). */
 #define FAST_TH_LIM ((int32_t)1 << 26)
 /* Tiny steps: every half-angle component below 2^15 LSB of Q2.30 (3e-5 rad). */
 #define TINY_TH_LIM ((int32_t)1 << 15)
+/* Small steps: every half-angle component below 2^18 LSB of Q2.30 (2.4e-4 rad). */
+#define SMALL_TH_LIM ((int32_t)1 << 18)
 /* Fast normalization: |1 - |q|^2| at most 2^14 LSB of Q2.30 (1.5e-5). */
 #define FAST_NORM_LIM 16384
 /* sqrt(1/2) in Q2.30. */
@@ -123,12 +125,6 @@ static inline int32_t q16(int32_t v, unsigned n)
     int32_t lim = ((int32_t)1 << (15u + n)) - 1;
     v = v > lim ? lim : (v < -lim ? -lim : v);
     return rnd32(v, n);
-}
-
-/* round(a b / 2^sh), 1 <= sh <= 62; the caller keeps the result within int32 (cold paths). */
-static int32_t mulr(int32_t a, int32_t b, unsigned sh)
-{
-    return (int32_t)qimu_rshift_round((int64_t)a * b, sh);
 }
 
 static int32_t clamp32(int32_t x, int32_t lim)
@@ -343,33 +339,78 @@ COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_v
     }
 }
 
-/* q <- q * exp(theta), theta the half rotation vector in Q2.30 (docs/filter.md,
- * "Propagation"), with the fourth-order series of cf_f32.c; |theta|^2 <= 0.0625 here. The
- * exact 64-bit step, for the rare steps beyond the fast path. */
-static void integrate_step(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
+COLD static void normalize_state(qimu_quat_q30 *q)
 {
-    int32_t t2 = mulr(tx, tx, 30u) + mulr(ty, ty, 30u) + mulr(tz, tz, 30u);
-    int32_t c = ONE + mulr(t2, -(ONE >> 1) + mulr(t2, ONE / 24, 30u), 30u);
-    int32_t s = ONE + mulr(t2, -(ONE / 6) + mulr(t2, ONE / 120, 30u), 30u);
-    tx = mulr(tx, s, 30u);
-    ty = mulr(ty, s, 30u);
-    tz = mulr(tz, s, 30u);
-    int64_t w = q->w, x = q->x, y = q->y, z = q->z;
-    int32_t nw = (int32_t)qimu_rshift_round(w * c - x * tx - y * ty - z * tz, 30u);
-    int32_t nx = (int32_t)qimu_rshift_round(x * c + w * tx + y * tz - z * ty, 30u);
-    int32_t ny = (int32_t)qimu_rshift_round(y * c + w * ty - x * tz + z * tx, 30u);
-    int32_t nz = (int32_t)qimu_rshift_round(z * c + w * tz + x * ty - y * tx, 30u);
-    /* One Newton step of 1/sqrt(n2) about 1, as in cf_f32.c. */
-    int64_t n2 = (int64_t)nw * nw + (int64_t)nx * nx + (int64_t)ny * ny + (int64_t)nz * nz;
-    int32_t k = (int32_t)(((int64_t)3 << 29) - qimu_rshift_round(n2, 31u));
-    q->w = mulr(nw, k, 30u);
-    q->x = mulr(nx, k, 30u);
-    q->y = mulr(ny, k, 30u);
-    q->z = mulr(nz, k, 30u);
+    *q = qimu_quat_normalize_q30(*q);
+}
+
+static INLINE int renorm_try(qimu_quat_q30 *q, const int32_t n[4]);
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
+
+/*
+ * q <- q exp(theta) for the steps beyond the fast path within the series range, every
+ * |theta_i| <= 2^-2 rad and |theta|^2 <= 0.0625 (docs/fixed-point.md, "Wide steps"): the
+ * fourth-order series of cf_f32.c as in integrate_fast(), in 32 bits. t2 from theta in Q16.16
+ * (Q32, truncation of the series below 3.4e-7 at |theta| = 0.25, as the 2^n halved steps have);
+ * theta (1 + sm1) from the 16-bit halves of theta and sm1 (Q32; the dropped low x low product is
+ * below 1 LSB); q (0, v) and q h as in integrate_fast() from the halves of q, which are formed
+ * here (q may have changed since the update's rows). Then the first-order normalization;
+ * returns 0 when the full one is needed (renorm_try()).
+ */
+NOINLINE static int integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
+{
+    int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
+    int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
+    int32_t t16[3], vh[3], vl[3];
+    for (unsigned i = 0; i < 3u; i++) {
+        t16[i] = rnd32(th[i], 14u); /* Q16.16, |t16| <= 2^14 */
+    }
+    int32_t t2 = t16[0] * t16[0] + t16[1] * t16[1] + t16[2] * t16[2]; /* Q32, <= 2^28 */
+    int32_t t2h = t2 >> 16;                                           /* Q16 */
+    int32_t t4 = (t2h * t2h) >> 8;                                    /* t2^2, Q24 */
+    /* t2^2 / 24 and t2^2 / 120 in Q32 (2731 / 2^8 = 256 / 24, 546 / 2^8 = 256 / 120); t2 / 6
+     * from both halves of t2. */
+    int32_t h = (t2 >> 1) - ((t4 * 2731) >> 8);
+    int32_t sm1 = ((t4 * 546) >> 8) - (t2h * 10923 + (((t2 & 0xFFFF) * 10923) >> 16));
+    int32_t h16 = rnd32(h, 12u); /* Q20, <= 2^15 */
+    int32_t sh = hi16(sm1), sl = lo16(sm1);
+    for (unsigned i = 0; i < 3u; i++) {
+        /* v = theta (1 + sm1): theta (Q30) sm1 (Q32) / 2^32 from the halves. */
+        int32_t th_h = hi16(th[i]), th_l = lo16(th[i]);
+        int32_t v = th[i] + th_h * sh + rnd32(th_h * sl + th_l * sh, 16u);
+        vh[i] = hi16(v);
+        vl[i] = lo16(v);
+    }
+#define PH(a, b) (qh[a] * vh[b])
+#define PM(a, b) (qh[a] * vl[b] + ql[a] * vh[b])
+    int32_t n[4] = {
+        q->w - (PH(1, 0) + PH(2, 1) + PH(3, 2)) * 4 - rnd32(PM(1, 0) + PM(2, 1) + PM(3, 2), 14u),
+        q->x + (PH(0, 0) + PH(2, 2) - PH(3, 1)) * 4 + rnd32(PM(0, 0) + PM(2, 2) - PM(3, 1), 14u),
+        q->y + (PH(0, 1) - PH(1, 2) + PH(3, 0)) * 4 + rnd32(PM(0, 1) - PM(1, 2) + PM(3, 0), 14u),
+        q->z + (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 + rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u)};
+#undef PH
+#undef PM
+    for (unsigned i = 0; i < 4u; i++) {
+        n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
+    }
+    return renorm_try(q, n);
+}
+
+/* Whether theta is in integrate_wide()'s range: every |theta_i| <= 2^28 (Q2.30) and
+ * |theta|^2 <= 0.0625 (the series range of the exact path), t2 from theta in Q16.16. */
+static int wide_ok(const int32_t th[3])
+{
+    const int32_t lim = (int32_t)1 << 28;
+    if (th[0] > lim || th[0] < -lim || th[1] > lim || th[1] < -lim || th[2] > lim || th[2] < -lim) {
+        return 0;
+    }
+    int32_t t0 = rnd32(th[0], 14u), t1 = rnd32(th[1], 14u), t2 = rnd32(th[2], 14u);
+    return t0 * t0 + t1 * t1 + t2 * t2 <= EXP_SERIES_MAX2;
 }
 
 /* The exact propagation (cold): theta = u dt / 2 + corr from the 64-bit products, any size;
- * beyond the series range it is applied as 2^n equal steps (no sin/cos, no division). */
+ * beyond integrate_wide()'s range it is applied as 2^n equal steps (no sin/cos, no
+ * division). */
 COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t dt,
                                  const int32_t corr[3])
 {
@@ -378,12 +419,15 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
         th[i] = qimu_rshift_round((int64_t)u[i] * (int64_t)dt, 28u) + corr[i];
     }
     unsigned n = 0;
+    int32_t t[3];
     for (;;) {
         int64_t lim = (int64_t)1 << 30;
         if (th[0] < lim && th[0] > -lim && th[1] < lim && th[1] > -lim && th[2] < lim &&
             th[2] > -lim) {
-            uint64_t t2 = sq64((int32_t)th[0]) + sq64((int32_t)th[1]) + sq64((int32_t)th[2]);
-            if (t2 <= (uint64_t)EXP_SERIES_MAX2 << 30) {
+            t[0] = (int32_t)th[0];
+            t[1] = (int32_t)th[1];
+            t[2] = (int32_t)th[2];
+            if (wide_ok(t)) {
                 break;
             }
         }
@@ -393,13 +437,10 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
         n++;
     }
     for (uint32_t i = 0; i < ((uint32_t)1 << n); i++) {
-        integrate_step(q, (int32_t)th[0], (int32_t)th[1], (int32_t)th[2]);
+        if (!integrate_wide(q, t)) {
+            normalize_state(q);
+        }
     }
-}
-
-COLD static void normalize_state(qimu_quat_q30 *q)
-{
-    *q = qimu_quat_normalize_q30(*q);
 }
 
 /*
@@ -412,8 +453,6 @@ COLD static void normalize_state(qimu_quat_q30 *q)
  * Then one first-order normalization step q <- q (1 + e/2), e = 1 - |q|^2 (exact to
  * 1.5 e^2 / 4; |e| <= 2^-16 here), with |q|^2 from the 16-bit halves.
  */
-static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
-
 NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const int32_t ql[4],
                                     const int32_t th[3])
 {
@@ -454,8 +493,9 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const
 
 /* The first-order normalization of docs/fixed-point.md ("Normalization"): q <- n (1 + e/2),
  * e = 1 - |n|^2 from the 16-bit halves of n; a norm further from 1 takes the full
- * normalization. */
-static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
+ * normalization (renorm_try() then stores n and returns 0, so that a caller can run it without
+ * its own frame below). */
+static INLINE int renorm_try(qimu_quat_q30 *q, const int32_t n[4])
 {
     int32_t h0 = hi16(n[0]), h1 = hi16(n[1]), h2 = hi16(n[2]), h3 = hi16(n[3]);
     int32_t s = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
@@ -468,13 +508,20 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
         q->x = n[1];
         q->y = n[2];
         q->z = n[3];
-        normalize_state(q);
-        return;
+        return 0;
     }
     q->w = n[0] + rnd32(h0 * e, 15u);
     q->x = n[1] + rnd32(h1 * e, 15u);
     q->y = n[2] + rnd32(h2 * e, 15u);
     q->z = n[3] + rnd32(h3 * e, 15u);
+    return 1;
+}
+
+static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
+{
+    if (!renorm_try(q, n)) {
+        normalize_state(q);
+    }
 }
 
 /* q <- q exp(theta) for every |theta_i| < 2^15 LSB of Q2.30 (3e-5 rad: rest and slow motion).
@@ -490,6 +537,29 @@ static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const i
                     q->x + rnd32(qh[0] * tx + qh[2] * tz - qh[3] * ty, 14u),
                     q->y + rnd32(qh[0] * ty - qh[1] * tz + qh[3] * tx, 14u),
                     q->z + rnd32(qh[0] * tz + qh[1] * ty - qh[2] * tx, 14u)};
+    renorm_store(q, n);
+}
+
+/* q <- q exp(theta) for every |theta_i| < 2^18 LSB of Q2.30 (2.4e-4 rad: a gyro bias not yet
+ * learned, slow motion): as integrate_tiny(), exp(theta) replaced by (1, theta), a rotation
+ * error t - atan(t) < t^3/3 < 2.5e-11 rad (t = |theta| < 4.2e-4) and a scale, which the
+ * normalization removes (docs/fixed-point.md, "Small steps"). q = qa 2^18 + qb (qa in Q2.12,
+ * 0 <= qb < 2^18): q theta / 2^30 = qa theta / 2^12 + qb theta / 2^30, the sums of three
+ * qa theta below 2^12 sqrt(3) 2^18 < 2^31; theta >> 7 in the second (the dropped part below
+ * 2^-5 LSB). */
+NOINLINE static void integrate_small(qimu_quat_q30 *q, const int32_t th[3])
+{
+    int32_t tx = th[0], ty = th[1], tz = th[2];
+    int32_t sx = asr32(tx, 7u), sy = asr32(ty, 7u), sz = asr32(tz, 7u);
+    int32_t aw = asr32(q->w, 18u), ax = asr32(q->x, 18u), ay = asr32(q->y, 18u),
+            az = asr32(q->z, 18u);
+    int32_t bw = (int32_t)((uint32_t)q->w & 0x3FFFFu), bx = (int32_t)((uint32_t)q->x & 0x3FFFFu),
+            by = (int32_t)((uint32_t)q->y & 0x3FFFFu), bz = (int32_t)((uint32_t)q->z & 0x3FFFFu);
+    int32_t n[4] = {
+        q->w - rnd32(ax * tx + ay * ty + az * tz, 12u) - rnd32(bx * sx + by * sy + bz * sz, 23u),
+        q->x + rnd32(aw * tx + ay * tz - az * ty, 12u) + rnd32(bw * sx + by * sz - bz * sy, 23u),
+        q->y + rnd32(aw * ty - ax * tz + az * tx, 12u) + rnd32(bw * sy - bx * sz + bz * sx, 23u),
+        q->z + rnd32(aw * tz + ax * ty - ay * tx, 12u) + rnd32(bw * sz + bx * sy - by * sx, 23u)};
     renorm_store(q, n);
 }
 
@@ -959,33 +1029,6 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
     return still;
 }
 
-/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
- * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
- * ends here. */
-static INLINE int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, int accel_ok,
-                               const int32_t g[3], const qimu_vec3_i32 *mag_q16, uint16_t *bits)
-{
-    if (!(*bits & STATE_INIT)) {
-        if (!accel_ok) {
-            cf->skipped.accel = sat_inc(cf->skipped.accel);
-            cf->bits = (uint16_t)(*bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
-            return 0;
-        }
-        qimu_vec3_i32 m0 = {0, 0, 0};
-        if (mag_q16 != NULL) {
-            m0 = clamp_vec(mag_q16, MAG_LIM);
-        }
-        cf->bits = *bits;
-        init_from(cf, a, mag_q16 != NULL ? &m0 : NULL);
-        /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
-        cf->gyro_lp[0] = g[0];
-        cf->gyro_lp[1] = g[1];
-        cf->gyro_lp[2] = g[2];
-        *bits = cf->bits;
-    }
-    return 1;
-}
-
 /* How far the accelerometer reads gravity alone, Q16 (as cf_f32.c, gravity_weight()): from a in
  * Q16 m/s^2 (clamped at ACCEL_LIM) taken to Q6 (|a| < 256 m/s^2: the squares sum below 2^30 in
  * Q12), 1 while |a|^2 is within GRAVITY_TOL1 of g^2, falling linearly to 0 at GRAVITY_TOL2. */
@@ -1074,7 +1117,8 @@ static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, in
 
 /* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
  * from four 16 x 16 products. Steps beyond the fast range (or a heading just set: big) take the
- * exact path (docs/filter.md, "Propagation"). */
+ * exact path (docs/filter.md, "Propagation"), which applies integrate_wide() once within its
+ * range (a 2000 deg/s gyro at 100 Hz: over-range). */
 static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t g[3], uint32_t dt,
                              const int32_t corr[3], int big)
 {
@@ -1102,6 +1146,9 @@ static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t 
     } else if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
                th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
         integrate_tiny(&cf->q, rw->qh, th);
+    } else if (th[0] < SMALL_TH_LIM && th[0] > -SMALL_TH_LIM && th[1] < SMALL_TH_LIM &&
+               th[1] > -SMALL_TH_LIM && th[2] < SMALL_TH_LIM && th[2] > -SMALL_TH_LIM) {
+        integrate_small(&cf->q, th);
     } else {
         integrate_fast(&cf->q, rw->qh, rw->ql, th);
     }
@@ -1121,25 +1168,14 @@ static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24,
     return bits;
 }
 
-/* One update with a valid time step dt and its per-step gains gm / gs (docs/filter.md, "One
- * update"); both entry points share it. It checks the inputs (saturated by their formats;
- * over-range against the full scale), then runs the named steps in the order cf_f32.c's
- * update runs them: first_sample, rotation_rows, detect_rest, correct_tilt, rest_and_bias,
- * correct_heading, propagate, advance_startup. */
-NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+/* The flags an update starts from: the carried state (INITIALIZING is the start-up phase's
+ * state and is carried, as in cf_f32.c) and the gyro's over-range against the full scale. */
+static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
-    /* INITIALIZING is the start-up phase's state and is carried, as in cf_f32.c. */
     uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
                                            QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING |
                                            QIMU_CF_FLAG_GYRO_OVERRANGE));
-    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
-    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
-    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
-    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
-    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
     if (c->gyro_range != 0u) {
         int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
         if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {
@@ -1149,9 +1185,53 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
             cf->t_phase = 0u;
         }
     }
-    if (!first_sample(cf, &a, accel_ok, g, mag_q16, &bits)) {
-        return;
+    return bits;
+}
+
+/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
+ * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
+ * ends here; otherwise update() follows with the filter initialized. Called by the entry
+ * points before update(), so that the initialization's calls (64-bit square roots, the
+ * heading snap) do not stack on the update's frame. */
+NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                                 const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    uint16_t bits = input_bits(cf, g);
+    if (a.x == 0 && a.y == 0 && a.z == 0) {
+        cf->skipped.accel = sat_inc(cf->skipped.accel);
+        cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
+        return 0;
     }
+    qimu_vec3_i32 m0 = {0, 0, 0};
+    if (mag_q16 != NULL) {
+        m0 = clamp_vec(mag_q16, MAG_LIM);
+    }
+    cf->bits = bits;
+    init_from(cf, &a, mag_q16 != NULL ? &m0 : NULL);
+    /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
+    cf->gyro_lp[0] = g[0];
+    cf->gyro_lp[1] = g[1];
+    cf->gyro_lp[2] = g[2];
+    return 1;
+}
+
+/* One update of an initialized filter (first_sample()) with a valid time step dt and its
+ * per-step gains gm / gs (docs/filter.md, "One update"); both entry points share it. It checks
+ * the inputs (saturated by their formats; over-range against the full scale), then runs the
+ * named steps in the order cf_f32.c's update runs them: rotation_rows, detect_rest,
+ * correct_tilt, rest_and_bias, correct_heading, propagate, advance_startup. */
+NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+{
+    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
+    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
+    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
+    uint16_t bits = input_bits(cf, g);
     q30_rows rw;
     rotation_rows(cf, &rw);
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
@@ -1183,9 +1263,23 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     cf->bits = advance_startup(cf, fast, dt_start, bits);
 }
 
+/* The first sample, then (a tail call) the update; apart, so that the entry point stays a
+ * test and a tail call (no registers saved for the first_sample() call). */
+COLD static void update_first(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                              const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    if (first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
+        update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+    }
+}
+
 void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                         const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
+    if (!(cf->bits & STATE_INIT)) {
+        update_first(cf, gyro_q25, accel_q16, mag_q16);
+        return;
+    }
     update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
 }
 
@@ -1208,6 +1302,9 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
             cf->t_rest = 0u;
         }
         cf->bits = bits;
+        return;
+    }
+    if (!(cf->bits & STATE_INIT) && !first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
         return;
     }
     if (dt == c->dt) {
