@@ -413,60 +413,92 @@ COLD static void clamp_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *b)
  * valid estimate continues); the bias b becomes it. BIAS_VALID once the mean spans
  * BIAS_VALID_TAUS rest_tau_s. Returns the flags. */
 static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float t_in,
-                                 const float lp[3], float b[3], unsigned bits)
+                                 float lx, float ly, float lz, float *bx, float *by, float *bz,
+                                 unsigned bits)
 {
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
     float tk = t_in * cf->gain.rest; /* REST_LP_RATIO t_in / rest_tau_s, times dt_s */
     float kb = tk > REST_LP_RATIO * dt_s ? (1.0f / REST_LP_RATIO) * k->rest : dt / t_in;
     bits |= QIMU_CF_FLAG_AT_REST;
-    for (unsigned i = 0; i < 3u; i++) {
-        b[i] = MADD(kb, lp[i] - b[i], b[i]);
-    }
-    cf->bias.x = b[0];
-    cf->bias.y = b[1];
-    cf->bias.z = b[2];
+    *bx = MADD(kb, lx - *bx, *bx);
+    *by = MADD(kb, ly - *by, *by);
+    *bz = MADD(kb, lz - *bz, *bz);
     if (tk >= (REST_LP_RATIO * BIAS_VALID_TAUS) * dt_s) {
         bits |= QIMU_CF_FLAG_BIAS_VALID;
     }
     return bits;
 }
 
-/* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"). Out of
- * line: in motion it is not reached. */
-NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
-                                 const qimu_cf_gains_f32 *k, unsigned bits)
+/* The accelerometer low-pass r + k e in 1/ACC_REF_SCALE m/s^2, rounded half away from zero to
+ * 16 bits. Unsaturated: the caller has |a| < ACC_REF_MAX on every axis and |r| <= 32767 /
+ * ACC_REF_SCALE, so r + k e (k <= 1, one rounding) stays below 32767.5 / ACC_REF_SCALE. */
+static INLINE int16_t acc_ref_q11(float v)
 {
-    float b[3] = {cf->bias.x, cf->bias.y, cf->bias.z};
+    v *= ACC_REF_SCALE;
+    return (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
+}
+
+/* The rest detector's per-axis limits for a sample whose squared norms failed the cheap tests
+ * (|a|^2 below ACC_REF_MAX^2 implies every axis below ACC_REF_MAX, |lp|^2 within the bias limit
+ * squared every lp_i^2 within it: rounding is monotonic): whether every axis is within them,
+ * and the low-pass r_i + k (a_i - r_i) saturated to the 16 bits it is kept in (as cf_q30: an
+ * axis beyond ACC_REF_MAX, not still anyway, may take it there, a first still sample of 2 g,
+ * say). */
+COLD static int rest_limits(qimu_cf_f32 *cf, float kr, const float a[3], const float r[3])
+{
     const float lp[3] = {cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z};
-    const float a[3] = {accel->x, accel->y, accel->z};
+    int ok = 1;
+    for (unsigned i = 0; i < 3u; i++) {
+        float v = clampf(MADD(kr, a[i] - r[i], r[i]) * ACC_REF_SCALE, 32767.0f);
+        cf->acc_ref[i] = (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
+        if (!(fabsf(a[i]) < ACC_REF_MAX) || !(lp[i] * lp[i] <= cf->bias_limit2)) {
+            ok = 0;
+        }
+    }
+    return ok;
+}
+
+/* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"); (lx, ly, lz)
+ * is the gyro low-pass, a2 = |a|^2, (*bx, *by, *bz) the bias in and out. Inlined, with the
+ * per-axis limits tested on the squared norms first (rest_limits() when those fail), so that
+ * a still sample costs little more than one in motion. */
+static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, float a2,
+                               float lx, float ly, float lz, const qimu_cf_gains_f32 *k,
+                               unsigned prev, float *bx, float *by, float *bz, unsigned bits)
+{
     float t = cf->t_rest, rest_time = from_b16(cf->rest_time_b16);
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
-    float e[3], d2 = 0.0f, l2 = 0.0f;
-    if (!accel_usable(NORM2(a[0], a[1], a[2]))) {
+    float kr = k->rest;
+    if (!accel_usable(a2)) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
-        return bits | (cf->bits & QIMU_CF_FLAG_AT_REST);
+        return bits | (prev & QIMU_CF_FLAG_AT_REST);
     }
-    for (unsigned i = 0; i < 3u; i++) {
-        /* The accelerometer close to its low-pass in the sensor frame (VQF's rest test),
-         * which neither a gyro bias nor the estimate's tilt can disturb. The low-pass starts
-         * at the first sample the gyro is still; it is kept in 16 bits (ACC_REF_SCALE). */
-        float r = t > 0.0f ? (float)cf->acc_ref[i] * (1.0f / ACC_REF_SCALE) : a[i];
-        e[i] = a[i] - r;
-        d2 = MADD(e[i], e[i], d2);
-        /* Already at rest: the gyro low-pass must stay close to the rest-phase mean, which
-         * ends the rest phase early in a slow start of motion. */
-        float l = lp[i] - b[i];
-        l2 = MADD(l, l, l2);
-        /* A rate beyond the bias limit cannot be bias: a steady rotation, never rest (VQF's
-         * bias clip test); an axis beyond ACC_REF_MAX is never still either. */
-        if (!(fabsf(a[i]) < ACC_REF_MAX) || !(lp[i] * lp[i] <= cf->bias_limit2)) {
+    /* The accelerometer close to its low-pass in the sensor frame (VQF's rest test), which
+     * neither a gyro bias nor the estimate's tilt can disturb. The low-pass starts at the first
+     * sample the gyro is still; it is kept in 16 bits (ACC_REF_SCALE). */
+    float rx = ax, ry = ay, rz = az;
+    if (t > 0.0f) {
+        rx = (float)cf->acc_ref[0] * (1.0f / ACC_REF_SCALE);
+        ry = (float)cf->acc_ref[1] * (1.0f / ACC_REF_SCALE);
+        rz = (float)cf->acc_ref[2] * (1.0f / ACC_REF_SCALE);
+    }
+    float ex = ax - rx, ey = ay - ry, ez = az - rz;
+    float d2 = NORM2(ex, ey, ez);
+    /* Already at rest: the gyro low-pass must stay close to the rest-phase mean, which ends
+     * the rest phase early in a slow start of motion. */
+    float l2 = NORM2(lx - *bx, ly - *by, lz - *bz);
+    /* A rate beyond the bias limit cannot be bias: a steady rotation, never rest (VQF's bias
+     * clip test); an axis beyond ACC_REF_MAX is never still either. */
+    if (LIKELY(a2 < ACC_REF_MAX * ACC_REF_MAX && NORM2(lx, ly, lz) <= cf->bias_limit2)) {
+        cf->acc_ref[0] = acc_ref_q11(MADD(kr, ex, rx));
+        cf->acc_ref[1] = acc_ref_q11(MADD(kr, ey, ry));
+        cf->acc_ref[2] = acc_ref_q11(MADD(kr, ez, rz));
+    } else {
+        const float a[3] = {ax, ay, az}, r[3] = {rx, ry, rz};
+        if (!rest_limits(cf, kr, a, r)) {
             d2 = HUGE_VALF;
         }
-        /* Saturated to the 16 bits it is kept in (as cf_q30): an axis beyond ACC_REF_MAX, not
-         * still anyway, may take it there (a first still sample of 2 g, say). */
-        float v = clampf(MADD(k->rest, e[i], r) * ACC_REF_SCALE, 32767.0f);
-        cf->acc_ref[i] = (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
     }
     if (!(d2 < from_b16(cf->rest_accel2_b16)) ||
         (t >= rest_time && !(l2 < REST_MEAN_DEV2 * cf->rest_gyro2))) {
@@ -487,7 +519,8 @@ NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
     }
     t += dt;
     cf->t_rest = t;
-    return t >= rest_time ? rest_mean(cf, k, t - rest_time + dt, lp, b, bits) : bits;
+    return t >= rest_time ? rest_mean(cf, k, t - rest_time + dt, lx, ly, lz, bx, by, bz, bits)
+                          : bits;
 }
 
 /* The gains of a time step dt that is not the configured one: the per-sample gains scaled by
@@ -564,20 +597,15 @@ static INLINE unsigned advance_startup(qimu_cf_f32 *cf, int fast, float hdt, uns
  * reset. Then the per-axis clamp to the bias limit: |b|^2 below limit^2 implies every axis is
  * inside (rounding is monotonic), so the clamp itself runs only when it can change b. The bias
  * (*bx, *by, *bz) is written back to the object here. Returns the flags. */
-static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel_m_s2,
-                                     const qimu_cf_gains_f32 *k, int still, unsigned bits,
-                                     float *bx, float *by, float *bz)
+static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, float ax, float ay, float az, float a2,
+                                     const qimu_cf_gains_f32 *k, int still, unsigned prev,
+                                     unsigned bits, float *bx, float *by, float *bz)
 {
     if (!still) {
         cf->t_rest = 0.0f;
     } else {
-        cf->bias.x = *bx;
-        cf->bias.y = *by;
-        cf->bias.z = *bz;
-        bits = at_rest(cf, accel_m_s2, k, bits);
-        *bx = cf->bias.x;
-        *by = cf->bias.y;
-        *bz = cf->bias.z;
+        bits = at_rest(cf, ax, ay, az, a2, cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z, k, prev, bx,
+                       by, bz, bits);
     }
     if (NORM2(*bx, *by, *bz) < cf->bias_limit2) {
         cf->bias.x = *bx;
@@ -848,9 +876,9 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     bits = correct_tilt(cf, k, &r, ax, ay, az, a2, fast, k2, hdt, was_rej, bits, &cx, &cy, &cz, &bx,
                         &by, &bz);
 
-    bits = rest_and_bias(cf, accel_m_s2, k, still, bits, &bx, &by, &bz);
-
     correct_heading(cf, k, r, mag_ut, fast, hdt, &bits, &cx, &cy, &cz);
+
+    bits = rest_and_bias(cf, ax, ay, az, a2, k, still, prev, bits, &bx, &by, &bz);
 
     propagate(cf, r.n2, gx - bx, gy - by, gz - bz, hdt, cx, cy, cz);
     bits = advance_startup(cf, fast, hdt, bits);
