@@ -430,28 +430,28 @@ static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, fl
 }
 
 /* The accelerometer low-pass r + k e in 1/ACC_REF_SCALE m/s^2, rounded half away from zero to
- * 16 bits. Unsaturated: the caller has |a| < ACC_REF_MAX on every axis and |r| <= 32767 /
- * ACC_REF_SCALE, so r + k e (k <= 1, one rounding) stays below 32767.5 / ACC_REF_SCALE. */
+ * 16 bits, as rest_limits() rounds it (x + 0.5 or x - 0.5 truncated, exact for |x| < 2^22), here
+ * from n = trunc(2 x), exact (one fixed-point conversion on a VFPv3+ FPU): (n + 1) / 2 for
+ * n >= 0, (n - 1) / 2 for n < 0, in C's truncating division. Unsaturated: the caller has
+ * |a| < ACC_REF_MAX on every axis and |r| <= 32767 / ACC_REF_SCALE, so r + k e (0 <= k <= 1,
+ * one rounding) stays below 32767.5 / ACC_REF_SCALE. */
 static INLINE int16_t acc_ref_q11(float v)
 {
-    v *= ACC_REF_SCALE;
-    return (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
+    int32_t n = (int32_t)(v * (2.0f * ACC_REF_SCALE));
+    return (int16_t)((n + (n < 0 ? -1 : 1)) / 2);
 }
 
-/* The rest detector's per-axis limits for a sample whose squared norms failed the cheap tests
- * (|a|^2 below ACC_REF_MAX^2 implies every axis below ACC_REF_MAX, |lp|^2 within the bias limit
- * squared every lp_i^2 within it: rounding is monotonic): whether every axis is within them,
- * and the low-pass r_i + k (a_i - r_i) saturated to the 16 bits it is kept in (as cf_q30: an
- * axis beyond ACC_REF_MAX, not still anyway, may take it there, a first still sample of 2 g,
- * say). */
-COLD static int rest_limits(qimu_cf_f32 *cf, float kr, const float a[3], const float r[3])
+/* The low-pass r_i + k (a_i - r_i) saturated to the 16 bits it is kept in (as cf_q30), for a
+ * sample with |a|^2 of at least ACC_REF_MAX^2 (an axis beyond ACC_REF_MAX, not still anyway,
+ * may take it there: a first still sample of 2 g, say); returns whether every axis is below
+ * ACC_REF_MAX. */
+COLD static int acc_ref_saturated(qimu_cf_f32 *cf, float kr, const float a[3], const float r[3])
 {
-    const float lp[3] = {cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z};
     int ok = 1;
     for (unsigned i = 0; i < 3u; i++) {
         float v = clampf(MADD(kr, a[i] - r[i], r[i]) * ACC_REF_SCALE, 32767.0f);
         cf->acc_ref[i] = (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
-        if (!(fabsf(a[i]) < ACC_REF_MAX) || !(lp[i] * lp[i] <= cf->bias_limit2)) {
+        if (!(fabsf(a[i]) < ACC_REF_MAX)) {
             ok = 0;
         }
     }
@@ -460,8 +460,8 @@ COLD static int rest_limits(qimu_cf_f32 *cf, float kr, const float a[3], const f
 
 /* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"); (lx, ly, lz)
  * is the gyro low-pass, a2 = |a|^2, (*bx, *by, *bz) the bias in and out. Inlined, with the
- * per-axis limits tested on the squared norms first (rest_limits() when those fail), so that
- * a still sample costs little more than one in motion. */
+ * per-axis limits tested on the squared norms first, so that a still sample costs little more
+ * than one in motion. */
 static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, float a2,
                                float lx, float ly, float lz, const qimu_cf_gains_f32 *k,
                                unsigned prev, float *bx, float *by, float *bz, unsigned bits)
@@ -479,9 +479,9 @@ static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, fl
      * sample the gyro is still; it is kept in 16 bits (ACC_REF_SCALE). */
     float rx = ax, ry = ay, rz = az;
     if (t > 0.0f) {
-        rx = (float)cf->acc_ref[0] * (1.0f / ACC_REF_SCALE);
-        ry = (float)cf->acc_ref[1] * (1.0f / ACC_REF_SCALE);
-        rz = (float)cf->acc_ref[2] * (1.0f / ACC_REF_SCALE);
+        rx = (float)cf->acc_ref[0] / ACC_REF_SCALE; /* (exact: one fixed-point conversion) */
+        ry = (float)cf->acc_ref[1] / ACC_REF_SCALE;
+        rz = (float)cf->acc_ref[2] / ACC_REF_SCALE;
     }
     float ex = ax - rx, ey = ay - ry, ez = az - rz;
     float d2 = NORM2(ex, ey, ez);
@@ -489,16 +489,22 @@ static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, fl
      * the rest phase early in a slow start of motion. */
     float l2 = NORM2(lx - *bx, ly - *by, lz - *bz);
     /* A rate beyond the bias limit cannot be bias: a steady rotation, never rest (VQF's bias
-     * clip test); an axis beyond ACC_REF_MAX is never still either. */
-    if (LIKELY(a2 < ACC_REF_MAX * ACC_REF_MAX && NORM2(lx, ly, lz) <= cf->bias_limit2)) {
+     * clip test); an axis beyond ACC_REF_MAX is never still either. Both per axis, decided
+     * by the squared norms where they can be: |lp|^2 within the limit squared implies every
+     * lp_i^2 within it, |a|^2 below ACC_REF_MAX^2 every |a_i| below ACC_REF_MAX (rounding is
+     * monotonic). */
+    float lim2 = cf->bias_limit2;
+    int ok = NORM2(lx, ly, lz) <= lim2 || (lx * lx <= lim2 && ly * ly <= lim2 && lz * lz <= lim2);
+    if (LIKELY(a2 < ACC_REF_MAX * ACC_REF_MAX)) {
         cf->acc_ref[0] = acc_ref_q11(MADD(kr, ex, rx));
         cf->acc_ref[1] = acc_ref_q11(MADD(kr, ey, ry));
         cf->acc_ref[2] = acc_ref_q11(MADD(kr, ez, rz));
     } else {
         const float a[3] = {ax, ay, az}, r[3] = {rx, ry, rz};
-        if (!rest_limits(cf, kr, a, r)) {
-            d2 = HUGE_VALF;
-        }
+        ok &= acc_ref_saturated(cf, kr, a, r);
+    }
+    if (!ok) {
+        d2 = HUGE_VALF;
     }
     if (!(d2 < from_b16(cf->rest_accel2_b16)) ||
         (t >= rest_time && !(l2 < REST_MEAN_DEV2 * cf->rest_gyro2))) {
@@ -601,7 +607,7 @@ static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, float ax, float ay, float 
                                      const qimu_cf_gains_f32 *k, int still, unsigned prev,
                                      unsigned bits, float *bx, float *by, float *bz)
 {
-    if (!still) {
+    if (LIKELY(!still)) {
         cf->t_rest = 0.0f;
     } else {
         bits = at_rest(cf, ax, ay, az, a2, cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z, k, prev, bx,
