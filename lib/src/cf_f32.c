@@ -430,15 +430,17 @@ static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, fl
 }
 
 /* The accelerometer low-pass r + k e in 1/ACC_REF_SCALE m/s^2, rounded half away from zero to
- * 16 bits, as rest_limits() rounds it (x + 0.5 or x - 0.5 truncated, exact for |x| < 2^22), here
- * from n = trunc(2 x), exact (one fixed-point conversion on a VFPv3+ FPU): (n + 1) / 2 for
- * n >= 0, (n - 1) / 2 for n < 0, in C's truncating division. Unsaturated: the caller has
- * |a| < ACC_REF_MAX on every axis and |r| <= 32767 / ACC_REF_SCALE, so r + k e (0 <= k <= 1,
- * one rounding) stays below 32767.5 / ACC_REF_SCALE. */
+ * 16 bits, as acc_ref_saturated() rounds it (x + 0.5 or x - 0.5 truncated, exact for
+ * |x| < 2^22), here from n = trunc(2 x), exact (one fixed-point conversion on a VFPv3+ FPU):
+ * floor((n + 1) / 2) for n >= 0, floor(n / 2) for n < 0 (one arithmetic shift; no negative value
+ * is shifted, as in fix_core.h). Unsaturated: the caller has |a| < ACC_REF_MAX on every axis and
+ * |r| <= 32767 / ACC_REF_SCALE, so r + k e (0 <= k <= 1, one rounding) stays below
+ * 32767.5 / ACC_REF_SCALE. */
 static INLINE int16_t acc_ref_q11(float v)
 {
-    int32_t n = (int32_t)(v * (2.0f * ACC_REF_SCALE));
-    return (int16_t)((n + (n < 0 ? -1 : 1)) / 2);
+    int32_t m = (int32_t)(v * (2.0f * ACC_REF_SCALE));
+    m += m >= 0;
+    return (int16_t)(m < 0 ? ~(~m >> 1) : m >> 1);
 }
 
 /* The low-pass r_i + k (a_i - r_i) saturated to the 16 bits it is kept in (as cf_q30), for a
