@@ -765,7 +765,11 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
             int ok = MADD(dmz, dmz, dmh * dmh) <= cf->mag_tol2 * me2;
             float km = fast ? 0.5f * k->fast : k->mag;
             if (fast) {
-                km *= mag_interval(cf, hdt) / (hdt + hdt); /* within GAIN_MAX / 2 (init) */
+                /* times mag_interval() / dt, within GAIN_MAX / 2 (init); 1 exactly (x / x)
+                 * without mag_rate_hz */
+                if (cf->mag_dt_b16 != 0u) {
+                    km *= from_b16(cf->mag_dt_b16) / (hdt + hdt);
+                }
                 ok = 1;
                 cf->mag_ref_h = h;
                 cf->mag_ref_z = mez;
