@@ -185,24 +185,62 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
 }
 
+/* The first update (init_from(), snap_heading(), mag_learn()) normalizes, multiplies and
+ * rotates: with the core's arithmetic in the core's order, inline, so that the results are
+ * quat_f32's bit for bit without the calls and their library sqrtf (docs/filter.md, "Cost").
+ * unit_quat() is qimu_quat_normalize_f32() in its common range (|q|^2 in [2^-100, FLT_MAX]),
+ * which it calls outside that range. */
+static INLINE qimu_quat_f32 unit_quat(qimu_quat_f32 q)
+{
+    float n2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
+    if (!(n2 >= 0x1p-100f && n2 <= FLT_MAX)) {
+        return qimu_quat_normalize_f32(q);
+    }
+    float s = 1.0f / sqrtf(fabsf(n2)); /* (n2 > 0: fabsf lets the compiler see it) */
+    qimu_quat_f32 r = {q.w * s, q.x * s, q.y * s, q.z * s};
+    return r;
+}
+
+/* qimu_quat_mul_f32(). */
+static INLINE qimu_quat_f32 mul_quat(qimu_quat_f32 a, qimu_quat_f32 b)
+{
+    qimu_quat_f32 r;
+    r.w = a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z;
+    r.x = a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y;
+    r.y = a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x;
+    r.z = a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w;
+    return r;
+}
+
+/* qimu_quat_rotate_f32(): v + w t + u x t with t = 2 (u x v). */
+static INLINE qimu_vec3_f32 rotate_vec(qimu_quat_f32 q, const qimu_vec3_f32 *v)
+{
+    float tx = (q.y * v->z - q.z * v->y) * 2.0f, ty = (q.z * v->x - q.x * v->z) * 2.0f;
+    float tz = (q.x * v->y - q.y * v->x) * 2.0f;
+    qimu_vec3_f32 r = {(v->x + tx * q.w) + (q.y * tz - q.z * ty),
+                       (v->y + ty * q.w) + (q.z * tx - q.x * tz),
+                       (v->z + tz * q.w) + (q.x * ty - q.y * tx)};
+    return r;
+}
+
 /* Rotate the state about the internal vertical so that the horizontal field (mx_e, my_e) in
  * ENU points north (+y). The half-angle quaternion (1 + c, 0, 0, s), normalized, is the
  * rotation by atan2(s, c) without a trigonometric call (c = my_e / h, s = mx_e / h). */
-COLD static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float h)
+NOINLINE static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float h)
 {
     qimu_quat_f32 qz = {h + my_e, 0.0f, 0.0f, mx_e};
     if (!(qz.w > 1e-6f * h)) {
         qz.w = 0.0f;
         qz.z = 1.0f;
     }
-    cf->q = qimu_quat_normalize_f32(qimu_quat_mul_f32(qimu_quat_normalize_f32(qz), cf->q));
+    cf->q = unit_quat(mul_quat(unit_quat(qz), cf->q));
 }
 
 /* Learn the field reference (horizontal and vertical components in the earth frame). */
-COLD static void mag_learn(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
+NOINLINE static void mag_learn(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
 {
-    qimu_vec3_f32 me = qimu_quat_rotate_f32(cf->q, *m);
-    cf->mag_ref_h = sqrtf(me.x * me.x + me.y * me.y);
+    qimu_vec3_f32 me = rotate_vec(cf->q, m);
+    cf->mag_ref_h = sqrtf(fabsf(me.x * me.x + me.y * me.y));
     cf->mag_ref_z = me.z;
     cf->t_mag_rej = 0.0f;
 }
@@ -210,7 +248,7 @@ COLD static void mag_learn(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
 /* First valid accelerometer sample: the shortest rotation taking the measured up to +z
  * (normalize(1 + a.z, a.y, -a.x, 0) for unit a); with a valid magnetometer the heading then
  * points the horizontal field north. */
-COLD static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float na,
+NOINLINE static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float na,
                            const qimu_vec3_f32 *m)
 {
     qimu_quat_f32 q = {1.0f + az * na, ay * na, -ax * na, 0.0f};
@@ -224,11 +262,11 @@ COLD static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float 
         q.x = q.w > 0.0f ? hy * s : 1.0f; /* (then h = 0, and q.y below is 0 as well) */
         q.y = -hx * s;
     }
-    cf->q = qimu_quat_normalize_f32(q);
+    cf->q = unit_quat(q);
     cf->bits |= STATE_INIT;
     cf->t_startup = 0.0f;
     if (m != NULL) {
-        qimu_vec3_f32 me = qimu_quat_rotate_f32(cf->q, *m);
+        qimu_vec3_f32 me = rotate_vec(cf->q, m);
         float h2 = me.x * me.x + me.y * me.y;
         if (h2 > TINY2 && isfinite(h2)) {
             snap_heading(cf, me.x, me.y, sqrtf(h2));
@@ -754,7 +792,7 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
         if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && !mag_usable(mag_ut, h2)) {
             bits |= QIMU_CF_FLAG_BAD_MAG;
             cf->skipped.mag = sat_inc(cf->skipped.mag);
-        } else if (!(bits & STATE_HEADING)) {
+        } else if (!LIKELY(bits & STATE_HEADING)) {
             cf->bits = (uint16_t)bits;
             snap_heading(cf, mex, mey, sqrtf(h2));
             mag_learn(cf, mag_ut);
@@ -808,7 +846,7 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
 static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, float a2, float gx,
                                float gy, float gz, const qimu_vec3_f32 *mag_ut, unsigned *bits)
 {
-    if (!(*bits & STATE_INIT)) {
+    if (!LIKELY(*bits & STATE_INIT)) {
         if (!(a2 > TINY2 && a2 <= ACCEL_LIM2)) {
             cf->skipped.accel = sat_inc(cf->skipped.accel);
             cf->bits = (uint16_t)(*bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
@@ -819,7 +857,7 @@ static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, fl
             m = mag_ut;
         }
         cf->bits = (uint16_t)*bits;
-        init_from(cf, ax, ay, az, 1.0f / sqrtf(a2), m);
+        init_from(cf, ax, ay, az, 1.0f / sqrtf(fabsf(a2)), m);
         /* The rest detector's low-pass starts at the first rate, not at zero: a gyro bias of a
          * few deg/s would otherwise keep it moving through the first rest. */
         cf->gyro_lp.x = gx;
