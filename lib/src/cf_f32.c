@@ -246,10 +246,8 @@ NOINLINE static void mag_learn(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
 }
 
 /* First valid accelerometer sample: the shortest rotation taking the measured up to +z
- * (normalize(1 + a.z, a.y, -a.x, 0) for unit a); with a valid magnetometer the heading then
- * points the horizontal field north. */
-NOINLINE static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float na,
-                           const qimu_vec3_f32 *m)
+ * (normalize(1 + a.z, a.y, -a.x, 0) for unit a). */
+NOINLINE static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float na)
 {
     qimu_quat_f32 q = {1.0f + az * na, ay * na, -ax * na, 0.0f};
     if (az < 0.0f) {
@@ -265,14 +263,19 @@ NOINLINE static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, fl
     cf->q = unit_quat(q);
     cf->bits |= STATE_INIT;
     cf->t_startup = 0.0f;
-    if (m != NULL) {
-        qimu_vec3_f32 me = rotate_vec(cf->q, m);
-        float h2 = me.x * me.x + me.y * me.y;
-        if (h2 > TINY2 && isfinite(h2)) {
-            snap_heading(cf, me.x, me.y, sqrtf(h2));
-            mag_learn(cf, m);
-            cf->bits |= STATE_HEADING;
-        }
+}
+
+/* With a valid magnetometer sample at the first accelerometer sample, the heading then points
+ * the horizontal field north (a call of its own after init_from(), so that the 6D first update
+ * does not carry its stack). */
+NOINLINE static void init_heading(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
+{
+    qimu_vec3_f32 me = rotate_vec(cf->q, m);
+    float h2 = me.x * me.x + me.y * me.y;
+    if (h2 > TINY2 && isfinite(h2)) {
+        snap_heading(cf, me.x, me.y, sqrtf(h2));
+        mag_learn(cf, m);
+        cf->bits |= STATE_HEADING;
     }
 }
 
@@ -857,7 +860,10 @@ static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, fl
             m = mag_ut;
         }
         cf->bits = (uint16_t)*bits;
-        init_from(cf, ax, ay, az, 1.0f / sqrtf(fabsf(a2)), m);
+        init_from(cf, ax, ay, az, 1.0f / sqrtf(fabsf(a2)));
+        if (m != NULL) {
+            init_heading(cf, m);
+        }
         /* The rest detector's low-pass starts at the first rate, not at zero: a gyro bias of a
          * few deg/s would otherwise keep it moving through the first rest. */
         cf->gyro_lp.x = gx;
