@@ -185,20 +185,23 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
 }
 
-/* The first update (init_from(), snap_heading(), mag_learn()) normalizes, multiplies and
+/* The first update (init_from(), init_heading(), snap_heading()) normalizes, multiplies and
  * rotates: with the core's arithmetic in the core's order, inline, so that the results are
  * quat_f32's bit for bit without the calls and their library sqrtf (docs/filter.md, "Cost").
- * unit_quat() is qimu_quat_normalize_f32() in its common range (|q|^2 in [2^-100, FLT_MAX]),
+ * unit_quat() is qimu_quat_normalize_f32() in place, in its common range (|q|^2 in [2^-100, FLT_MAX]),
  * which it calls outside that range. */
-static INLINE qimu_quat_f32 unit_quat(qimu_quat_f32 q)
+static INLINE void unit_quat(qimu_quat_f32 *q)
 {
-    float n2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
+    float n2 = q->w * q->w + q->x * q->x + q->y * q->y + q->z * q->z;
     if (!(n2 >= 0x1p-100f && n2 <= FLT_MAX)) {
-        return qimu_quat_normalize_f32(q);
+        *q = qimu_quat_normalize_f32(*q);
+        return;
     }
     float s = 1.0f / sqrtf(fabsf(n2)); /* (n2 > 0: fabsf lets the compiler see it) */
-    qimu_quat_f32 r = {q.w * s, q.x * s, q.y * s, q.z * s};
-    return r;
+    q->w *= s;
+    q->x *= s;
+    q->y *= s;
+    q->z *= s;
 }
 
 /* qimu_quat_mul_f32(). */
@@ -224,25 +227,26 @@ static INLINE qimu_vec3_f32 rotate_vec(qimu_quat_f32 q, const qimu_vec3_f32 *v)
 }
 
 /* Rotate the state about the internal vertical so that the horizontal field (mx_e, my_e) in
- * ENU points north (+y). The half-angle quaternion (1 + c, 0, 0, s), normalized, is the
- * rotation by atan2(s, c) without a trigonometric call (c = my_e / h, s = mx_e / h). */
-NOINLINE static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float h)
+ * ENU points north (+y), and learn the field reference m (horizontal and vertical components in
+ * the earth frame) there; the heading is then known (STATE_HEADING). The half-angle quaternion
+ * (1 + c, 0, 0, s), normalized, is the rotation by atan2(s, c) without a trigonometric call
+ * (c = my_e / h, s = mx_e / h). */
+NOINLINE static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float h,
+                                  const qimu_vec3_f32 *m)
 {
     qimu_quat_f32 qz = {h + my_e, 0.0f, 0.0f, mx_e};
     if (!(qz.w > 1e-6f * h)) {
         qz.w = 0.0f;
         qz.z = 1.0f;
     }
-    cf->q = unit_quat(mul_quat(unit_quat(qz), cf->q));
-}
-
-/* Learn the field reference (horizontal and vertical components in the earth frame). */
-NOINLINE static void mag_learn(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
-{
+    unit_quat(&qz);
+    cf->q = mul_quat(qz, cf->q);
+    unit_quat(&cf->q);
     qimu_vec3_f32 me = rotate_vec(cf->q, m);
     cf->mag_ref_h = sqrtf(fabsf(me.x * me.x + me.y * me.y));
     cf->mag_ref_z = me.z;
     cf->t_mag_rej = 0.0f;
+    cf->bits |= STATE_HEADING;
 }
 
 /* First valid accelerometer sample: the shortest rotation taking the measured up to +z
@@ -260,7 +264,8 @@ NOINLINE static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, fl
         q.x = q.w > 0.0f ? hy * s : 1.0f; /* (then h = 0, and q.y below is 0 as well) */
         q.y = -hx * s;
     }
-    cf->q = unit_quat(q);
+    unit_quat(&q);
+    cf->q = q;
     cf->bits |= STATE_INIT;
     cf->t_startup = 0.0f;
 }
@@ -273,9 +278,7 @@ NOINLINE static void init_heading(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
     qimu_vec3_f32 me = rotate_vec(cf->q, m);
     float h2 = me.x * me.x + me.y * me.y;
     if (h2 > TINY2 && isfinite(h2)) {
-        snap_heading(cf, me.x, me.y, sqrtf(h2));
-        mag_learn(cf, m);
-        cf->bits |= STATE_HEADING;
+        snap_heading(cf, me.x, me.y, sqrtf(fabsf(h2)), m); /* (a tail call) */
     }
 }
 
@@ -797,9 +800,8 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
             cf->skipped.mag = sat_inc(cf->skipped.mag);
         } else if (!LIKELY(bits & STATE_HEADING)) {
             cf->bits = (uint16_t)bits;
-            snap_heading(cf, mex, mey, sqrtf(h2));
-            mag_learn(cf, mag_ut);
-            bits = cf->bits | STATE_HEADING;
+            snap_heading(cf, mex, mey, sqrtf(h2), mag_ut);
+            bits = cf->bits;
         } else {
             float h = sqrtf(fabsf(h2)); /* h2 > 0 here; fabsf lets the compiler see it */
             float dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
