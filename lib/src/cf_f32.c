@@ -531,9 +531,6 @@ static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, fl
     }
     float ex = ax - rx, ey = ay - ry, ez = az - rz;
     float d2 = NORM2(ex, ey, ez);
-    /* Already at rest: the gyro low-pass must stay close to the rest-phase mean, which ends
-     * the rest phase early in a slow start of motion. */
-    float l2 = NORM2(lx - *bx, ly - *by, lz - *bz);
     /* A rate beyond the bias limit cannot be bias: a steady rotation, never rest (VQF's bias
      * clip test); an axis beyond ACC_REF_MAX is never still either. Both per axis, decided
      * by the squared norms where they can be: |lp|^2 within the limit squared implies every
@@ -552,21 +549,32 @@ static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, fl
     if (!ok) {
         d2 = HUGE_VALF;
     }
-    if (!(d2 < from_b16(cf->rest_accel2_b16)) ||
-        (t >= rest_time && !(l2 < REST_MEAN_DEV2 * cf->rest_gyro2))) {
+    if (!(d2 < from_b16(cf->rest_accel2_b16))) {
         cf->t_rest = 0.0f;
         return bits;
     }
-    if (t < rest_time && t + dt >= rest_time) {
-        t = rest_time - dt; /* rest declared now: the mean starts with this sample alone */
-        if ((bits & QIMU_CF_FLAG_BIAS_VALID) && l2 < REST_MEAN_DEV2 * cf->rest_gyro2) {
-            /* A valid estimate that the low-pass confirms counts as a mean over rest_tau_s
-             * (the window of the exponential mean it came from): the rest continues that
-             * mean (gain dt / rest_tau_s) instead of restarting it, so a short rest refines
-             * the bias rather than replacing it with the mean of its last half second (as a
-             * Kalman update weighs a measurement against the prior; cf. VQF's rest-phase bias
-             * update). Once per rest: the division is off the hot path. */
-            t += (REST_LP_RATIO * dt_s) / cf->gain.rest; /* + rest_tau_s */
+    if (t >= rest_time || t + dt >= rest_time) {
+        /* Already at rest: the gyro low-pass must stay close to the rest-phase mean, which
+         * ends the rest phase early in a slow start of motion (tested from the sample that
+         * declares it on: not before, so the timing phase skips it). */
+        int near = NORM2(lx - *bx, ly - *by, lz - *bz) < REST_MEAN_DEV2 * cf->rest_gyro2;
+        if (t >= rest_time) {
+            if (!near) {
+                cf->t_rest = 0.0f;
+                return bits;
+            }
+        } else {
+            t = rest_time - dt; /* rest declared now: the mean starts with this sample alone */
+            if ((bits & QIMU_CF_FLAG_BIAS_VALID) && near) {
+                /* A valid estimate that the low-pass confirms counts as a mean over
+                 * rest_tau_s (the window of the exponential mean it came from): the rest
+                 * continues that mean (gain dt / rest_tau_s) instead of restarting it, so a
+                 * short rest refines the bias rather than replacing it with the mean of its
+                 * last half second (as a Kalman update weighs a measurement against the prior;
+                 * cf. VQF's rest-phase bias update). Once per rest: the division is off the
+                 * hot path. */
+                t += (REST_LP_RATIO * dt_s) / cf->gain.rest; /* + rest_tau_s */
+            }
         }
     }
     t += dt;
