@@ -30,9 +30,9 @@
 /* The rest detector's accel low-pass is kept in 1/ACC_REF_SCALE m/s^2 in 16 bits (rounding
  * leaves it within 0.03 m/s^2 of the mean at 1 kHz); a sample with an axis beyond ACC_REF_MAX
  * [m/s^2] (1.58 g, never at rest) is not still. */
-#define ACC_REF_SCALE  2048.0f
-#define ACC_REF_MAX    15.5f
-#define REST_MEAN_DEV2 (1.0f / 256.0f)
+#define ACC_REF_SCALE   2048.0f
+#define ACC_REF_MAX     15.5f
+#define REST_MEAN_DEV2  (1.0f / 256.0f)
 #define REST_BIAS_BAND2 0.375f
 /* Squared norms below this are treated as zero input [unit^2]. */
 #define TINY2 1e-12f
@@ -188,8 +188,8 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
 /* The first update (init_from(), init_heading(), snap_heading()) normalizes, multiplies and
  * rotates: with the core's arithmetic in the core's order, inline, so that the results are
  * quat_f32's bit for bit without the calls and their library sqrtf (docs/filter.md, "Cost").
- * unit_quat() is qimu_quat_normalize_f32() in place, in its common range (|q|^2 in [2^-100, FLT_MAX]),
- * which it calls outside that range. */
+ * unit_quat() is qimu_quat_normalize_f32() in place, in its common range (|q|^2 in [2^-100,
+ * FLT_MAX]), which it calls outside that range. */
 static INLINE void unit_quat(qimu_quat_f32 *q)
 {
     float n2 = q->w * q->w + q->x * q->x + q->y * q->y + q->z * q->z;
@@ -456,9 +456,8 @@ COLD static void clamp_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *b)
  * far, t_in (gain dt / t_in), over at most the last rest_tau_s (from the start when a confirmed
  * valid estimate continues); the bias b becomes it. BIAS_VALID once the mean spans
  * BIAS_VALID_TAUS rest_tau_s. Returns the flags. */
-static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float t_in,
-                                 float lx, float ly, float lz, float *bx, float *by, float *bz,
-                                 unsigned bits)
+static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float t_in, float lx,
+                                 float ly, float lz, float *bx, float *by, float *bz, unsigned bits)
 {
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
     float tk = t_in * cf->gain.rest; /* REST_LP_RATIO t_in / rest_tau_s, times dt_s */
@@ -505,12 +504,12 @@ COLD static int acc_ref_saturated(qimu_cf_f32 *cf, float kr, const float a[3], c
 }
 
 /* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"); (lx, ly, lz)
- * is the gyro low-pass, a2 = |a|^2, (*bx, *by, *bz) the bias in and out. Inlined, with the
- * per-axis limits tested on the squared norms first, so that a still sample costs little more
- * than one in motion. */
-static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, float a2,
-                               float lx, float ly, float lz, const qimu_cf_gains_f32 *k,
-                               unsigned prev, float *bx, float *by, float *bz, unsigned bits)
+ * is the gyro low-pass, a2 = |a|^2, (*bx, *by, *bz) the bias in and out, prev the flags the
+ * update started with. Inlined into the update (no call, nothing spilled around it), with the
+ * per-axis limits tested on the squared norms first. */
+static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, float a2, float lx,
+                               float ly, float lz, const qimu_cf_gains_f32 *k, unsigned prev,
+                               float *bx, float *by, float *bz, unsigned bits)
 {
     float t = cf->t_rest, rest_time = from_b16(cf->rest_time_b16);
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
@@ -890,10 +889,14 @@ static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, fl
  * by one combined test on that path and then handled exactly as specified in a cold helper. */
 /* One update with a valid time step and its gains k (the object's own at the configured
  * rate); both entry points share it, out of line, so the code exists once. It checks the
- * inputs, then runs the named steps in the order cf_q30.c's update runs them: first_sample,
- * rotation_rows, detect_rest, correct_tilt, rest_and_bias, correct_heading, propagate,
- * advance_startup. The steps are inlined and take and return the update's locals as scalars
- * (so they stay in registers: the instruction budgets of bench/budgets.json hold). */
+ * inputs, then runs the named steps: first_sample, rotation_rows, detect_rest, correct_tilt,
+ * correct_heading, rest_and_bias, propagate, advance_startup. cf_q30.c's update runs
+ * rest_and_bias before correct_heading; the two are independent (the heading step neither reads
+ * nor writes the bias, the rest timer or the rest detector's state, and the rest step takes the
+ * previous AT_REST from the flags the update started with), so the order changes no result, and
+ * the rest step last leaves fewer values live across it. The steps are inlined and take and
+ * return the update's locals as scalars (so they stay in registers: the instruction budgets of
+ * bench/budgets.json hold). */
 NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
                             const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut,
                             const qimu_cf_gains_f32 *k)
