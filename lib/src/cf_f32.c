@@ -189,7 +189,18 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
  * rotates: with the core's arithmetic in the core's order, inline, so that the results are
  * quat_f32's bit for bit without the calls and their library sqrtf (docs/filter.md, "Cost").
  * unit_quat() is qimu_quat_normalize_f32() in place, in its common range (|q|^2 in [2^-100,
- * FLT_MAX]), which it calls outside that range. */
+ * FLT_MAX]), which it calls outside that range; unit_quat_in_range() is that range's arithmetic
+ * alone, for a q the caller knows to be in it. */
+static INLINE void unit_quat_in_range(qimu_quat_f32 *q)
+{
+    float n2 = q->w * q->w + q->x * q->x + q->y * q->y + q->z * q->z;
+    float s = 1.0f / sqrtf(fabsf(n2)); /* (n2 > 0: fabsf lets the compiler see it) */
+    q->w *= s;
+    q->x *= s;
+    q->y *= s;
+    q->z *= s;
+}
+
 static INLINE void unit_quat(qimu_quat_f32 *q)
 {
     float n2 = q->w * q->w + q->x * q->x + q->y * q->y + q->z * q->z;
@@ -197,11 +208,7 @@ static INLINE void unit_quat(qimu_quat_f32 *q)
         *q = qimu_quat_normalize_f32(*q);
         return;
     }
-    float s = 1.0f / sqrtf(fabsf(n2)); /* (n2 > 0: fabsf lets the compiler see it) */
-    q->w *= s;
-    q->x *= s;
-    q->y *= s;
-    q->z *= s;
+    unit_quat_in_range(q);
 }
 
 /* qimu_quat_mul_f32(). */
@@ -230,7 +237,10 @@ static INLINE qimu_vec3_f32 rotate_vec(qimu_quat_f32 q, const qimu_vec3_f32 *v)
  * ENU points north (+y), and learn the field reference m (horizontal and vertical components in
  * the earth frame) there; the heading is then known (STATE_HEADING). The half-angle quaternion
  * (1 + c, 0, 0, s), normalized, is the rotation by atan2(s, c) without a trigonometric call
- * (c = my_e / h, s = mx_e / h). */
+ * (c = my_e / h, s = mx_e / h). qz is in the core's common range, so it is normalized without
+ * the range test: h^2 is in (1e-12, 3 QIMU_CF_MAG_LIMIT_UT^2] (the callers' tests), so |qz|^2 is
+ * in [1e-24, 5 h^2] (w above 1e-6 h, else qz = (0, 0, 0, 1)). The product keeps the test
+ * (|q|^2 is near 1 there too, but without it the update's own frame measured 8 bytes more). */
 NOINLINE static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float h,
                                   const qimu_vec3_f32 *m)
 {
@@ -239,7 +249,7 @@ NOINLINE static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float
         qz.w = 0.0f;
         qz.z = 1.0f;
     }
-    unit_quat(&qz);
+    unit_quat_in_range(&qz);
     cf->q = mul_quat(qz, cf->q);
     unit_quat(&cf->q);
     qimu_vec3_f32 me = rotate_vec(cf->q, m);
