@@ -30,9 +30,9 @@
 /* The rest detector's accel low-pass is kept in 1/ACC_REF_SCALE m/s^2 in 16 bits (rounding
  * leaves it within 0.03 m/s^2 of the mean at 1 kHz); a sample with an axis beyond ACC_REF_MAX
  * [m/s^2] (1.58 g, never at rest) is not still. */
-#define ACC_REF_SCALE  2048.0f
-#define ACC_REF_MAX    15.5f
-#define REST_MEAN_DEV2 (1.0f / 256.0f)
+#define ACC_REF_SCALE   2048.0f
+#define ACC_REF_MAX     15.5f
+#define REST_MEAN_DEV2  (1.0f / 256.0f)
 #define REST_BIAS_BAND2 0.375f
 /* Squared norms below this are treated as zero input [unit^2]. */
 #define TINY2 1e-12f
@@ -196,33 +196,83 @@ void qimu_cf_reset_f32(qimu_cf_f32 *cf)
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
 }
 
+/* The first update (init_from(), init_heading(), snap_heading()) normalizes, multiplies and
+ * rotates: with the core's arithmetic in the core's order, inline, so that the results are
+ * quat_f32's bit for bit without the calls and their library sqrtf (docs/filter.md, "Cost").
+ * unit_quat() is qimu_quat_normalize_f32() in place, in its common range (|q|^2 in [2^-100,
+ * FLT_MAX]), which it calls outside that range; unit_quat_in_range() is that range's arithmetic
+ * alone, for a q the caller knows to be in it. */
+static INLINE void unit_quat_in_range(qimu_quat_f32 *q)
+{
+    float n2 = q->w * q->w + q->x * q->x + q->y * q->y + q->z * q->z;
+    float s = 1.0f / sqrtf(fabsf(n2)); /* (n2 > 0: fabsf lets the compiler see it) */
+    q->w *= s;
+    q->x *= s;
+    q->y *= s;
+    q->z *= s;
+}
+
+static INLINE void unit_quat(qimu_quat_f32 *q)
+{
+    float n2 = q->w * q->w + q->x * q->x + q->y * q->y + q->z * q->z;
+    if (!(n2 >= 0x1p-100f && n2 <= FLT_MAX)) {
+        *q = qimu_quat_normalize_f32(*q);
+        return;
+    }
+    unit_quat_in_range(q);
+}
+
+/* qimu_quat_mul_f32(). */
+static INLINE qimu_quat_f32 mul_quat(qimu_quat_f32 a, qimu_quat_f32 b)
+{
+    qimu_quat_f32 r;
+    r.w = a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z;
+    r.x = a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y;
+    r.y = a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x;
+    r.z = a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w;
+    return r;
+}
+
+/* qimu_quat_rotate_f32(): v + w t + u x t with t = 2 (u x v). */
+static INLINE qimu_vec3_f32 rotate_vec(qimu_quat_f32 q, const qimu_vec3_f32 *v)
+{
+    float tx = (q.y * v->z - q.z * v->y) * 2.0f, ty = (q.z * v->x - q.x * v->z) * 2.0f;
+    float tz = (q.x * v->y - q.y * v->x) * 2.0f;
+    qimu_vec3_f32 r = {(v->x + tx * q.w) + (q.y * tz - q.z * ty),
+                       (v->y + ty * q.w) + (q.z * tx - q.x * tz),
+                       (v->z + tz * q.w) + (q.x * ty - q.y * tx)};
+    return r;
+}
+
 /* Rotate the state about the internal vertical so that the horizontal field (mx_e, my_e) in
- * ENU points north (+y). The half-angle quaternion (1 + c, 0, 0, s), normalized, is the
- * rotation by atan2(s, c) without a trigonometric call (c = my_e / h, s = mx_e / h). */
-COLD static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float h)
+ * ENU points north (+y), and learn the field reference m (horizontal and vertical components in
+ * the earth frame) there; the heading is then known (STATE_HEADING). The half-angle quaternion
+ * (1 + c, 0, 0, s), normalized, is the rotation by atan2(s, c) without a trigonometric call
+ * (c = my_e / h, s = mx_e / h). qz is in the core's common range, so it is normalized without
+ * the range test: h^2 is in (1e-12, 3 QIMU_CF_MAG_LIMIT_UT^2] (the callers' tests), so |qz|^2 is
+ * in [1e-24, 5 h^2] (w above 1e-6 h, else qz = (0, 0, 0, 1)). The product keeps the test
+ * (|q|^2 is near 1 there too, but without it the update's own frame measured 8 bytes more). */
+NOINLINE static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float h,
+                                  const qimu_vec3_f32 *m)
 {
     qimu_quat_f32 qz = {h + my_e, 0.0f, 0.0f, mx_e};
     if (!(qz.w > 1e-6f * h)) {
         qz.w = 0.0f;
         qz.z = 1.0f;
     }
-    cf->q = qimu_quat_normalize_f32(qimu_quat_mul_f32(qimu_quat_normalize_f32(qz), cf->q));
-}
-
-/* Learn the field reference (horizontal and vertical components in the earth frame). */
-COLD static void mag_learn(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
-{
-    qimu_vec3_f32 me = qimu_quat_rotate_f32(cf->q, *m);
-    cf->mag_ref_h = sqrtf(me.x * me.x + me.y * me.y);
+    unit_quat_in_range(&qz);
+    cf->q = mul_quat(qz, cf->q);
+    unit_quat(&cf->q);
+    qimu_vec3_f32 me = rotate_vec(cf->q, m);
+    cf->mag_ref_h = sqrtf(fabsf(me.x * me.x + me.y * me.y));
     cf->mag_ref_z = me.z;
     cf->t_mag_rej = 0.0f;
+    cf->bits |= STATE_HEADING;
 }
 
 /* First valid accelerometer sample: the shortest rotation taking the measured up to +z
- * (normalize(1 + a.z, a.y, -a.x, 0) for unit a); with a valid magnetometer the heading then
- * points the horizontal field north. */
-COLD static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float na,
-                           const qimu_vec3_f32 *m)
+ * (normalize(1 + a.z, a.y, -a.x, 0) for unit a). */
+NOINLINE static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float na)
 {
     qimu_quat_f32 q = {1.0f + az * na, ay * na, -ax * na, 0.0f};
     if (az < 0.0f) {
@@ -235,17 +285,21 @@ COLD static void init_from(qimu_cf_f32 *cf, float ax, float ay, float az, float 
         q.x = q.w > 0.0f ? hy * s : 1.0f; /* (then h = 0, and q.y below is 0 as well) */
         q.y = -hx * s;
     }
-    cf->q = qimu_quat_normalize_f32(q);
+    unit_quat(&q);
+    cf->q = q;
     cf->bits |= STATE_INIT;
     cf->t_startup = 0.0f;
-    if (m != NULL) {
-        qimu_vec3_f32 me = qimu_quat_rotate_f32(cf->q, *m);
-        float h2 = me.x * me.x + me.y * me.y;
-        if (h2 > TINY2 && isfinite(h2)) {
-            snap_heading(cf, me.x, me.y, sqrtf(h2));
-            mag_learn(cf, m);
-            cf->bits |= STATE_HEADING;
-        }
+}
+
+/* With a valid magnetometer sample at the first accelerometer sample, the heading then points
+ * the horizontal field north (a call of its own after init_from(), so that the 6D first update
+ * does not carry its stack). */
+NOINLINE static void init_heading(qimu_cf_f32 *cf, const qimu_vec3_f32 *m)
+{
+    qimu_vec3_f32 me = rotate_vec(cf->q, m);
+    float h2 = me.x * me.x + me.y * me.y;
+    if (h2 > TINY2 && isfinite(h2)) {
+        snap_heading(cf, me.x, me.y, sqrtf(fabsf(h2)), m); /* (a tail call) */
     }
 }
 
@@ -411,82 +465,130 @@ COLD static void clamp_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *b)
  * far, t_in (gain dt / t_in), over at most the last rest_tau_s (from the start when a confirmed
  * valid estimate continues); the bias b becomes it. BIAS_VALID once the mean spans
  * BIAS_VALID_TAUS rest_tau_s. Returns the flags. */
-static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float t_in,
-                                 const float lp[3], float b[3], unsigned bits)
+static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float t_in, float lx,
+                                 float ly, float lz, float *bx, float *by, float *bz, unsigned bits)
 {
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
     float tk = t_in * cf->gain.rest; /* REST_LP_RATIO t_in / rest_tau_s, times dt_s */
     float kb = tk > REST_LP_RATIO * dt_s ? (1.0f / REST_LP_RATIO) * k->rest : dt / t_in;
     bits |= QIMU_CF_FLAG_AT_REST;
-    for (unsigned i = 0; i < 3u; i++) {
-        b[i] = MADD(kb, lp[i] - b[i], b[i]);
-    }
-    cf->bias.x = b[0];
-    cf->bias.y = b[1];
-    cf->bias.z = b[2];
+    *bx = MADD(kb, lx - *bx, *bx);
+    *by = MADD(kb, ly - *by, *by);
+    *bz = MADD(kb, lz - *bz, *bz);
     if (tk >= (REST_LP_RATIO * BIAS_VALID_TAUS) * dt_s) {
         bits |= QIMU_CF_FLAG_BIAS_VALID;
     }
     return bits;
 }
 
-/* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"). Out of
- * line: in motion it is not reached. */
-NOINLINE static unsigned at_rest(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel,
-                                 const qimu_cf_gains_f32 *k, unsigned bits)
+/* The accelerometer low-pass r + k e in 1/ACC_REF_SCALE m/s^2, rounded half away from zero to
+ * 16 bits, as acc_ref_saturated() rounds it (x + 0.5 or x - 0.5 truncated, exact for
+ * |x| < 2^22), here from n = trunc(2 x), exact (one fixed-point conversion on a VFPv3+ FPU):
+ * floor((n + 1) / 2) for n >= 0, floor(n / 2) for n < 0 (one arithmetic shift; no negative value
+ * is shifted, as in fix_core.h). Unsaturated: the caller has |a| < ACC_REF_MAX on every axis and
+ * |r| <= 32767 / ACC_REF_SCALE, so r + k e (0 <= k <= 1, one rounding) stays below
+ * 32767.5 / ACC_REF_SCALE. */
+static INLINE int16_t acc_ref_q11(float v)
 {
-    float b[3] = {cf->bias.x, cf->bias.y, cf->bias.z};
-    const float lp[3] = {cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z};
-    const float a[3] = {accel->x, accel->y, accel->z};
+    int32_t m = (int32_t)(v * (2.0f * ACC_REF_SCALE));
+    m += m >= 0;
+    return (int16_t)(m < 0 ? ~(~m >> 1) : m >> 1);
+}
+
+/* The low-pass r_i + k (a_i - r_i) saturated to the 16 bits it is kept in (as cf_q30), for a
+ * sample with |a|^2 of at least ACC_REF_MAX^2 (an axis beyond ACC_REF_MAX, not still anyway,
+ * may take it there: a first still sample of 2 g, say); returns whether every axis is below
+ * ACC_REF_MAX. */
+COLD static int acc_ref_saturated(qimu_cf_f32 *cf, float kr, const float a[3], const float r[3])
+{
+    int ok = 1;
+    for (unsigned i = 0; i < 3u; i++) {
+        float v = clampf(MADD(kr, a[i] - r[i], r[i]) * ACC_REF_SCALE, 32767.0f);
+        cf->acc_ref[i] = (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
+        if (!(fabsf(a[i]) < ACC_REF_MAX)) {
+            ok = 0;
+        }
+    }
+    return ok;
+}
+
+/* Still for this sample: the rest phase (docs/filter.md, "Rest" and "Gyro bias"); (lx, ly, lz)
+ * is the gyro low-pass, a2 = |a|^2, (*bx, *by, *bz) the bias in and out, prev the flags the
+ * update started with. Inlined into the update (no call, nothing spilled around it), with the
+ * per-axis limits tested on the squared norms first. */
+static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, float a2, float lx,
+                               float ly, float lz, const qimu_cf_gains_f32 *k, unsigned prev,
+                               float *bx, float *by, float *bz, unsigned bits)
+{
     float t = cf->t_rest, rest_time = from_b16(cf->rest_time_b16);
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
-    float e[3], d2 = 0.0f, l2 = 0.0f;
-    if (!accel_usable(NORM2(a[0], a[1], a[2]))) {
+    float kr = k->rest;
+    if (!accel_usable(a2)) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
-        return bits | (cf->bits & QIMU_CF_FLAG_AT_REST);
+        return bits | (prev & QIMU_CF_FLAG_AT_REST);
     }
-    for (unsigned i = 0; i < 3u; i++) {
-        /* The accelerometer close to its low-pass in the sensor frame (VQF's rest test),
-         * which neither a gyro bias nor the estimate's tilt can disturb. The low-pass starts
-         * at the first sample the gyro is still; it is kept in 16 bits (ACC_REF_SCALE). */
-        float r = t > 0.0f ? (float)cf->acc_ref[i] * (1.0f / ACC_REF_SCALE) : a[i];
-        e[i] = a[i] - r;
-        d2 = MADD(e[i], e[i], d2);
-        /* Already at rest: the gyro low-pass must stay close to the rest-phase mean, which
-         * ends the rest phase early in a slow start of motion. */
-        float l = lp[i] - b[i];
-        l2 = MADD(l, l, l2);
-        /* A rate beyond the bias limit cannot be bias: a steady rotation, never rest (VQF's
-         * bias clip test); an axis beyond ACC_REF_MAX is never still either. */
-        if (!(fabsf(a[i]) < ACC_REF_MAX) || !(lp[i] * lp[i] <= cf->bias_limit2)) {
-            d2 = HUGE_VALF;
-        }
-        /* Saturated to the 16 bits it is kept in (as cf_q30): an axis beyond ACC_REF_MAX, not
-         * still anyway, may take it there (a first still sample of 2 g, say). */
-        float v = clampf(MADD(k->rest, e[i], r) * ACC_REF_SCALE, 32767.0f);
-        cf->acc_ref[i] = (int16_t)(v < 0.0f ? v - 0.5f : v + 0.5f);
+    /* The accelerometer close to its low-pass in the sensor frame (VQF's rest test), which
+     * neither a gyro bias nor the estimate's tilt can disturb. The low-pass starts at the first
+     * sample the gyro is still; it is kept in 16 bits (ACC_REF_SCALE). */
+    float rx = ax, ry = ay, rz = az;
+    if (t > 0.0f) {
+        rx = (float)cf->acc_ref[0] / ACC_REF_SCALE; /* (exact: one fixed-point conversion) */
+        ry = (float)cf->acc_ref[1] / ACC_REF_SCALE;
+        rz = (float)cf->acc_ref[2] / ACC_REF_SCALE;
     }
-    if (!(d2 < from_b16(cf->rest_accel2_b16)) ||
-        (t >= rest_time && !(l2 < REST_MEAN_DEV2 * cf->rest_gyro2))) {
+    float ex = ax - rx, ey = ay - ry, ez = az - rz;
+    float d2 = NORM2(ex, ey, ez);
+    /* A rate beyond the bias limit cannot be bias: a steady rotation, never rest (VQF's bias
+     * clip test); an axis beyond ACC_REF_MAX is never still either. Both per axis, decided
+     * by the squared norms where they can be: |lp|^2 within the limit squared implies every
+     * lp_i^2 within it, |a|^2 below ACC_REF_MAX^2 every |a_i| below ACC_REF_MAX (rounding is
+     * monotonic). */
+    float lim2 = cf->bias_limit2;
+    int ok = NORM2(lx, ly, lz) <= lim2 || (lx * lx <= lim2 && ly * ly <= lim2 && lz * lz <= lim2);
+    if (LIKELY(a2 < ACC_REF_MAX * ACC_REF_MAX)) {
+        cf->acc_ref[0] = acc_ref_q11(MADD(kr, ex, rx));
+        cf->acc_ref[1] = acc_ref_q11(MADD(kr, ey, ry));
+        cf->acc_ref[2] = acc_ref_q11(MADD(kr, ez, rz));
+    } else {
+        const float a[3] = {ax, ay, az}, r[3] = {rx, ry, rz};
+        ok &= acc_ref_saturated(cf, kr, a, r);
+    }
+    if (!ok) {
+        d2 = HUGE_VALF;
+    }
+    if (!(d2 < from_b16(cf->rest_accel2_b16))) {
         cf->t_rest = 0.0f;
         return bits;
     }
-    if (t < rest_time && t + dt >= rest_time) {
-        t = rest_time - dt; /* rest declared now: the mean starts with this sample alone */
-        if ((bits & QIMU_CF_FLAG_BIAS_VALID) && l2 < REST_MEAN_DEV2 * cf->rest_gyro2) {
-            /* A valid estimate that the low-pass confirms counts as a mean over rest_tau_s
-             * (the window of the exponential mean it came from): the rest continues that
-             * mean (gain dt / rest_tau_s) instead of restarting it, so a short rest refines
-             * the bias rather than replacing it with the mean of its last half second (as a
-             * Kalman update weighs a measurement against the prior; cf. VQF's rest-phase bias
-             * update). Once per rest: the division is off the hot path. */
-            t += (REST_LP_RATIO * dt_s) / cf->gain.rest; /* + rest_tau_s */
+    if (t >= rest_time || t + dt >= rest_time) {
+        /* Already at rest: the gyro low-pass must stay close to the rest-phase mean, which
+         * ends the rest phase early in a slow start of motion (tested from the sample that
+         * declares it on: not before, so the timing phase skips it). */
+        int near = NORM2(lx - *bx, ly - *by, lz - *bz) < REST_MEAN_DEV2 * cf->rest_gyro2;
+        if (t >= rest_time) {
+            if (!near) {
+                cf->t_rest = 0.0f;
+                return bits;
+            }
+        } else {
+            t = rest_time - dt; /* rest declared now: the mean starts with this sample alone */
+            if ((bits & QIMU_CF_FLAG_BIAS_VALID) && near) {
+                /* A valid estimate that the low-pass confirms counts as a mean over
+                 * rest_tau_s (the window of the exponential mean it came from): the rest
+                 * continues that mean (gain dt / rest_tau_s) instead of restarting it, so a
+                 * short rest refines the bias rather than replacing it with the mean of its
+                 * last half second (as a Kalman update weighs a measurement against the prior;
+                 * cf. VQF's rest-phase bias update). Once per rest: the division is off the
+                 * hot path. */
+                t += (REST_LP_RATIO * dt_s) / cf->gain.rest; /* + rest_tau_s */
+            }
         }
     }
     t += dt;
     cf->t_rest = t;
-    return t >= rest_time ? rest_mean(cf, k, t - rest_time + dt, lp, b, bits) : bits;
+    return t >= rest_time ? rest_mean(cf, k, t - rest_time + dt, lx, ly, lz, bx, by, bz, bits)
+                          : bits;
 }
 
 /* The gains of a time step dt that is not the configured one: the per-sample gains scaled by
@@ -573,20 +675,15 @@ static INLINE unsigned advance_startup(qimu_cf_f32 *cf, int fast, float hdt, uns
  * reset. Then the per-axis clamp to the bias limit: |b|^2 below limit^2 implies every axis is
  * inside (rounding is monotonic), so the clamp itself runs only when it can change b. The bias
  * (*bx, *by, *bz) is written back to the object here. Returns the flags. */
-static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, const qimu_vec3_f32 *accel_m_s2,
-                                     const qimu_cf_gains_f32 *k, int still, unsigned bits,
-                                     float *bx, float *by, float *bz)
+static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, float ax, float ay, float az, float a2,
+                                     const qimu_cf_gains_f32 *k, int still, unsigned prev,
+                                     unsigned bits, float *bx, float *by, float *bz)
 {
-    if (!still) {
+    if (LIKELY(!still)) {
         cf->t_rest = 0.0f;
     } else {
-        cf->bias.x = *bx;
-        cf->bias.y = *by;
-        cf->bias.z = *bz;
-        bits = at_rest(cf, accel_m_s2, k, bits);
-        *bx = cf->bias.x;
-        *by = cf->bias.y;
-        *bz = cf->bias.z;
+        bits = at_rest(cf, ax, ay, az, a2, cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z, k, prev, bx,
+                       by, bz, bits);
     }
     if (NORM2(*bx, *by, *bz) < cf->bias_limit2) {
         cf->bias.x = *bx;
@@ -727,18 +824,21 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
         if (!(h2 > 2.0f * TINY2 && me2 <= MAG_FAST2) && !mag_usable(mag_ut, h2)) {
             bits |= QIMU_CF_FLAG_BAD_MAG;
             cf->skipped.mag = sat_inc(cf->skipped.mag);
-        } else if (!(bits & STATE_HEADING)) {
+        } else if (!LIKELY(bits & STATE_HEADING)) {
             cf->bits = (uint16_t)bits;
-            snap_heading(cf, mex, mey, sqrtf(h2));
-            mag_learn(cf, mag_ut);
-            bits = cf->bits | STATE_HEADING;
+            snap_heading(cf, mex, mey, sqrtf(h2), mag_ut);
+            bits = cf->bits;
         } else {
             float h = sqrtf(fabsf(h2)); /* h2 > 0 here; fabsf lets the compiler see it */
             float dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
             int ok = MADD(dmz, dmz, dmh * dmh) <= cf->mag_tol2 * me2;
             float km = fast ? 0.5f * kf : k->mag; /* (kf: the start-up gain, k->fast or less) */
             if (fast) {
-                km *= mag_interval(cf, hdt) / (hdt + hdt); /* within GAIN_MAX / 2 (init) */
+                /* times mag_interval() / dt, within GAIN_MAX / 2 (init); 1 exactly (x / x)
+                 * without mag_rate_hz */
+                if (cf->mag_dt_b16 != 0u) {
+                    km *= from_b16(cf->mag_dt_b16) / (hdt + hdt);
+                }
                 ok = 1;
                 cf->mag_ref_h = h;
                 cf->mag_ref_z = mez;
@@ -777,7 +877,7 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
 static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, float a2, float gx,
                                float gy, float gz, const qimu_vec3_f32 *mag_ut, unsigned *bits)
 {
-    if (!(*bits & STATE_INIT)) {
+    if (!LIKELY(*bits & STATE_INIT)) {
         if (!(a2 > TINY2 && a2 <= ACCEL_LIM2)) {
             cf->skipped.accel = sat_inc(cf->skipped.accel);
             cf->bits = (uint16_t)(*bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
@@ -788,7 +888,10 @@ static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, fl
             m = mag_ut;
         }
         cf->bits = (uint16_t)*bits;
-        init_from(cf, ax, ay, az, 1.0f / sqrtf(a2), m);
+        init_from(cf, ax, ay, az, 1.0f / sqrtf(fabsf(a2)));
+        if (m != NULL) {
+            init_heading(cf, m);
+        }
         /* The rest detector's low-pass starts at the first rate, not at zero: a gyro bias of a
          * few deg/s would otherwise keep it moving through the first rest. */
         cf->gyro_lp.x = gx;
@@ -805,10 +908,14 @@ static INLINE int first_sample(qimu_cf_f32 *cf, float ax, float ay, float az, fl
  * by one combined test on that path and then handled exactly as specified in a cold helper. */
 /* One update with a valid time step and its gains k (the object's own at the configured
  * rate); both entry points share it, out of line, so the code exists once. It checks the
- * inputs, then runs the named steps in the order cf_q30.c's update runs them: first_sample,
- * rotation_rows, detect_rest, correct_tilt, rest_and_bias, correct_heading, propagate,
- * advance_startup. The steps are inlined and take and return the update's locals as scalars
- * (so they stay in registers: the instruction budgets of bench/budgets.json hold). */
+ * inputs, then runs the named steps: first_sample, rotation_rows, detect_rest, correct_tilt,
+ * correct_heading, rest_and_bias, propagate, advance_startup. cf_q30.c's update runs
+ * rest_and_bias before correct_heading; the two are independent (the heading step neither reads
+ * nor writes the bias, the rest timer or the rest detector's state, and the rest step takes the
+ * previous AT_REST from the flags the update started with), so the order changes no result, and
+ * the rest step last leaves fewer values live across it. The steps are inlined and take and
+ * return the update's locals as scalars (so they stay in registers: the instruction budgets of
+ * bench/budgets.json hold). */
 NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
                             const qimu_vec3_f32 *accel_m_s2, const qimu_vec3_f32 *mag_ut,
                             const qimu_cf_gains_f32 *k)
@@ -868,9 +975,9 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     bits = correct_tilt(cf, k, &r, ax, ay, az, a2, fast, k2, hdt, was_rej, bits, &cx, &cy, &cz, &bx,
                         &by, &bz);
 
-    bits = rest_and_bias(cf, accel_m_s2, k, still, bits, &bx, &by, &bz);
-
     correct_heading(cf, k, r, mag_ut, fast, kf, hdt, &bits, &cx, &cy, &cz);
+
+    bits = rest_and_bias(cf, ax, ay, az, a2, k, still, prev, bits, &bx, &by, &bz);
 
     propagate(cf, r.n2, gx - bx, gy - by, gz - bz, hdt, cx, cy, cz);
     bits = advance_startup(cf, fast, hdt_startup, bits);
