@@ -670,7 +670,9 @@ static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k,
         float lim2 = was_rej ? 0.25f * cf->accel_lim2 : cf->accel_lim2;
         int run = fast || MADD(fy, fy, fx * fx) <= lim2;
         if (run) {
-            cf->t_accel_rej = 0.0f;
+            /* the rejection time is a budget, earned back at the rate it is spent */
+            float tr = cf->t_accel_rej - (hdt + hdt);
+            cf->t_accel_rej = tr > 0.0f && !fast ? tr : 0.0f; /* (as cf_q30.c: none after start-up) */
         } else {
             cf->t_accel_rej += hdt + hdt;
             run = cf->t_accel_rej > from_b16(cf->accel_recovery_b16);

@@ -1036,8 +1036,10 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     int inside = (uint32_t)(fx * fx) + (uint32_t)(fy * fy) <= (was_rej ? lim2 >> 2 : lim2);
     int run = fast || inside;
     if (!fast) {
-        /* the rejection time (the start-up time while fast) */
-        cf->t_phase = inside ? 0u : time_add(cf->t_phase, dt24);
+        /* the rejection time (the start-up time while fast): a budget, earned back at the
+         * rate it is spent (as cf_f32.c) */
+        uint32_t tr = cf->t_phase;
+        cf->t_phase = !inside ? time_add(tr, dt24) : (tr > dt24 ? tr - dt24 : 0u);
         run = run || cf->t_phase > time24(c->accel_recovery);
     }
     if (!run) {

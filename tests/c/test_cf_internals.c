@@ -203,7 +203,8 @@ CI_BOTH(sustained_acceleration_raises_tilt_innovation_and_rejection_timer)
 }
 
 /* Past accel_recovery_s (5 s) the correction runs again (ACCEL_REJECTED clear) while the
- * timer goes on counting, until the innovation is back within the threshold: then 0. */
+ * timer goes on counting; once the innovation is back within the threshold the timer counts
+ * down at the rate it counted up (the rejection time is a budget earned back), to 0. */
 CI_BOTH(rejection_timer_goes_on_past_the_recovery_time)
 {
     cfa_filter cf;
@@ -212,26 +213,29 @@ CI_BOTH(rejection_timer_goes_on_past_the_recovery_time)
     ci_settle(&cf, &t, 300, 1);
     t.lin.x = -5.0;
     double prev = 0.0;
-    int recovered = 0, back = 0;
-    for (int n = 1; n <= 1500 && !back; n++) {
+    int recovered = 0, back = 0, done = 0;
+    for (int n = 1; n <= 3000 && !done; n++) {
         cfa_step(&cf, &t, 1);
         ci_state s = ci_get(&cf, NULL);
         int rej = (cfa_flags(&cf) & QIMU_CF_FLAG_ACCEL_REJECTED) != 0;
-        if (s.t_accel == 0.0) {
-            cr_assert_not(rej);
-            back = recovered; /* after the recovery: the estimate leaned back within */
-        } else {
-            if (prev > 0.0) {
-                cr_assert(fabs(s.t_accel - prev - CFT_DT) < 1e-6, "%s n %d: %g after %g",
-                          cfa_name(k), n, s.t_accel, prev);
-            }
+        double d = s.t_accel - prev;
+        int up = fabs(d - CFT_DT) < 1e-6;
+        int down = fabs(d + CFT_DT) < 1e-6 || (s.t_accel == 0.0 && prev < CFT_DT + 1e-6);
+        cr_assert(up || down, "%s n %d: %g after %g", cfa_name(k), n, s.t_accel, prev);
+        if (up) {
             /* paused up to 5 s, running past it */
             cr_assert_eq(rej, s.t_accel <= 5.0, "%s n %d: %g s", cfa_name(k), n, s.t_accel);
+            cr_assert_not(back, "%s n %d: counting up again", cfa_name(k), n);
             recovered |= s.t_accel > 5.0;
+        } else {
+            cr_assert_not(rej, "%s n %d", cfa_name(k), n);
+            back |= recovered; /* after the recovery: the estimate leaned back within */
+            done = back && s.t_accel == 0.0;
         }
         prev = s.t_accel;
     }
-    cr_assert(recovered && back, "%s: recovered %d, back %d", cfa_name(k), recovered, back);
+    cr_assert(recovered && back && done, "%s: recovered %d, back %d, done %d", cfa_name(k),
+              recovered, back, done);
 }
 
 /* ---- the rest timer and the rest detector's low-pass ---- */
