@@ -1029,15 +1029,20 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
     return still;
 }
 
-/* How far the accelerometer reads gravity alone, Q16 (as cf_f32.c, gravity_weight()): from a in
- * Q16 m/s^2 (clamped at ACCEL_LIM) taken to Q6 (|a| < 256 m/s^2: the squares sum below 2^30 in
- * Q12), 1 while |a|^2 is within GRAVITY_TOL1 of g^2, falling linearly to 0 at GRAVITY_TOL2. */
+/* How far the accelerometer reads gravity alone, Q16 (as cf_f32.c, gravity_weight()): 1 while
+ * |a|^2 is within GRAVITY_TOL1 of g^2, falling linearly to 0 at GRAVITY_TOL2; from a in Q16
+ * m/s^2 taken to Q8, where an axis beyond 16 m/s^2 (|a|^2 beyond 2.6 g^2) weighs 0 and the
+ * squares of the others sum below 2^26 in Q16. */
 COLD static uint32_t gravity_weight(const qimu_vec3_i32 *a)
 {
-    /* g^2, GRAVITY_TOL1 g^2 and GRAVITY_TOL2 g^2 in Q12 (m/s^2)^2; 2^31 / (TOL2 - TOL1) g^2 */
-    const int32_t g2 = 393914, t1 = 19696, t2 = 59087, inv = 54517;
-    int32_t x = a->x >> 10, y = a->y >> 10, z = a->z >> 10;
-    int32_t e = abs32((int32_t)((uint32_t)(x * x) + (uint32_t)(y * y) + (uint32_t)(z * z)) - g2);
+    /* g^2, GRAVITY_TOL1 g^2 and GRAVITY_TOL2 g^2 in Q16 (m/s^2)^2; 2^31 / (TOL2 - TOL1) g^2 */
+    const int32_t g2 = 6302622, t1 = 315131, t2 = 945393, inv = 3407;
+    const int32_t lim = (int32_t)1 << 12; /* 16 m/s^2 in Q8 */
+    int32_t x = a->x >> 8, y = a->y >> 8, z = a->z >> 8;
+    if (abs32(x) >= lim || abs32(y) >= lim || abs32(z) >= lim) {
+        return 0u;
+    }
+    int32_t e = abs32(x * x + y * y + z * z - g2);
     if (e <= t1) {
         return 65536u;
     }
