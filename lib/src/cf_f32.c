@@ -96,12 +96,32 @@ static uint16_t sat_inc(uint16_t n)
  * Good Attitude", Sensors 15(8), eq. (60): a gain factor 1 below one magnitude error, falling
  * linearly to 0 at a second): 1 while |a|^2 is within GRAVITY_TOL1 of g^2, 0 beyond
  * GRAVITY_TOL2. */
-COLD static float gravity_weight(float a2)
+static float gravity_weight(float a2)
 {
     const float g2 = QIMU_STANDARD_GRAVITY_M_S2 * QIMU_STANDARD_GRAVITY_M_S2;
     float e = fabsf(a2 - g2) * (1.0f / g2);
     float w = (GRAVITY_TOL2 - e) * (1.0f / (GRAVITY_TOL2 - GRAVITY_TOL1));
     return w >= 1.0f ? 1.0f : (w > 0.0f ? w : 0.0f);
+}
+
+/* The start-up gain of a sample re-converging after an over-range (docs/filter.md, "Gyro over
+ * range"): k->fast weighted by gravity_weight(); the sample counts its weighted share of the
+ * start-up time (advance_startup() adds the whole step to t_startup: the rest is taken off
+ * here). */
+COLD static float recovery_gain(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, float a2, float hdt)
+{
+    float w = gravity_weight(a2);
+    cf->t_startup -= (1.0f - w) * (hdt + hdt);
+    return k->fast * w;
+}
+
+/* x == +0 by its bits: one integer test where a float compare takes three instructions (for a
+ * timer that is +0 or positive). */
+static int float_is_zero(float x)
+{
+    uint32_t u;
+    memcpy(&u, &x, sizeof u);
+    return u == 0u;
 }
 
 static float clampf(float x, float lim)
@@ -768,8 +788,10 @@ static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k,
         int run = fast || MADD(fy, fy, fx * fx) <= lim2;
         if (run) {
             /* the rejection time is a budget, earned back at the rate it is spent */
-            float tr = cf->t_accel_rej - (hdt + hdt);
-            cf->t_accel_rej = tr > 0.0f && !fast ? tr : 0.0f; /* (as cf_q30.c: none after start-up) */
+            if (!LIKELY(float_is_zero(cf->t_accel_rej))) {
+                float tr = cf->t_accel_rej - (hdt + hdt);
+                cf->t_accel_rej = tr > 0.0f && !fast ? tr : 0.0f; /* (none after start-up) */
+            }
         } else {
             cf->t_accel_rej += hdt + hdt;
             run = cf->t_accel_rej > from_b16(cf->accel_recovery_b16);
@@ -811,7 +833,7 @@ static INLINE unsigned correct_tilt(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k,
  *   is applied about up only: the magnetometer cannot tilt (Valenti et al. 2015;
  *   docs/filter.md item 5). */
 static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, cf_rows r,
-                                   const qimu_vec3_f32 *mag_ut, int fast, float kf, float hdt,
+                                   const qimu_vec3_f32 *mag_ut, int fast, float k2, float hdt,
                                    unsigned *bitsp, float *cx, float *cy, float *cz)
 {
     unsigned bits = *bitsp;
@@ -834,7 +856,7 @@ static INLINE void correct_heading(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, 
             float h = sqrtf(fabsf(h2)); /* h2 > 0 here; fabsf lets the compiler see it */
             float dmh = h - cf->mag_ref_h, dmz = mez - cf->mag_ref_z;
             int ok = MADD(dmz, dmz, dmh * dmh) <= cf->mag_tol2 * me2;
-            float km = fast ? 0.5f * kf : k->mag; /* (kf: the start-up gain, k->fast or less) */
+            float km = fast ? 0.5f * k2 : k->mag; /* (k2: the start-up gain while fast) */
             if (fast) {
                 /* times mag_interval() / dt, within GAIN_MAX / 2 (init); 1 exactly (x / x)
                  * without mag_rate_hz */
@@ -956,18 +978,13 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
 
     float bx = cf->bias.x, by = cf->bias.y, bz = cf->bias.z; /* written back once */
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;      /* the start-up phase */
-    float kf = k->fast, hdt_startup = hdt; /* the start-up gain and the time it counts */
+    float k2 = fast ? k->fast : k->accel; /* second stage: the correction */
     if (fast && (bits & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
-        /* re-converging after an over-range: on the samples that read gravity alone (their
-         * share of the start-up gains, and of the start-up time) */
-        float w = gravity_weight(a2);
-        kf *= w;
-        hdt_startup *= w;
-        if (!(w > 0.0f)) {
-            bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
+        k2 = recovery_gain(cf, k, a2, hdt);
+        if (!(k2 > 0.0f)) {
+            bits |= QIMU_CF_FLAG_ACCEL_REJECTED; /* no share of gravity alone */
         }
     }
-    float k2 = fast ? kf : k->accel; /* second stage: the correction */
     /* Half the correction rotation (rad) over this step: the exponential map takes half
      * angles, and halving a gain first is exact. */
     float cx = 0.0f, cy = 0.0f, cz = 0.0f;
@@ -977,12 +994,12 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
     bits = correct_tilt(cf, k, &r, ax, ay, az, a2, fast, k2, hdt, was_rej, bits, &cx, &cy, &cz, &bx,
                         &by, &bz);
 
-    correct_heading(cf, k, r, mag_ut, fast, kf, hdt, &bits, &cx, &cy, &cz);
+    correct_heading(cf, k, r, mag_ut, fast, k2, hdt, &bits, &cx, &cy, &cz);
 
     bits = rest_and_bias(cf, ax, ay, az, a2, k, still, prev, bits, &bx, &by, &bz);
 
     propagate(cf, r.n2, gx - bx, gy - by, gz - bz, hdt, cx, cy, cz);
-    bits = advance_startup(cf, fast, hdt_startup, bits);
+    bits = advance_startup(cf, fast, hdt, bits);
     cf->bits = (uint16_t)bits;
 }
 
