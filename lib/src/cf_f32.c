@@ -978,7 +978,7 @@ NOINLINE static void update(qimu_cf_f32 *cf, const qimu_vec3_f32 *gyro_rad_s,
 
     float bx = cf->bias.x, by = cf->bias.y, bz = cf->bias.z; /* written back once */
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;      /* the start-up phase */
-    float k2 = fast ? k->fast : k->accel; /* second stage: the correction */
+    float k2 = fast ? k->fast : k->accel;                    /* second stage: the correction */
     if (fast && (bits & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
         k2 = recovery_gain(cf, k, a2, hdt);
         if (!(k2 > 0.0f)) {

@@ -740,9 +740,9 @@ static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, i
  * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
  * out of the 6D update). */
 NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
-                                         const q30_rows *rw, int fast, uint32_t w,
-                                         uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
-                                         int32_t corr[3], uint16_t bits)
+                                         const q30_rows *rw, int fast, uint32_t w, uint32_t dt24,
+                                         const uint16_t *gm, const uint8_t *gs, int32_t corr[3],
+                                         uint16_t bits)
 {
     const int32_t *r1 = rw->r1, *r2 = rw->r2;
     const int32_t half28 = (int32_t)1 << 27;
@@ -1168,7 +1168,7 @@ static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24,
         uint32_t t = time_add(cf->t_phase, dt24);
         if (t >= time24(cf->cfg.startup)) {
             t = 0u;
-            bits &= (uint16_t)~(QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_GYRO_OVERRANGE);
+            bits &= (uint16_t) ~(QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_GYRO_OVERRANGE);
         }
         cf->t_phase = t;
     }
@@ -1180,9 +1180,9 @@ static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24,
 static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
-    uint16_t bits = (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING |
-                                           QIMU_CF_FLAG_BIAS_VALID | QIMU_CF_FLAG_INITIALIZING |
-                                           QIMU_CF_FLAG_GYRO_OVERRANGE));
+    uint16_t bits =
+        (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING | QIMU_CF_FLAG_BIAS_VALID |
+                               QIMU_CF_FLAG_INITIALIZING | QIMU_CF_FLAG_GYRO_OVERRANGE));
     if (c->gyro_range != 0u) {
         int32_t lim = (int32_t)c->gyro_range * 65536; /* Q7.25 */
         if (abs32(g[0]) >= lim || abs32(g[1]) >= lim || abs32(g[2]) >= lim) {

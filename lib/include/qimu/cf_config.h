@@ -49,7 +49,7 @@ extern "C" {
 #define QIMU_CF_FLAG_MAG_REJECTED   0x0008u /**< mag correction skipped: field disturbed */
 #define QIMU_CF_FLAG_BIAS_VALID     0x0010u /**< bias estimated at rest, or set by the caller */
 #define QIMU_CF_FLAG_GYRO_OVERRANGE                                                                \
-    0x0020u /**< a gyro axis reached gyro_range_rad_s: held until the start-up phase that follows \
+    0x0020u /**< a gyro axis reached gyro_range_rad_s: held until the start-up phase that follows  \
              *   has re-converged the estimate */
 #define QIMU_CF_FLAG_DT_INVALID                                                                    \
     0x0040u /**< dt < QIMU_CF_DT_MIN_S or NaN: the sample was skipped                              \
