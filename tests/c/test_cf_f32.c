@@ -450,12 +450,38 @@ Test(cf_f32_trace, gap_is_flagged_and_recovered)
     cf_trace_free(&r);
 }
 
+/* rotations-rests (9D) with 0.35 s of samples missing during the turn at 43 s (within
+ * max_gap_s: one long time step, integrated with the rate at its end held): the start-up phase
+ * follows, and 2 s later the inclination error is back below this [deg] (measured 0.82; 9.0
+ * just after the step; 4.1 2 s later with the running gains instead). */
+#define TRACE_LONG_STEP_AFTER_DEG 1.0
+
+static int cf_mut_long_step(double t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f32 *m,
+                            int *has_mag)
+{
+    (void)g, (void)a, (void)m, (void)has_mag;
+    return !(t >= 42.65 && t < 43.0);
+}
+
+Test(cf_f32_trace, long_time_step_is_recovered)
+{
+    cf_trace_run r = cf_trace_mut("rotations-rests", 1, NULL, cf_mut_long_step);
+    long k = 0;
+    while (k < r.n && r.t[k] < 43.0) {
+        k++;
+    }
+    cr_assert_eq(r.flags[k] & QIMU_CF_FLAG_GAP, 0, "flags 0x%x at %.2f s", r.flags[k], r.t[k]);
+    cr_expect(r.flags[k] & QIMU_CF_FLAG_INITIALIZING, "flags 0x%x at %.2f s", r.flags[k], r.t[k]);
+    double after = cf_trace_at(&r, r.incl_deg, 45.0);
+    cr_log_info("long step: inclination error %.2f deg just after, %.3f deg 2 s later",
+                r.incl_deg[k], after);
+    cr_expect_leq(after, TRACE_LONG_STEP_AFTER_DEG, "%.3f deg", after);
+    cf_trace_free(&r);
+}
+
 /* fast-rotations (9D) with the gyro clipping at 8 rad/s (the spins reach 17 rad/s): over-range
- * is flagged on the spins, start-up re-entered, and the inclination error 2 s after each
- * clipped spin stays below this [deg] (measured 1.81 at the worst); without the over-range
- * check it stays large (measured 43 deg at the least). The heading is not restored within the
- * start-up phase: the 25 Hz magnetometer gets the 400 Hz per-sample gain (docs/filter.md,
- * "Known limits"). */
+ * is flagged on the spins and start-up re-entered; without the over-range check the
+ * inclination error stays large (at least TRACE_CLIP_UNCHECKED_MIN_DEG [deg]). */
 #define TRACE_CLIP_RAD_S 8.0f
 /* From the first clipped sample on the start-up gains re-converge the estimate, and the flag is
  * held until the start-up phase ends (1 s after the last clipped sample here, the accelerometer
