@@ -807,11 +807,12 @@ static inline void div_bit(uint32_t *r, uint32_t *q, uint32_t den)
     *q = y;
 }
 
-/* dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46) for 2 dt <= t: restoring division
- * to 15 significant bits (no division helper; at rest only). The quotient's leading zero bits
- * are skipped at once (the remainder only doubles there), then its 15 bits follow in 15 steps,
- * unrolled (16 when no leading bit was skipped). */
-static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
+/* dt / t as a gain m / 2^s (16 <= s <= 46) for dt < t: restoring division to 15 significant
+ * bits (16, m up to 2^16 - 1, when t < 2 dt). Cold: the rest-phase mean takes it only when the
+ * reciprocal of ratio_gain() does not apply (t < 2 dt, dt24 = 0: irregular time steps). The
+ * quotient's leading zero bits are skipped at once (the remainder only doubles there), then its
+ * 15 bits follow in 15 steps, unrolled (16 when no leading bit was skipped). */
+COLD static void ratio_gain_div(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
 {
     if (den >= ((uint32_t)1 << 31)) {
         num >>= 1;
@@ -868,6 +869,83 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
     div_bit(&r, &q, den);
     *m = (uint16_t)q;
     *s = (uint8_t)(e + 15u);
+}
+
+/* The leading bit of a non-zero x by a binary search (five steps). */
+static unsigned lead_bit5(uint32_t x)
+{
+    unsigned n = 0u;
+    if (x >> 16) {
+        x >>= 16;
+        n = 16u;
+    }
+    if (x >> 8) {
+        x >>= 8;
+        n += 8u;
+    }
+    if (x >> 4) {
+        x >>= 4;
+        n += 4u;
+    }
+    if (x >> 2) {
+        x >>= 2;
+        n += 2u;
+    }
+    return n + (unsigned)(x >> 1);
+}
+
+/* x (non-zero) with its leading bit L moved to bit 15: x 2^(15 - L), truncated. */
+static uint32_t norm16(uint32_t x, unsigned lead)
+{
+    return lead >= 15u ? x >> (lead - 15u) : x << (15u - lead);
+}
+
+/*
+ * dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46), the rest-phase mean's gain
+ * (docs/fixed-point.md, "Rest tests"): for 2 dt <= t (and dt > 0) from the reciprocal of t,
+ * without a division. t and dt are normalized to 16 bits (t16, d16 in [2^15, 2^16), truncated:
+ * relative error below 2^-15 each); 2^31 / t16 starts from a 64-entry table at the centres of
+ * the intervals of t16's six bits below its leading one (relative error below 2^-7), one Newton
+ * step y (2 - t16 y) brings it below 2^-13 (the error 1 - t16 y squares, and stays on the low
+ * side); the quotient d16 y is rounded to 15 significant bits. The gain is thus within 2^-12 of
+ * dt / t (the division it replaces truncated at 2^-14); a mean over the rest phase stays a
+ * weighted mean, its weights within that of equal ones. Otherwise the restoring division
+ * (ratio_gain_div()).
+ */
+static void ratio_gain(uint32_t dt, uint32_t t, uint16_t *m, uint8_t *s)
+{
+    static const uint16_t inv[64] = {
+        65028, 64035, 63072, 62138, 61231, 60350, 59494, 58662, 57852, 57065, 56299, 55554, 54828,
+        54120, 53431, 52759, 52103, 51464, 50840, 50231, 49637, 49056, 48489, 47935, 47393, 46864,
+        46346, 45839, 45344, 44859, 44384, 43919, 43464, 43019, 42582, 42154, 41734, 41323, 40920,
+        40525, 40137, 39756, 39383, 39017, 38657, 38304, 37958, 37617, 37283, 36954, 36631, 36314,
+        36003, 35696, 35395, 35099, 34808, 34521, 34239, 33962, 33689, 33421, 33157, 32897};
+    if (dt == 0u || t < 2u * dt) { /* dt < 2^24: no wrap */
+        ratio_gain_div(dt, t, m, s);
+        return;
+    }
+    unsigned lt = lead_bit5(t), ld = lead_bit5(dt);
+    uint32_t t16 = norm16(t, lt), d16 = norm16(dt, ld);
+    int32_t y = inv[(t16 >> 9) - 64u]; /* 2^31 / t16 */
+    /* Newton: e = 2^31 - t16 y (|e| < 2^24), y += y e / 2^31 (e >> 9 below 2^15: fits) */
+    int32_t e = (int32_t)(((uint32_t)1 << 31) - t16 * (uint32_t)y);
+    y += asr32(asr32(e, 9u) * y, 22u);
+    /* dt / t = d16 y 2^(ld - lt) / 2^31, d16 y below 2^32 */
+    uint32_t p = d16 * (uint32_t)y;
+    unsigned sh = 15u + lt - ld;
+    uint32_t q;
+    if (p >= ((uint32_t)1 << 31)) {
+        q = (p >> 17) + ((p >> 16) & 1u);
+        sh--;
+    } else {
+        q = (p >> 16) + ((p >> 15) & 1u);
+    }
+    if (sh < 16u) { /* dt / t at 1/2 (2 dt = t, rounded up) */
+        q = 0x8000u;
+        sh = 16u;
+    }
+    *m = (uint16_t)q;
+    *s = (uint8_t)sh;
 }
 
 /* At rest the gyro reads its bias: the mean of the detector low-pass over the rest phase so
@@ -935,27 +1013,40 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
     const int32_t m = gm[G_REST];
     const unsigned sh = gs[G_REST];
     uint32_t d2 = 0u, l2 = 0u, amax = 0u, eor = 0u, lpmax = 0u, lor = 0u;
+    /* eq m / 2^(sh + 3) rounded (|eq m| <= 2^30 in range); beyond a shift of 31 it is 0 */
+    const uint32_t lp_m = sh + 3u <= 31u ? (uint32_t)m : 0u;
+    const unsigned lp_sh = sh + 3u <= 31u ? sh + 3u : 31u;
+    const uint32_t lp_half = (uint32_t)1 << (lp_sh - 1u);
     if (av[0] == 0 && av[1] == 0 && av[2] == 0) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
         return (uint16_t)(bits | (cf->bits & QIMU_CF_FLAG_AT_REST));
     }
+    /* two loops (the accelerometer's, the gyro low-pass's): fewer values live at once on
+     * Cortex-M0+ */
     for (unsigned i = 0; i < 3u; i++) {
         int32_t r = t > 0u ? cf->acc_ref[i] * 32 : av[i]; /* Q16.16 */
         int32_t e = av[i] - r;
         uint32_t ao = (uint32_t)av[i] + (uint32_t)(acc_ref_max - 1);
-        uint32_t lpo = (uint32_t)cf->gyro_lp[i] + (uint32_t)blim;
         amax = ao > amax ? ao : amax;
-        lpmax = lpo > lpmax ? lpo : lpmax;
         eor |= (uint32_t)e + 0x20000u;
         uint32_t eq = (uint32_t)rnd32(e, 2u);
         d2 += eq * eq;
+        /* the low-pass in Q5.11: r / 2^5 (acc_ref itself once started) + eq m / 2^(sh + 3),
+         * from eq (Q2.14) in one product. In range (the rest goes on) it lies between r / 2^5
+         * and a / 2^5, both below 15.5 m/s^2, so it fits 16 bits; out of range the product
+         * wraps, the rest ends and the low-pass restarts with the next still sample, so the
+         * value kept does not matter. */
+        int32_t v = rnd32(r, 5u) + asr32((int32_t)(eq * lp_m + lp_half), lp_sh);
+        cf->acc_ref[i] = (int16_t)v;
+    }
+    for (unsigned i = 0; i < 3u; i++) {
+        uint32_t lpo = (uint32_t)cf->gyro_lp[i] + (uint32_t)blim;
+        lpmax = lpo > lpmax ? lpo : lpmax;
         uint32_t l = (uint32_t)cf->gyro_lp[i] - (uint32_t)rnd32(b[i], 5u);
         lor |= l + 0x200000u;
         uint32_t lq = (uint32_t)asr32((int32_t)(l + 32u), 6u);
         l2 += lq * lq;
-        int32_t v = rnd32(r + mul16(e, m, sh), 5u); /* Q5.11 */
-        cf->acc_ref[i] = (int16_t)clamp32(v, 0x7FFF);
     }
     int never =
         amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) || eor >= 0x40000u;
