@@ -664,12 +664,11 @@ static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, i
 
 /* R(q_es) from the 16-bit halves of q_es (qh Q2.14 and the remainder ql): the rows r1 (east)
  * and r2 (north) in sensor axes, Q2.14, from the nine products of the high halves (Q4.28;
- * half of each entry, rounded once), and the products correct_heading() makes the third row
- * (up) of. */
+ * half of each entry, rounded once); correct_heading() forms the third row (up) from qh (the
+ * 6D update does not keep its products). */
 typedef struct {
     int32_t qh[4], ql[4];
     int32_t r1[3], r2[3];
-    int32_t xx, yy, xz, yz, wx, wy;
 } q30_rows;
 
 static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
@@ -692,12 +691,6 @@ static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
     rw->r2[0] = rnd32(xy + wz, 13u);
     rw->r2[1] = rnd32(half28 - xx - zz, 13u);
     rw->r2[2] = rnd32(yz - wx, 13u);
-    rw->xx = xx;
-    rw->yy = yy;
-    rw->xz = xz;
-    rw->yz = yz;
-    rw->wx = wx;
-    rw->wy = wy;
 }
 
 /* The magnetometer disturbance verdict me (mag_eval_fast / _exact) applied (as cf_f32.c
@@ -746,8 +739,10 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
 {
     const int32_t *r1 = rw->r1, *r2 = rw->r2;
     const int32_t half28 = (int32_t)1 << 27;
-    int32_t v[3] = {rnd32(rw->xz - rw->wy, 13u), rnd32(rw->yz + rw->wx, 13u),
-                    rnd32(half28 - rw->xx - rw->yy, 13u)};
+    const int32_t *qh = rw->qh; /* the products of rotation_rows() */
+    int32_t v[3] = {rnd32(qh[1] * qh[3] - qh[0] * qh[2], 13u),
+                    rnd32(qh[2] * qh[3] + qh[0] * qh[1], 13u),
+                    rnd32(half28 - qh[1] * qh[1] - qh[2] * qh[2], 13u)};
     const qimu_cf_config_q30 *c = &cf->cfg;
     qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
     int32_t mh[3] = {hi16(m.x), hi16(m.y), hi16(m.z)};
@@ -973,7 +968,10 @@ static INLINE uint16_t rest_mean(qimu_cf_q30 *cf, const uint16_t *gm, const uint
         }
     } else {
         for (unsigned i = 0; i < 3u; i++) {
-            b[i] += mul16(sub_sat(cf->gyro_lp[i] * 32, b[i]), km, ks);
+            /* with a gain, the low-pass was tested within 2^21 of rnd32(b, 5) (at_rest()), so
+             * the difference fits and needs no saturation */
+            int32_t d = (int32_t)((uint32_t)cf->gyro_lp[i] * 32u - (uint32_t)b[i]);
+            b[i] += mul16(d, km, ks);
         }
     }
     if (t_in >= tau - tau / 2u) {
@@ -1090,15 +1088,19 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
                                 const uint16_t *gm, const uint8_t *gs, uint16_t bits)
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
-    uint32_t d2 = 0u;
+    uint32_t d2 = 0u, dor = 0u;
     for (unsigned i = 0; i < 3u; i++) {
         int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
         cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
-        int32_t dq = q16(d, 10u);
-        d2 += (uint32_t)(dq * dq);
+        /* in Q1.15 when |d| < 2^25 (every axis: one comparison of the OR of the offset
+         * values); beyond, the axis alone exceeds rest_gyro < 1 rad/s and the wrapped square
+         * is not used */
+        dor |= (uint32_t)d + ((uint32_t)1 << 25);
+        uint32_t dq = (uint32_t)asr32((int32_t)((uint32_t)d + 512u), 10u);
+        d2 += dq * dq;
     }
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
-    int still = d2 < rg2;
+    int still = dor < ((uint32_t)1 << 26) && d2 < rg2;
     if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
         /* Once the bias is known, a slow steady rotation is not rest (as cf_f32.c). */
         /* The rate from the bias (Q7.25) in wrapped differences: below 2^24 in magnitude
