@@ -629,13 +629,25 @@ static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, i
 {
     uint32_t mx = (uint32_t)abs32(mex) | (uint32_t)abs32(mey) | (uint32_t)abs32(mez) |
                   (uint32_t)abs32(ref_h) | (uint32_t)abs32(ref_z);
+    /* the least k with mx / 2^k below 2^14 (mx < 2^30), by a binary search */
     unsigned k = 0;
     if (mx >= ((uint32_t)1 << 22)) {
         mx >>= 8;
         k = 8u;
     }
-    while (mx >= ((uint32_t)1 << 14)) {
+    if (mx >= ((uint32_t)1 << 18)) {
+        mx >>= 4;
+        k += 4u;
+    }
+    if (mx >= ((uint32_t)1 << 16)) {
+        mx >>= 2;
+        k += 2u;
+    }
+    if (mx >= ((uint32_t)1 << 15)) {
         mx >>= 1;
+        k++;
+    }
+    if (mx >= ((uint32_t)1 << 14)) {
         k++;
     }
     int32_t hx = k ? rnd32(mex, k) : mex, hy = k ? rnd32(mey, k) : mey; /* at most 2^14 */
