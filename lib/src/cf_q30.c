@@ -722,8 +722,10 @@ static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, i
         cf->mag_ref_h = h;
         cf->mag_ref_z = mez;
     } else if (ok) {
-        cf->mag_ref_h += mul16(dmh, gm[G_MAG], gs[G_MAG] + 1u);
-        cf->mag_ref_z += mul16(dmz, gm[G_MAG], gs[G_MAG] + 1u);
+        const int32_t mm = gm[G_MAG];
+        const unsigned ms = gs[G_MAG] + 1u; /* a local: gs is a byte pointer */
+        cf->mag_ref_h += mul16(dmh, mm, ms);
+        cf->mag_ref_z += mul16(dmz, mm, ms);
     }
     if (ok) {
         cf->t_mag_rej = 0u;
@@ -1100,19 +1102,18 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
                                 const uint16_t *gm, const uint8_t *gs, uint16_t bits)
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
-    uint32_t d2 = 0u, dor = 0u;
+    /* the gain in locals: gs is a byte pointer, which the stores to gyro_lp could alias */
+    const int32_t km = gm[G_REST];
+    const unsigned ks = gs[G_REST];
+    uint32_t d2 = 0u;
     for (unsigned i = 0; i < 3u; i++) {
         int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
-        cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
-        /* in Q1.15 when |d| < 2^25 (every axis: one comparison of the OR of the offset
-         * values); beyond, the axis alone exceeds rest_gyro < 1 rad/s and the wrapped square
-         * is not used */
-        dor |= (uint32_t)d + ((uint32_t)1 << 25);
-        uint32_t dq = (uint32_t)asr32((int32_t)((uint32_t)d + 512u), 10u);
-        d2 += dq * dq;
+        cf->gyro_lp[i] += mul16(d, km, ks);
+        int32_t dq = q16(d, 10u);
+        d2 += (uint32_t)(dq * dq);
     }
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
-    int still = dor < ((uint32_t)1 << 26) && d2 < rg2;
+    int still = d2 < rg2;
     if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
         /* Once the bias is known, a slow steady rotation is not rest (as cf_f32.c). */
         /* The rate from the bias (Q7.25) in wrapped differences: below 2^24 in magnitude
@@ -1166,6 +1167,9 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     const qimu_cf_config_q30 *c = &cf->cfg;
     /* (the gain weighted by w, Q16, re-converging after an over-range: as cf_f32.c) */
     int32_t km = w == 65536u ? gm[ka] : (int32_t)(((uint32_t)gm[ka] * w) >> 16);
+    /* the shifts and the bias gain in locals (gs is a byte pointer: a store could alias it) */
+    const unsigned ks = gs[ka], kbs = gs[G_BIAS];
+    const int32_t kbm = gm[G_BIAS];
     if (!accel_ok) {
         /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
          * accelerometer sample (as cf_f32.c). */
@@ -1178,8 +1182,8 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     int32_t aey = row_dot_accel(rw->r2, a8, ar);
     int32_t ddx = sub_sat(aex, cf->acc_lp_x), ddy = sub_sat(aey, cf->acc_lp_y);
     /* k1 = 2 k2 */
-    cf->acc_lp_x += 2 * mul16(ddx, km, gs[ka]);
-    cf->acc_lp_y += 2 * mul16(ddy, km, gs[ka]);
+    cf->acc_lp_x += 2 * mul16(ddx, km, ks);
+    cf->acc_lp_y += 2 * mul16(ddy, km, ks);
     /* f = acc_lp / g in Q2.14, saturated at +-1.4. */
     int32_t fx = clamp32(mul16(cf->acc_lp_x, FG_M, FG_S), F_LIM);
     int32_t fy = clamp32(mul16(cf->acc_lp_y, FG_M, FG_S), F_LIM);
@@ -1201,9 +1205,9 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     for (unsigned i = 0; i < 3u; i++) {
         /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
         int32_t e = (fy * rw->r1[i] - fx * rw->r2[i]) * 4;
-        corr[i] = mul16(e, km, gs[ka] + 1u); /* k2 e / 2 */
+        corr[i] = mul16(e, km, ks + 1u); /* k2 e / 2 */
         if (!fast) {
-            b[i] -= mul16(e, gm[G_BIAS], gs[G_BIAS]);
+            b[i] -= mul16(e, kbm, kbs);
         }
     }
     return bits;
