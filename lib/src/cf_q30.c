@@ -629,13 +629,25 @@ static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, i
 {
     uint32_t mx = (uint32_t)abs32(mex) | (uint32_t)abs32(mey) | (uint32_t)abs32(mez) |
                   (uint32_t)abs32(ref_h) | (uint32_t)abs32(ref_z);
+    /* the least k with mx / 2^k below 2^14 (mx < 2^30), by a binary search */
     unsigned k = 0;
     if (mx >= ((uint32_t)1 << 22)) {
         mx >>= 8;
         k = 8u;
     }
-    while (mx >= ((uint32_t)1 << 14)) {
+    if (mx >= ((uint32_t)1 << 18)) {
+        mx >>= 4;
+        k += 4u;
+    }
+    if (mx >= ((uint32_t)1 << 16)) {
+        mx >>= 2;
+        k += 2u;
+    }
+    if (mx >= ((uint32_t)1 << 15)) {
         mx >>= 1;
+        k++;
+    }
+    if (mx >= ((uint32_t)1 << 14)) {
         k++;
     }
     int32_t hx = k ? rnd32(mex, k) : mex, hy = k ? rnd32(mey, k) : mey; /* at most 2^14 */
@@ -664,12 +676,11 @@ static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, i
 
 /* R(q_es) from the 16-bit halves of q_es (qh Q2.14 and the remainder ql): the rows r1 (east)
  * and r2 (north) in sensor axes, Q2.14, from the nine products of the high halves (Q4.28;
- * half of each entry, rounded once), and the products correct_heading() makes the third row
- * (up) of. */
+ * half of each entry, rounded once); correct_heading() forms the third row (up) from qh (the
+ * 6D update does not keep its products). */
 typedef struct {
     int32_t qh[4], ql[4];
     int32_t r1[3], r2[3];
-    int32_t xx, yy, xz, yz, wx, wy;
 } q30_rows;
 
 static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
@@ -692,12 +703,6 @@ static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
     rw->r2[0] = rnd32(xy + wz, 13u);
     rw->r2[1] = rnd32(half28 - xx - zz, 13u);
     rw->r2[2] = rnd32(yz - wx, 13u);
-    rw->xx = xx;
-    rw->yy = yy;
-    rw->xz = xz;
-    rw->yz = yz;
-    rw->wx = wx;
-    rw->wy = wy;
 }
 
 /* The magnetometer disturbance verdict me (mag_eval_fast / _exact) applied (as cf_f32.c
@@ -717,8 +722,10 @@ static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, i
         cf->mag_ref_h = h;
         cf->mag_ref_z = mez;
     } else if (ok) {
-        cf->mag_ref_h += mul16(dmh, gm[G_MAG], gs[G_MAG] + 1u);
-        cf->mag_ref_z += mul16(dmz, gm[G_MAG], gs[G_MAG] + 1u);
+        const int32_t mm = gm[G_MAG];
+        const unsigned ms = gs[G_MAG] + 1u; /* a local: gs is a byte pointer */
+        cf->mag_ref_h += mul16(dmh, mm, ms);
+        cf->mag_ref_z += mul16(dmz, mm, ms);
     }
     if (ok) {
         cf->t_mag_rej = 0u;
@@ -746,8 +753,10 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
 {
     const int32_t *r1 = rw->r1, *r2 = rw->r2;
     const int32_t half28 = (int32_t)1 << 27;
-    int32_t v[3] = {rnd32(rw->xz - rw->wy, 13u), rnd32(rw->yz + rw->wx, 13u),
-                    rnd32(half28 - rw->xx - rw->yy, 13u)};
+    const int32_t *qh = rw->qh; /* the products of rotation_rows() */
+    int32_t v[3] = {rnd32(qh[1] * qh[3] - qh[0] * qh[2], 13u),
+                    rnd32(qh[2] * qh[3] + qh[0] * qh[1], 13u),
+                    rnd32(half28 - qh[1] * qh[1] - qh[2] * qh[2], 13u)};
     const qimu_cf_config_q30 *c = &cf->cfg;
     qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
     int32_t mh[3] = {hi16(m.x), hi16(m.y), hi16(m.z)};
@@ -807,11 +816,12 @@ static inline void div_bit(uint32_t *r, uint32_t *q, uint32_t den)
     *q = y;
 }
 
-/* dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46) for 2 dt <= t: restoring division
- * to 15 significant bits (no division helper; at rest only). The quotient's leading zero bits
- * are skipped at once (the remainder only doubles there), then its 15 bits follow in 15 steps,
- * unrolled (16 when no leading bit was skipped). */
-static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
+/* dt / t as a gain m / 2^s (16 <= s <= 46) for dt < t: restoring division to 15 significant
+ * bits (16, m up to 2^16 - 1, when t < 2 dt). Cold: the rest-phase mean takes it only when the
+ * reciprocal of ratio_gain() does not apply (t < 2 dt, dt24 = 0: irregular time steps). The
+ * quotient's leading zero bits are skipped at once (the remainder only doubles there), then its
+ * 15 bits follow in 15 steps, unrolled (16 when no leading bit was skipped). */
+COLD static void ratio_gain_div(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
 {
     if (den >= ((uint32_t)1 << 31)) {
         num >>= 1;
@@ -870,6 +880,83 @@ static void ratio_gain(uint32_t num, uint32_t den, uint16_t *m, uint8_t *s)
     *s = (uint8_t)(e + 15u);
 }
 
+/* The leading bit of a non-zero x by a binary search (five steps). */
+static unsigned lead_bit5(uint32_t x)
+{
+    unsigned n = 0u;
+    if (x >> 16) {
+        x >>= 16;
+        n = 16u;
+    }
+    if (x >> 8) {
+        x >>= 8;
+        n += 8u;
+    }
+    if (x >> 4) {
+        x >>= 4;
+        n += 4u;
+    }
+    if (x >> 2) {
+        x >>= 2;
+        n += 2u;
+    }
+    return n + (unsigned)(x >> 1);
+}
+
+/* x (non-zero) with its leading bit L moved to bit 15: x 2^(15 - L), truncated. */
+static uint32_t norm16(uint32_t x, unsigned lead)
+{
+    return lead >= 15u ? x >> (lead - 15u) : x << (15u - lead);
+}
+
+/*
+ * dt / t as a gain m / 2^s (m <= 2^15, 16 <= s <= 46), the rest-phase mean's gain
+ * (docs/fixed-point.md, "Rest tests"): for 2 dt <= t (and dt > 0) from the reciprocal of t,
+ * without a division. t and dt are normalized to 16 bits (t16, d16 in [2^15, 2^16), truncated:
+ * relative error below 2^-15 each); 2^31 / t16 starts from a 64-entry table at the centres of
+ * the intervals of t16's six bits below its leading one (relative error below 2^-7), one Newton
+ * step y (2 - t16 y) brings it below 2^-13 (the error 1 - t16 y squares, and stays on the low
+ * side); the quotient d16 y is rounded to 15 significant bits. The gain is thus within 2^-12 of
+ * dt / t (the division it replaces truncated at 2^-14); a mean over the rest phase stays a
+ * weighted mean, its weights within that of equal ones. Otherwise the restoring division
+ * (ratio_gain_div()).
+ */
+static void ratio_gain(uint32_t dt, uint32_t t, uint16_t *m, uint8_t *s)
+{
+    static const uint16_t inv[64] = {
+        65028, 64035, 63072, 62138, 61231, 60350, 59494, 58662, 57852, 57065, 56299, 55554, 54828,
+        54120, 53431, 52759, 52103, 51464, 50840, 50231, 49637, 49056, 48489, 47935, 47393, 46864,
+        46346, 45839, 45344, 44859, 44384, 43919, 43464, 43019, 42582, 42154, 41734, 41323, 40920,
+        40525, 40137, 39756, 39383, 39017, 38657, 38304, 37958, 37617, 37283, 36954, 36631, 36314,
+        36003, 35696, 35395, 35099, 34808, 34521, 34239, 33962, 33689, 33421, 33157, 32897};
+    if (dt == 0u || t < 2u * dt) { /* dt < 2^24: no wrap */
+        ratio_gain_div(dt, t, m, s);
+        return;
+    }
+    unsigned lt = lead_bit5(t), ld = lead_bit5(dt);
+    uint32_t t16 = norm16(t, lt), d16 = norm16(dt, ld);
+    int32_t y = inv[(t16 >> 9) - 64u]; /* 2^31 / t16 */
+    /* Newton: e = 2^31 - t16 y (|e| < 2^24), y += y e / 2^31 (e >> 9 below 2^15: fits) */
+    int32_t e = (int32_t)(((uint32_t)1 << 31) - t16 * (uint32_t)y);
+    y += asr32(asr32(e, 9u) * y, 22u);
+    /* dt / t = d16 y 2^(ld - lt) / 2^31, d16 y below 2^32 */
+    uint32_t p = d16 * (uint32_t)y;
+    unsigned sh = 15u + lt - ld;
+    uint32_t q;
+    if (p >= ((uint32_t)1 << 31)) {
+        q = (p >> 17) + ((p >> 16) & 1u);
+        sh--;
+    } else {
+        q = (p >> 16) + ((p >> 15) & 1u);
+    }
+    if (sh < 16u) { /* dt / t at 1/2 (2 dt = t, rounded up) */
+        q = 0x8000u;
+        sh = 16u;
+    }
+    *m = (uint16_t)q;
+    *s = (uint8_t)sh;
+}
+
 /* At rest the gyro reads its bias: the mean of the detector low-pass over the rest phase so
  * far, t_in (gain dt / t_in), over at most the last rest_tau_s (as cf_f32.c rest_mean); the
  * bias b becomes it. BIAS_VALID once the mean spans half of rest_tau_s. Returns the flags. */
@@ -895,7 +982,10 @@ static INLINE uint16_t rest_mean(qimu_cf_q30 *cf, const uint16_t *gm, const uint
         }
     } else {
         for (unsigned i = 0; i < 3u; i++) {
-            b[i] += mul16(sub_sat(cf->gyro_lp[i] * 32, b[i]), km, ks);
+            /* with a gain, the low-pass was tested within 2^21 of rnd32(b, 5) (at_rest()), so
+             * the difference fits and needs no saturation */
+            int32_t d = (int32_t)((uint32_t)cf->gyro_lp[i] * 32u - (uint32_t)b[i]);
+            b[i] += mul16(d, km, ks);
         }
     }
     if (t_in >= tau - tau / 2u) {
@@ -935,27 +1025,40 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
     const int32_t m = gm[G_REST];
     const unsigned sh = gs[G_REST];
     uint32_t d2 = 0u, l2 = 0u, amax = 0u, eor = 0u, lpmax = 0u, lor = 0u;
+    /* eq m / 2^(sh + 3) rounded (|eq m| <= 2^30 in range); beyond a shift of 31 it is 0 */
+    const uint32_t lp_m = sh + 3u <= 31u ? (uint32_t)m : 0u;
+    const unsigned lp_sh = sh + 3u <= 31u ? sh + 3u : 31u;
+    const uint32_t lp_half = (uint32_t)1 << (lp_sh - 1u);
     if (av[0] == 0 && av[1] == 0 && av[2] == 0) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
         return (uint16_t)(bits | (cf->bits & QIMU_CF_FLAG_AT_REST));
     }
+    /* two loops (the accelerometer's, the gyro low-pass's): fewer values live at once on
+     * Cortex-M0+ */
     for (unsigned i = 0; i < 3u; i++) {
         int32_t r = t > 0u ? cf->acc_ref[i] * 32 : av[i]; /* Q16.16 */
         int32_t e = av[i] - r;
         uint32_t ao = (uint32_t)av[i] + (uint32_t)(acc_ref_max - 1);
-        uint32_t lpo = (uint32_t)cf->gyro_lp[i] + (uint32_t)blim;
         amax = ao > amax ? ao : amax;
-        lpmax = lpo > lpmax ? lpo : lpmax;
         eor |= (uint32_t)e + 0x20000u;
         uint32_t eq = (uint32_t)rnd32(e, 2u);
         d2 += eq * eq;
+        /* the low-pass in Q5.11: r / 2^5 (acc_ref itself once started) + eq m / 2^(sh + 3),
+         * from eq (Q2.14) in one product. In range (the rest goes on) it lies between r / 2^5
+         * and a / 2^5, both below 15.5 m/s^2, so it fits 16 bits; out of range the product
+         * wraps, the rest ends and the low-pass restarts with the next still sample, so the
+         * value kept does not matter. */
+        int32_t v = rnd32(r, 5u) + asr32((int32_t)(eq * lp_m + lp_half), lp_sh);
+        cf->acc_ref[i] = (int16_t)v;
+    }
+    for (unsigned i = 0; i < 3u; i++) {
+        uint32_t lpo = (uint32_t)cf->gyro_lp[i] + (uint32_t)blim;
+        lpmax = lpo > lpmax ? lpo : lpmax;
         uint32_t l = (uint32_t)cf->gyro_lp[i] - (uint32_t)rnd32(b[i], 5u);
         lor |= l + 0x200000u;
         uint32_t lq = (uint32_t)asr32((int32_t)(l + 32u), 6u);
         l2 += lq * lq;
-        int32_t v = rnd32(r + mul16(e, m, sh), 5u); /* Q5.11 */
-        cf->acc_ref[i] = (int16_t)clamp32(v, 0x7FFF);
     }
     int never =
         amax >= (uint32_t)(2 * acc_ref_max - 1) || lpmax > (uint32_t)(2 * blim) || eor >= 0x40000u;
@@ -999,10 +1102,13 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
                                 const uint16_t *gm, const uint8_t *gs, uint16_t bits)
 {
     const qimu_cf_config_q30 *c = &cf->cfg;
+    /* the gain in locals: gs is a byte pointer, which the stores to gyro_lp could alias */
+    const int32_t km = gm[G_REST];
+    const unsigned ks = gs[G_REST];
     uint32_t d2 = 0u;
     for (unsigned i = 0; i < 3u; i++) {
         int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
-        cf->gyro_lp[i] += mul16(d, gm[G_REST], gs[G_REST]);
+        cf->gyro_lp[i] += mul16(d, km, ks);
         int32_t dq = q16(d, 10u);
         d2 += (uint32_t)(dq * dq);
     }
@@ -1061,6 +1167,9 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     const qimu_cf_config_q30 *c = &cf->cfg;
     /* (the gain weighted by w, Q16, re-converging after an over-range: as cf_f32.c) */
     int32_t km = w == 65536u ? gm[ka] : (int32_t)(((uint32_t)gm[ka] * w) >> 16);
+    /* the shifts and the bias gain in locals (gs is a byte pointer: a store could alias it) */
+    const unsigned ks = gs[ka], kbs = gs[G_BIAS];
+    const int32_t kbm = gm[G_BIAS];
     if (!accel_ok) {
         /* still stays the gyro's verdict: at_rest() keeps the rest timer for a bad
          * accelerometer sample (as cf_f32.c). */
@@ -1073,8 +1182,8 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     int32_t aey = row_dot_accel(rw->r2, a8, ar);
     int32_t ddx = sub_sat(aex, cf->acc_lp_x), ddy = sub_sat(aey, cf->acc_lp_y);
     /* k1 = 2 k2 */
-    cf->acc_lp_x += 2 * mul16(ddx, km, gs[ka]);
-    cf->acc_lp_y += 2 * mul16(ddy, km, gs[ka]);
+    cf->acc_lp_x += 2 * mul16(ddx, km, ks);
+    cf->acc_lp_y += 2 * mul16(ddy, km, ks);
     /* f = acc_lp / g in Q2.14, saturated at +-1.4. */
     int32_t fx = clamp32(mul16(cf->acc_lp_x, FG_M, FG_S), F_LIM);
     int32_t fy = clamp32(mul16(cf->acc_lp_y, FG_M, FG_S), F_LIM);
@@ -1096,9 +1205,9 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     for (unsigned i = 0; i < 3u; i++) {
         /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
         int32_t e = (fy * rw->r1[i] - fx * rw->r2[i]) * 4;
-        corr[i] = mul16(e, km, gs[ka] + 1u); /* k2 e / 2 */
+        corr[i] = mul16(e, km, ks + 1u); /* k2 e / 2 */
         if (!fast) {
-            b[i] -= mul16(e, gm[G_BIAS], gs[G_BIAS]);
+            b[i] -= mul16(e, kbm, kbs);
         }
     }
     return bits;
