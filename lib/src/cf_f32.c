@@ -12,6 +12,7 @@
 #include "qimu/quat_f32.h"
 
 #include "cf_private.h"
+#include "quat_f32_core.h"
 
 #include <float.h>
 #include <math.h>
@@ -242,17 +243,6 @@ static INLINE void unit_quat(qimu_quat_f32 *q)
     unit_quat_in_range(q);
 }
 
-/* qimu_quat_mul_f32(). */
-static INLINE qimu_quat_f32 mul_quat(qimu_quat_f32 a, qimu_quat_f32 b)
-{
-    qimu_quat_f32 r;
-    r.w = a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z;
-    r.x = a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y;
-    r.y = a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x;
-    r.z = a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w;
-    return r;
-}
-
 /* qimu_quat_rotate_f32(): v + w t + u x t with t = 2 (u x v). */
 static INLINE qimu_vec3_f32 rotate_vec(qimu_quat_f32 q, const qimu_vec3_f32 *v)
 {
@@ -281,7 +271,7 @@ NOINLINE static void snap_heading(qimu_cf_f32 *cf, float mx_e, float my_e, float
         qz.z = 1.0f;
     }
     unit_quat_in_range(&qz);
-    cf->q = mul_quat(qz, cf->q);
+    cf->q = quat_mul_core_f32(qz, cf->q); /* qimu_quat_mul_f32(), inline */
     unit_quat(&cf->q);
     qimu_vec3_f32 me = rotate_vec(cf->q, m);
     cf->mag_ref_h = sqrtf(fabsf(me.x * me.x + me.y * me.y));

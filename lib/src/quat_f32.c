@@ -15,6 +15,7 @@
  *           rounding bounds of sums and products (ch. 3).
  */
 #include "qimu/quat_f32.h"
+#include "quat_f32_core.h"
 
 #include <math.h>
 
@@ -205,13 +206,7 @@ qimu_quat_f32 qimu_quat_scale_f32(qimu_quat_f32 q, float s)
 
 qimu_quat_f32 qimu_quat_mul_f32(qimu_quat_f32 a, qimu_quat_f32 b)
 {
-    /* [Sol17] sec. 1.2.2, Hamilton convention (ij = k). */
-    qimu_quat_f32 r;
-    r.w = a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z;
-    r.x = a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y;
-    r.y = a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x;
-    r.z = a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w;
-    return r;
+    return quat_mul_core_f32(a, b);
 }
 
 qimu_quat_f32 qimu_quat_conj_f32(qimu_quat_f32 q)

@@ -619,6 +619,19 @@ CF_BOTH(mag_dropout_holds_heading_on_gyro)
 
 /* ---- over-range, skipped samples, gaps, time steps ---- */
 
+/* One sample of a turn about sensor x at rate_x [rad/s], the gyro reading at most clip_x of it
+ * [rad/s]; returns the flags. */
+static uint16_t cf_clipped_step(cfa_filter *cf, cft_truth *t, double rate_x, double clip_x)
+{
+    qimu_vec3_f32 g, a, m;
+    t->w.x = rate_x;
+    cft_sense(t, &g, &a, &m);
+    g.x = (float)fmin(rate_x, clip_x);
+    cfa_update(cf, &g, &a, &m);
+    cft_advance(t);
+    return cfa_flags(cf);
+}
+
 CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
 {
     qimu_cf_config_f32 cfg = cf_defaults();
@@ -629,14 +642,9 @@ CF_BOTH(gyro_overrange_flagged_and_recovers_fast)
      * accelerometer reads gravity alone, and the start-up phase re-converges from the first
      * clipped sample on. */
     for (int i = 0; i < 50; i++) {
-        qimu_vec3_f32 g, a, m;
-        t.w.x = 8.0;
-        cft_sense(&t, &g, &a, &m);
-        g.x = 4.0f;
-        cfa_update(&cf, &g, &a, &m);
-        cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_GYRO_OVERRANGE);
-        cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_INITIALIZING, "re-converging at once");
-        cft_advance(&t);
+        uint16_t f = cf_clipped_step(&cf, &t, 8.0, 4.0);
+        cr_assert(f & QIMU_CF_FLAG_GYRO_OVERRANGE);
+        cr_assert(f & QIMU_CF_FLAG_INITIALIZING, "re-converging at once");
     }
     /* The hand still turns, within the range: the estimate is back long before it stops. */
     t.w.x = 2.0;
@@ -662,17 +670,12 @@ CF_BOTH(overrange_recovery_skips_a_centripetal_force)
     cfa_filter cf;
     cft_truth t = cf_settled(&cf, k, &cfg, 0.0, 0.0, 0.0);
     double lost_deg = 0.0;
+    t.lin.y = 15.0; /* 1.5 g horizontal */
     for (int i = 0; i < 200; i++) {
-        qimu_vec3_f32 g, a, m;
-        t.w.x = i < 50 ? 6.0 : 2.0; /* clipped for 0.5 s, then in range */
-        t.lin.y = 15.0;             /* 1.5 g horizontal */
-        cft_sense(&t, &g, &a, &m);
-        g.x = (float)(i < 50 ? 4.0 : t.w.x);
-        cfa_update(&cf, &g, &a, &m);
-        uint16_t f = cfa_flags(&cf);
+        /* clipped for 0.5 s, then in range */
+        uint16_t f = cf_clipped_step(&cf, &t, i < 50 ? 6.0 : 2.0, 4.0);
         cr_assert(f & QIMU_CF_FLAG_INITIALIZING, "sample %d", i);
         cr_assert(f & QIMU_CF_FLAG_ACCEL_REJECTED, "sample %d", i);
-        cft_advance(&t);
         if (i == 49) {
             lost_deg = cfa_err_deg(&cf, t.q);
         }

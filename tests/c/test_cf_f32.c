@@ -297,13 +297,19 @@ static double cf_trace_flag_s(const cf_trace_run *r, uint16_t flag, double t0, d
     return s;
 }
 
-static double cf_trace_at(const cf_trace_run *r, const double *x, double t)
+/* The first sample of r at or after t (the last one if none). */
+static long cf_trace_index(const cf_trace_run *r, double t)
 {
     long i = 0;
     while (i + 1 < r->n && r->t[i] < t) {
         i++;
     }
-    return x[i];
+    return i;
+}
+
+static double cf_trace_at(const cf_trace_run *r, const double *x, double t)
+{
+    return x[cf_trace_index(r, t)];
 }
 
 Test(cf_f32_trace, rest_found_in_every_rest_of_rotations_rests)
@@ -435,10 +441,7 @@ static int cf_mut_gap(double t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f3
 Test(cf_f32_trace, gap_is_flagged_and_recovered)
 {
     cf_trace_run r = cf_trace_mut("rotations-rests", 1, NULL, cf_mut_gap);
-    long k = 0;
-    while (k < r.n && r.t[k] < 43.0) {
-        k++;
-    }
+    long k = cf_trace_index(&r, 43.0);
     cr_assert(r.flags[k] & QIMU_CF_FLAG_GAP, "flags 0x%x at %.2f s", r.flags[k], r.t[k]);
     cr_expect(r.flags[k] & QIMU_CF_FLAG_INITIALIZING);
     cr_expect_eq(cf_trace_flag_s(&r, QIMU_CF_FLAG_GAP, 0.0, 42.9), 0.0);
@@ -466,10 +469,7 @@ static int cf_mut_long_step(double t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_v
 Test(cf_f32_trace, long_time_step_is_recovered)
 {
     cf_trace_run r = cf_trace_mut("rotations-rests", 1, NULL, cf_mut_long_step);
-    long k = 0;
-    while (k < r.n && r.t[k] < 43.0) {
-        k++;
-    }
+    long k = cf_trace_index(&r, 43.0);
     cr_assert_eq(r.flags[k] & QIMU_CF_FLAG_GAP, 0, "flags 0x%x at %.2f s", r.flags[k], r.t[k]);
     cr_expect(r.flags[k] & QIMU_CF_FLAG_INITIALIZING, "flags 0x%x at %.2f s", r.flags[k], r.t[k]);
     double after = cf_trace_at(&r, r.incl_deg, 45.0);
