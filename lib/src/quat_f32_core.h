@@ -11,8 +11,14 @@
 
 #include "qimu/quat_f32.h"
 
+#if defined(__GNUC__)
+#define QUAT_CORE_INLINE __attribute__((always_inline)) inline
+#else
+#define QUAT_CORE_INLINE inline
+#endif
+
 /* a b, Hamilton convention (ij = k) ([Sol17] sec. 1.2.2). */
-static inline qimu_quat_f32 quat_mul_core_f32(qimu_quat_f32 a, qimu_quat_f32 b)
+static QUAT_CORE_INLINE qimu_quat_f32 quat_mul_core_f32(qimu_quat_f32 a, qimu_quat_f32 b)
 {
     qimu_quat_f32 r;
     r.w = a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z;
