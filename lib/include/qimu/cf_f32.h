@@ -159,7 +159,9 @@ typedef struct {
     /** Acceleration rejection timer [s]: how long the tilt innovation has been beyond the
      *  rejection threshold (with its hysteresis). The tilt correction is paused
      *  (ACCEL_REJECTED) for the first accel_recovery_s of it, then runs again while the timer
-     *  goes on; 0 once back within the threshold, and while INITIALIZING. */
+     *  goes on; back within the threshold it counts down at the rate it counted up (a budget:
+     *  a disturbance soon after a long one is paused for what is left), to 0; 0 while
+     *  INITIALIZING. */
     float accel_reject_s;
     /** Magnetic rejection timer [s]: how long magnetometer samples have been rejected as
      *  disturbed (the reference is re-learned after mag_reject_max_s); 0 while accepted. */
