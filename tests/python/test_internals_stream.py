@@ -102,10 +102,16 @@ def test_internals_values_are_plausible(streamed):
     for m in rejected:
         assert m.accel_reject_ms >= DT_MS
         assert m.tilt_innovation_cdeg / 100 >= REJECT_HOLD_DEG, (filt, m)
-    # ... and zero while the correction runs (unless the 5 s recovery has let it run again)
+    # ... and while the correction runs: beyond the 5 s recovery (it runs again, the timer goes
+    # on), zero, or what is left of a budget spent before (it counts down at the rate it was
+    # spent: tests/c/test_cf_internals.c follows it sample by sample; these frames come with
+    # every EVERY-th update only).
+    spent = False
     for o, m in running:
-        if not o.flags & wire.OFLAG_ACCEL_REJECTED:
-            assert m.accel_reject_ms == 0 or m.accel_reject_ms > 5000, (filt, m)
+        rej = bool(o.flags & wire.OFLAG_ACCEL_REJECTED)
+        spent |= rej
+        if not rej:
+            assert m.accel_reject_ms == 0 or m.accel_reject_ms > 5000 or spent, (filt, m)
     # Rejection timers in steps of whole samples.
     for _, m in got:
         assert m.accel_reject_ms % DT_MS in (0, 1, DT_MS - 1)  # rounding of n * 0.01 s
