@@ -80,9 +80,12 @@ TEST_GROUPS += test-arduino
 #   make bench-avr    the same beside x-io Fusion (fetched as make bench fetches it) and
 #                     docs/avr-performance.md, generated from the figures
 # cf_q30 does not fit the ATmega328P's 32 KB of flash (avr-gcc lowers its 64-bit products to
-# library calls and long inline sequences): it runs on the ATmega1284P, the same AVR core with
-# the same instruction timings (16-bit program counter) and 128 KB, so its cycles are the
-# 328P's; the report says so. Everything else runs on the ATmega328P.
+# library calls and long inline sequences), and cf_f32 beside the 200 rows of the replay
+# firmware no longer does either (the float update's inlined rest path and first update: +3.9 KB
+# of soft-float calls; the filter alone still fits, as test-arduino's Uno sketches show): both
+# run on the ATmega1284P, the same AVR core with the same instruction timings (16-bit program
+# counter) and 128 KB, so their cycles are the 328P's; the report says so. Fusion and the empty
+# firmware run on the ATmega328P.
 # The library is built with LIB_WARN except -Wdouble-promotion: avr-libc's float functions are
 # macros for the double ones, and double is IEEE single on AVR (no promotion happens).
 # ---------------------------------------------------------------------------------------------
@@ -103,7 +106,7 @@ AVR_IMPL_f32  := 1
 AVR_IMPL_q30  := 2
 AVR_IMPL_fusion := 3
 AVR_MCU_none   := atmega328p
-AVR_MCU_f32    := atmega328p
+AVR_MCU_f32    := atmega1284p
 AVR_MCU_q30    := atmega1284p
 AVR_MCU_fusion := atmega328p
 AVR_NAME_none   := none

@@ -134,11 +134,17 @@ def markdown(rows, trace, command):
     lines.append("")
     for r in rows:
         if r["mcu"] != "atmega328p":
-            lines.append(f"- {r['impl']} {r['mode']} does not fit the ATmega328P ({r['flash']} B of "
-                         f"flash, the part has {FLASH['atmega328p']}; the figure includes the "
-                         "float configuration, qimu_cf_config_to_q30()): it runs on the "
-                         f"{r['mcu']}, the same AVR core with the same instruction timings (a "
-                         "16-bit program counter), so its cycles are what a 328P would take.")
+            same_core = (f"it runs on the {r['mcu']}, the same AVR core with the same instruction "
+                         "timings (a 16-bit program counter), so its cycles are what a 328P would "
+                         "take.")
+            if r["flash"] > FLASH["atmega328p"]:
+                lines.append(f"- {r['impl']} {r['mode']} does not fit the ATmega328P ({r['flash']} B "
+                             f"of flash, the part has {FLASH['atmega328p']}; the figure includes "
+                             "the float configuration, qimu_cf_config_to_q30()): " + same_core)
+            else:
+                lines.append(f"- {r['impl']} {r['mode']} fits the ATmega328P ({r['flash']} B of "
+                             "flash), but its replay firmware with the trace rows in flash does "
+                             "not: " + same_core)
         elif r["flash"] > FLASH["atmega328p"] or r["ram"] + r["stack"] > RAM["atmega328p"]:
             lines.append(f"- {r['impl']} {r['mode']}: {r['flash']} B of flash, "
                          f"{r['ram'] + r['stack']} B of RAM with its stack: more than the "
