@@ -55,6 +55,17 @@ def rotate_inverse(q, v):
     return p[1:]
 
 
+def advance(q, w, dt):
+    """q after one step at the body rate w: the exact exponential map (conventions.h),
+    normalized."""
+    norm = math.sqrt(sum(c * c for c in w))
+    half = 0.5 * norm * dt
+    s = math.sin(half) / norm if norm > 0 else 0.5 * dt
+    q = qmul(q, (math.cos(half), w[0] * s, w[1] * s, w[2] * s))
+    qn = math.sqrt(sum(c * c for c in q))
+    return tuple(c / qn for c in q)
+
+
 def f32(x):
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
@@ -90,13 +101,7 @@ def generate(n, seed):
         mag = [m + 0.3 * rng.normal() for m in rotate_inverse(q, mag_e)]
         gyr = [w[k] + bias[k] + 0.003 * rng.normal() for k in range(3)]
         out.append((gyr, acc, mag, q))
-        # exact exponential map of the body rate over one step (conventions.h)
-        norm = math.sqrt(sum(c * c for c in w))
-        half = 0.5 * norm * dt
-        s = math.sin(half) / norm if norm > 0 else 0.5 * dt
-        q = qmul(q, (math.cos(half), w[0] * s, w[1] * s, w[2] * s))
-        qn = math.sqrt(sum(c * c for c in q))
-        q = tuple(c / qn for c in q)
+        q = advance(q, w, dt)
     return out
 
 
@@ -154,12 +159,7 @@ def sequence(rng, segments, mag_every):
             gyr = [w[k] + bias[k] + 0.003 * rng.normal() for k in range(3)]
             rows.append((counts(gyr, GYRO_LSB_Q25, 25), counts(acc, ACCEL_LSB_Q16, 16),
                          counts(mag, MAG_LSB_Q16, 16)))
-            norm = math.sqrt(sum(c * c for c in w))
-            half = 0.5 * norm * dt
-            sn = math.sin(half) / norm if norm > 0 else 0.5 * dt
-            q = qmul(q, (math.cos(half), w[0] * sn, w[1] * sn, w[2] * sn))
-            qn = math.sqrt(sum(c * c for c in q))
-            q = tuple(c / qn for c in q)
+            q = advance(q, w, dt)
             t += dt
     return rows, phases, mag_every
 
