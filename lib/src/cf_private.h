@@ -30,14 +30,13 @@
 #define REST_LP_RATIO 4.0f
 /* Over-range when an axis reaches this fraction of the full scale. */
 #define OVERRANGE_FRACTION 0.98f
-/* After an over-range the start-up phase re-converges the orientation on the samples whose
- * |a|^2 is within this fraction of g^2 (|a| within about 5 %: the accelerometer reads gravity
- * alone, not a swing's centripetal force); the others are rejected and do not count towards
- * startup_s. cf_q30.c uses it in Q12 (gravity_only()). */
-#ifndef GRAVITY_TOL1
+/* After an over-range the start-up phase re-converges the orientation with each sample's gains
+ * and start-up time weighted by how far the accelerometer reads gravity alone, not a swing's
+ * centripetal force (gravity_weight()): 1 while |a|^2 is within GRAVITY_TOL1 of g^2 (|a| within
+ * about 2.5 %), falling linearly to 0 at GRAVITY_TOL2 (about 7.5 %). cf_q30.c holds the same
+ * bounds as Q16 constants of g^2 derived from these. */
 #define GRAVITY_TOL1 0.05f
 #define GRAVITY_TOL2 0.15f
-#endif
 /* A time step longer than LONG_STEP_S and LONG_STEP_PERIODS configured periods (within
  * max_gap_s: integrated, not a gap) is followed by the start-up phase: the rotation over it is
  * the zeroth-order hold of one gyro sample, off by about alpha dt^2 / 2 for an angular
