@@ -199,6 +199,7 @@ int qimu_cf_init_f32(qimu_cf_f32 *cf, const qimu_cf_config_f32 *c)
     cf->max_gap_s = c->max_gap_s;
     cf->mag_dt_b16 = to_b16(mag_dt_s);
     cf->bias.x = cf->bias.y = cf->bias.z = 0.0f;
+    cf->t_bias_age = 0.0f;
     cf->bits = (uint16_t)((unsigned)c->earth_frame << FRAME_SHIFT);
     qimu_cf_reset_f32(cf);
     return QIMU_CF_OK;
@@ -481,6 +482,7 @@ static INLINE unsigned rest_mean(qimu_cf_f32 *cf, const qimu_cf_gains_f32 *k, fl
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
     float tk = t_in * cf->gain.rest; /* REST_LP_RATIO t_in / rest_tau_s, times dt_s */
     float kb = tk > REST_LP_RATIO * dt_s ? (1.0f / REST_LP_RATIO) * k->rest : dt / t_in;
+    cf->t_bias_age = 0.0f;
     bits |= QIMU_CF_FLAG_AT_REST;
     *bx = MADD(kb, lx - *bx, *bx);
     *by = MADD(kb, ly - *by, *by);
@@ -533,6 +535,7 @@ static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, fl
     float t = cf->t_rest, rest_time = from_b16(cf->rest_time_b16);
     float dt = k->half_dt_s + k->half_dt_s, dt_s = cf->gain.half_dt_s + cf->gain.half_dt_s;
     float kr = k->rest;
+    cf->t_bias_age += dt; /* the rest-phase mean sets it to 0 */
     if (!accel_usable(a2)) {
         /* A bad accelerometer sample leaves the rest timer as it is: one glitch neither
          * declares nor ends a rest. */
@@ -583,6 +586,16 @@ static INLINE unsigned at_rest(qimu_cf_f32 *cf, float ax, float ay, float az, fl
             }
         } else {
             t = rest_time - dt; /* rest declared now: the mean starts with this sample alone */
+            float drift = BIAS_DRIFT_RAD_S2 * cf->t_bias_age;
+            if ((bits & QIMU_CF_FLAG_BIAS_VALID) && !near &&
+                !(NORM2(lx - *bx, ly - *by, lz - *bz) <
+                  MADD(REST_MEAN_DEV2, cf->rest_gyro2, drift * drift))) {
+                /* further from a valid bias than it can have drifted since the rest-phase mean
+                 * last ran (the mean's band and the drift added in quadrature): a slow turn
+                 * (docs/filter.md, "Slow turns") */
+                cf->t_rest = 0.0f;
+                return bits;
+            }
             if ((bits & QIMU_CF_FLAG_BIAS_VALID) && near) {
                 /* A valid estimate that the low-pass confirms counts as a mean over
                  * rest_tau_s (the window of the exponential mean it came from): the rest
@@ -691,6 +704,7 @@ static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, float ax, float ay, float 
 {
     if (LIKELY(!still)) {
         cf->t_rest = 0.0f;
+        cf->t_bias_age += k->half_dt_s + k->half_dt_s;
     } else {
         bits = at_rest(cf, ax, ay, az, a2, cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z, k, prev, bx,
                        by, bz, bits);
@@ -1116,6 +1130,7 @@ void qimu_cf_set_bias_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *bias_rad_s)
         return;
     }
     clamp_bias(cf, bias_rad_s);
+    cf->t_bias_age = BIAS_AGE_SET_S; /* the next rest may correct it by any amount */
     cf->bits |= QIMU_CF_FLAG_BIAS_VALID;
 }
 

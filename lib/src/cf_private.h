@@ -45,6 +45,17 @@
 #define LONG_STEP_S       0.05f
 #define LONG_STEP_Q32     214748365u
 #define LONG_STEP_PERIODS 4u
+/* How fast a gyro bias may drift [rad/s per s] (0.02 deg/s per s): four times the fastest
+ * warm-up drift of the bank's parts (LSM6DSOX 0.01 deg/s/K, 30 K with a 60 s time constant), a
+ * quarter of the MPU-6050's bound (0.16 deg/s/K). Once the bias is valid, a rest whose gyro
+ * low-pass lies further from it than sqrt((rest_gyro / 16)^2 + (this rate times the time since
+ * the rest-phase mean last ran)^2) is a slow turn, not a rest (docs/filter.md, "Slow turns
+ * taken as rest"). cf_q30.c holds it as BIAS_DRIFT_Q33 (Q7.25 rad/s per Q8.24 s, times 2^32). */
+#define BIAS_DRIFT_RAD_S2 3.4906585e-4f
+/* The age a bias set by the caller starts with: the next rest may correct it by any amount
+ * (BIAS_DRIFT_RAD_S2 times it is 5.1 deg/s, beyond the rest detector's band), and the
+ * fixed-point timers' saturation (Q8.24 s). */
+#define BIAS_AGE_SET_S 256.0f
 /* Largest gain per sample of the tilt, heading and start-up corrections. */
 #define GAIN_MAX 0.5f
 

@@ -257,6 +257,7 @@ int qimu_cf_init_q30(qimu_cf_q30 *cf, const qimu_cf_config_q30 *c)
     cf->inv_dt = q30_inv_dt(c->dt);
     cf->cfg.align = qimu_quat_normalize_q30(c->align);
     cf->bias[0] = cf->bias[1] = cf->bias[2] = 0;
+    cf->t_bias_age = 0u;
     cf->bits = (uint16_t)((unsigned)c->earth_frame << FRAME_SHIFT);
     qimu_cf_reset_q30(cf);
     return QIMU_CF_OK;
@@ -966,6 +967,7 @@ static INLINE uint16_t rest_mean(qimu_cf_q30 *cf, const uint16_t *gm, const uint
     uint32_t tau = time24(cf->cfg.rest_tau);
     uint16_t km;
     uint8_t ks;
+    cf->t_bias_age = 0u;
     bits |= QIMU_CF_FLAG_AT_REST;
     if (t_in > tau) {
         km = gm[G_REST];
@@ -992,6 +994,25 @@ static INLINE uint16_t rest_mean(qimu_cf_q30 *cf, const uint16_t *gm, const uint
         bits |= QIMU_CF_FLAG_BIAS_VALID;
     }
     return bits;
+}
+
+/* BIAS_DRIFT_RAD_S2 (cf_private.h) in Q7.25 rad/s per Q8.24 s, times 2^32:
+ * round(BIAS_DRIFT_RAD_S2 2^33). */
+#define BIAS_DRIFT_Q33 2998453u
+
+/* Whether the gyro low-pass lies within how far a valid bias b (Q2.30) may have drifted since
+ * the rest-phase mean last ran (as cf_f32.c at_rest): |lp - b|^2 below (rest_gyro / 16)^2 plus
+ * (BIAS_DRIFT_RAD_S2 times that time)^2, in Q7.25 rad/s, the squares in 64 bits (|lp| and |b|
+ * are within the bias limit, < 2^26). Once per rest. */
+COLD static int within_drift(const qimu_cf_q30 *cf, const int32_t b[3])
+{
+    uint64_t l2 = 0u;
+    for (unsigned i = 0; i < 3u; i++) {
+        l2 += sq64(cf->gyro_lp[i] - rnd32(b[i], 5u));
+    }
+    uint32_t dev = (uint32_t)cf->cfg.rest_gyro << 6; /* rest_gyro / 16 */
+    uint32_t drift = (uint32_t)(((uint64_t)cf->t_bias_age * BIAS_DRIFT_Q33) >> 32);
+    return l2 < (uint64_t)dev * dev + (uint64_t)drift * drift;
 }
 
 /* The rest phase, for a sample whose gyro is still (docs/filter.md, "Rest" and "Gyro bias";
@@ -1071,6 +1092,11 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
     }
     if (t < rest_time && time_add(t, dt24) >= rest_time) {
         t = rest_time;
+        if ((bits & QIMU_CF_FLAG_BIAS_VALID) && (lbig || !(l2 < rg2)) && !within_drift(cf, b)) {
+            /* further from a valid bias than it can have drifted: a slow turn (as cf_f32.c) */
+            cf->t_rest = 0u;
+            return bits;
+        }
         if ((bits & QIMU_CF_FLAG_BIAS_VALID) && !lbig && l2 < rg2) {
             t = time_add(t, time24(c->rest_tau));
         }
@@ -1219,6 +1245,7 @@ static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, in
                                      const uint16_t *gm, const uint8_t *gs, uint32_t dt24,
                                      int32_t b[3], uint16_t bits)
 {
+    cf->t_bias_age = time_add(cf->t_bias_age, dt24); /* the rest-phase mean sets it to 0 */
     if (!still) {
         cf->t_rest = 0u;
     } else {
@@ -1554,6 +1581,7 @@ void qimu_cf_set_bias_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *bias_q25)
     for (unsigned i = 0; i < 3u; i++) {
         cf->bias[i] = clamp32(cf->bias[i], cf->cfg.bias_limit);
     }
+    cf->t_bias_age = UINT32_MAX; /* BIAS_AGE_SET_S: the next rest may correct it by any amount */
     cf->bits |= QIMU_CF_FLAG_BIAS_VALID;
 }
 

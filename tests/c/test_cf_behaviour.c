@@ -344,11 +344,10 @@ CF_BOTH(rest_detected_and_bias_estimated)
     cr_assert_eq(cfa_flags(&cf) & QIMU_CF_FLAG_AT_REST, 0);
 }
 
-/* Once the bias is valid, a steady slow turn is not rest: 10 s at rest with a gyro bias of
- * 0.3 deg/s, then a 30 s turn about the vertical at 1.5 deg/s, 6D. Before the rest test had a
- * band around the valid bias, the turn was declared rest after 1.5 s and learned as bias (the
- * yaw bias went to 1.8 deg/s). */
-CF_BOTH(slow_turn_is_not_rest_once_the_bias_is_known)
+/* 10 s at rest with a gyro bias of 0.3 deg/s (the bias becomes valid), then a 30 s turn about
+ * the vertical at rate_deg_s, 6D; returns the samples of the turn flagged AT_REST after its
+ * first second, and the yaw bias at its end [rad/s] in *bz. */
+static int cf_slow_turn(cfa_kind k, double rate_deg_s, double *bz)
 {
     const double deg = M_PI / 180.0;
     cfa_filter cf;
@@ -362,18 +361,70 @@ CF_BOTH(slow_turn_is_not_rest_once_the_bias_is_known)
         qimu_vec3_f32 g, a, m;
         /* a turn about earth up: the body rate is up in sensor axes times the rate */
         qref_vec up = qref_rotate(qref_conj(t.q), (qref_vec){0.0, 0.0, 1.0});
-        t.w.x = 1.5 * deg * up.x;
-        t.w.y = 1.5 * deg * up.y;
-        t.w.z = 1.5 * deg * up.z;
+        t.w.x = rate_deg_s * deg * up.x;
+        t.w.y = rate_deg_s * deg * up.y;
+        t.w.z = rate_deg_s * deg * up.z;
         cft_sense(&t, &g, &a, &m);
         g.z += bias.z;
         cfa_update(&cf, &g, &a, NULL);
         rest_samples += (cfa_flags(&cf) & QIMU_CF_FLAG_AT_REST) != 0 && i >= 100;
         cft_advance(&t);
     }
+    *bz = cfa_bias(&cf).z - bias.z;
+    return rest_samples;
+}
+
+/* Once the bias is valid, a steady slow turn is not rest. At 1.5 deg/s, beyond the rest
+ * detector's band around a valid bias (0.61 rest_gyro, 1.22 deg/s): before that band the turn
+ * was declared rest after 1.5 s and learned as bias (the yaw bias went to 1.8 deg/s). */
+CF_BOTH(slow_turn_is_not_rest_once_the_bias_is_known)
+{
+    double bz;
+    int rest_samples = cf_slow_turn(k, 1.5, &bz);
     cr_assert_eq(rest_samples, 0, "%d samples of the turn at rest", rest_samples);
+    cr_assert_lt(fabs(bz), 0.1 * M_PI / 180.0, "yaw bias off by %g deg/s", bz * 180.0 / M_PI);
+}
+
+/* At 1.0 deg/s, within that band: further from the valid bias than a bias can drift in the time
+ * since the last rest (docs/filter.md, "Slow turns"), so still not rest. Before that test, rest
+ * was declared 1.5 s into the turn and the turn learned as bias (1.0 deg/s of yaw bias). */
+CF_BOTH(slower_turn_is_not_rest_either)
+{
+    double bz;
+    int rest_samples = cf_slow_turn(k, 1.0, &bz);
+    cr_assert_eq(rest_samples, 0, "%d samples of the turn at rest", rest_samples);
+    cr_assert_lt(fabs(bz), 0.1 * M_PI / 180.0, "yaw bias off by %g deg/s", bz * 180.0 / M_PI);
+}
+
+/* A real change of the bias between two rests is still learned: 10 s at rest (valid bias), 40 s
+ * of turns during which the yaw bias steps by 0.5 deg/s (a warm-up, say), then 10 s at rest: in
+ * 40 s a bias may drift by 0.8 deg/s (BIAS_DRIFT_RAD_S2), so the rest takes the new one. */
+#define CF_BIAS_STEP_DEG_S 0.5
+CF_BOTH(bias_change_between_rests_is_learned)
+{
+    const double deg = M_PI / 180.0;
+    cfa_filter cf;
+    cfa_make(&cf, k, NULL);
+    cft_truth t = cft_at(0.3, 0.1, -0.1);
+    qimu_vec3_f32 bias = {0.01f, -0.005f, (float)(0.3 * deg)};
+    cf_rest_biased(&cf, &t, bias, 1000, 0);
+    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_BIAS_VALID);
+    bias.z += (float)(CF_BIAS_STEP_DEG_S * deg);
+    for (int i = 0; i < 4000; i++) {
+        double s = i * CF_DT; /* 4 s turns about x, y, z in turn, sin^2 rate, 0.5 rad/s */
+        double w = 0.5 * pow(sin(M_PI * fmod(s, 4.0) / 4.0), 2.0);
+        int axis = (int)(s / 4.0) % 3;
+        t.w.x = axis == 0 ? w : 0.0;
+        t.w.y = axis == 1 ? w : 0.0;
+        t.w.z = axis == 2 ? w : 0.0;
+        cf_rest_biased(&cf, &t, bias, 1, 0);
+        cft_advance(&t);
+    }
+    t.w.x = t.w.y = t.w.z = 0.0;
+    cf_rest_biased(&cf, &t, bias, 1000, 0);
+    cr_assert(cfa_flags(&cf) & QIMU_CF_FLAG_AT_REST);
     qref_vec b = cfa_bias(&cf);
-    cr_assert_lt(fabs(b.z - bias.z), 0.1 * deg, "yaw bias %g deg/s", b.z / deg);
+    cr_assert_lt(fabs(b.z - bias.z), 0.05 * deg, "yaw bias off by %g deg/s", (b.z - bias.z) / deg);
 }
 
 /* A long rest makes the bias valid (then the estimate is moved by offset_x [rad/s] about x);

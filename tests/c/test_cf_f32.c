@@ -20,9 +20,11 @@
 /* A bias set by the caller reads back within this [rad/s] (float). */
 #define BIAS_SET_TOL_RAD_S 1e-9f
 
+/* The object's budget (bench/budgets.json): 160 bytes, 164 since the bias age of issue 12
+ * (docs/filter.md, "Slow turns taken as rest"). */
 Test(cf_f32, object_fits_budget)
 {
-    cr_assert_leq(sizeof(qimu_cf_f32), 160u, "sizeof = %zu", sizeof(qimu_cf_f32));
+    cr_assert_leq(sizeof(qimu_cf_f32), 164u, "sizeof = %zu", sizeof(qimu_cf_f32));
 }
 
 Test(cf_f32, bad_inputs_never_reach_the_state)
@@ -422,6 +424,93 @@ Test(cf_f32_trace, rest_and_bias_follow_a_drifting_bias)
     cr_expect_leq(rms9, TRACE_DRIFT_9D_RMS_DEG, "9D %.3f deg", rms9);
     cf_trace_free(&r);
     cf_trace_free(&m);
+}
+
+/* static-long (6D, 5 minutes still, tilted) with slow turns about the vertical added to the
+ * gyro: TRACE_TURN_N turns of TRACE_TURN_DEG_S [deg/s] (alternating in sign, the first starting
+ * TRACE_TURN_T0_S s in, after the first rest has made the bias valid), each ramped up and down
+ * over TRACE_TURN_RAMP_S [s] (smoothstep) around a hold of TRACE_TURN_HOLD_S [s], with
+ * TRACE_TURN_GAP_S [s] of rest between them. Gravity lies on the turn's axis, so the
+ * accelerometer reads as before; the estimate must turn with the added rotation. A turn below
+ * the rest detector's slow-rotation band (0.61 rest_gyro, 1.22 deg/s by default) would
+ * otherwise be declared a rest and learned as bias (the slow-turns family of the bank). Each
+ * turn is to be followed to within TRACE_TURN_HEADING_DEG [deg] of its angle (measured 0.09;
+ * 25.9 before the rest test bounded the bias drift), and not flagged AT_REST for more than
+ * TRACE_TURN_REST_S [s] of its hold (measured 0; 26.7 s before). */
+#define TRACE_TURN_N           3
+#define TRACE_TURN_DEG_S       1.1
+#define TRACE_TURN_T0_S        20.0
+#define TRACE_TURN_RAMP_S      2.0
+#define TRACE_TURN_HOLD_S      30.0
+#define TRACE_TURN_GAP_S       20.0
+#define TRACE_TURN_HEADING_DEG 1.0
+#define TRACE_TURN_REST_S      1.0
+#define TRACE_TURN_PERIOD_S    (2.0 * TRACE_TURN_RAMP_S + TRACE_TURN_HOLD_S + TRACE_TURN_GAP_S)
+
+/* Rate of the added turns at t [rad/s] and their angle so far [rad]. */
+static double cf_turn_rate(double t, double *angle)
+{
+    double rate = 0.0, sum = 0.0, r = TRACE_TURN_DEG_S * DEG;
+    for (int k = 0; k < TRACE_TURN_N; k++) {
+        double t0 = TRACE_TURN_T0_S + k * TRACE_TURN_PERIOD_S, rk = k % 2 ? -r : r;
+        double t1 = t0 + TRACE_TURN_RAMP_S, t2 = t1 + TRACE_TURN_HOLD_S;
+        double t3 = t2 + TRACE_TURN_RAMP_S;
+        if (t < t0) {
+            break;
+        }
+        /* smoothstep S(u) = 3u^2 - 2u^3 and its integral u^3 - u^4 / 2 over a ramp */
+        double u = t < t1 ? (t - t0) / TRACE_TURN_RAMP_S : 1.0;
+        double v = t > t2 ? (t < t3 ? (t - t2) / TRACE_TURN_RAMP_S : 1.0) : 0.0;
+        double up = u * u * (3.0 - 2.0 * u), down = 1.0 - v * v * (3.0 - 2.0 * v);
+        double hold = t < t1 ? 0.0 : (t < t2 ? t - t1 : TRACE_TURN_HOLD_S);
+        double ramps = (u * u * u - 0.5 * u * u * u * u) +
+                       (v - (v * v * v - 0.5 * v * v * v * v)); /* in ramp lengths */
+        rate += t < t2 ? rk * up : rk * down;
+        sum += rk * (hold + ramps * TRACE_TURN_RAMP_S);
+    }
+    *angle = sum;
+    return rate;
+}
+
+static int cf_mut_turns(double t, qimu_vec3_f32 *g, qimu_vec3_f32 *a, qimu_vec3_f32 *m,
+                        int *has_mag)
+{
+    (void)m, (void)has_mag;
+    double angle, w = cf_turn_rate(t, &angle);
+    double n = sqrt((double)a->x * a->x + (double)a->y * a->y + (double)a->z * a->z);
+    /* a turn about the vertical: the body rate along the measured up direction */
+    g->x += (float)(w * a->x / n);
+    g->y += (float)(w * a->y / n);
+    g->z += (float)(w * a->z / n);
+    return 1;
+}
+
+/* Signed heading error [rad] of row i: the estimate's turn about the vertical beyond the truth. */
+static double cf_trace_yaw_err(const cf_trace_run *r, long i)
+{
+    return 2.0 * atan2(r->qe[i][3], r->qe[i][0]);
+}
+
+Test(cf_f32_trace, slow_turns_are_not_learned_as_bias)
+{
+    cf_trace_run r = cf_trace_mut("static-long", 0, NULL, cf_mut_turns);
+    cr_assert_gt(cf_trace_flag_s(&r, QIMU_CF_FLAG_BIAS_VALID, 0.0, TRACE_TURN_T0_S), 0.0);
+    for (int k = 0; k < TRACE_TURN_N; k++) {
+        double t0 = TRACE_TURN_T0_S + k * TRACE_TURN_PERIOD_S;
+        double t3 = t0 + 2.0 * TRACE_TURN_RAMP_S + TRACE_TURN_HOLD_S, a0, a3;
+        cf_turn_rate(t0, &a0);
+        cf_turn_rate(t3, &a3);
+        long i0 = cf_trace_index(&r, t0), i3 = cf_trace_index(&r, t3);
+        double turned = cf_trace_yaw_err(&r, i3) - cf_trace_yaw_err(&r, i0);
+        double miss = fabs(turned - (a3 - a0)) / DEG;
+        double rest = cf_trace_flag_s(&r, QIMU_CF_FLAG_AT_REST, t0 + TRACE_TURN_RAMP_S,
+                                      t3 - TRACE_TURN_RAMP_S);
+        cr_log_info("turn %d (%.1f deg): followed to %.2f deg, %.1f s flagged at rest", k,
+                    (a3 - a0) / DEG, miss, rest);
+        cr_expect_leq(miss, TRACE_TURN_HEADING_DEG, "turn %d: %.2f deg", k, miss);
+        cr_expect_leq(rest, TRACE_TURN_REST_S, "turn %d: %.1f s at rest", k, rest);
+    }
+    cf_trace_free(&r);
 }
 
 /* ---- disturbance cases made from traces: a gap, a clipping gyro, bad samples ---- */

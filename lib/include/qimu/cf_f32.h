@@ -49,6 +49,7 @@ typedef struct {
     float acc_lp_x, acc_lp_y;   /* low-passed horizontal specific force, earth frame [m/s^2] */
     float mag_ref_h, mag_ref_z; /* learned field: horizontal and up components [uT] */
     float t_startup, t_rest, t_accel_rej, t_mag_rej; /* timers [s] */
+    float t_bias_age; /* time since the rest-phase mean last moved the bias [s] */
     /* derived coefficients: the gains per sample at the configured rate (docs/filter.md,
      * "Cost"); qimu_cf_update_dt_f32() scales them by dt / dt_s */
     qimu_cf_gains_f32 gain;
@@ -135,7 +136,10 @@ qimu_vec3_f32 qimu_cf_bias_f32(const qimu_cf_f32 *cf);
 
 /**
  * @brief Set the gyro bias estimate (e.g. from non-volatile memory), sensor frame [rad/s];
- *        clamped to the bias limit, sets BIAS_VALID. A non-finite bias is ignored.
+ *        clamped to the bias limit, sets BIAS_VALID. A non-finite bias is ignored. The next
+ *        rest may correct it by any amount (a bias the filter learned itself may move at a
+ *        rest only as far as a bias drifts in the time since the last rest: docs/filter.md,
+ *        "Slow turns taken as rest").
  */
 void qimu_cf_set_bias_f32(qimu_cf_f32 *cf, const qimu_vec3_f32 *bias_rad_s);
 

@@ -87,6 +87,7 @@ typedef struct {
     /* Q8.24 s; t_phase is the start-up time while INITIALIZING, then the acceleration
      * rejection time (which the start-up phase holds at zero) */
     uint32_t t_phase, t_rest, t_mag_rej;
+    uint32_t t_bias_age; /* Q8.24 s since the rest-phase mean last moved the bias */
     qimu_cf_counters skipped;
     uint16_t bits;
     int16_t acc_ref[3]; /* rest detector: accel low-pass, sensor frame, Q5.11 m/s^2 */
