@@ -275,6 +275,48 @@ void qimu_cf_reset_q30(qimu_cf_q30 *cf)
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
 }
 
+/* v^2 with INT32_MIN counted as -INT32_MAX (as quat_q30.c), so that four squares fit. */
+static uint64_t sq64_sym(int32_t v)
+{
+    int64_t a = v == INT32_MIN ? -(int64_t)INT32_MAX : (int64_t)v;
+    return (uint64_t)(a * a);
+}
+
+/* q <- qimu_quat_normalize_q30(q), the same arithmetic step by step (the scale by the
+ * reciprocal square root of the exact |q|^2, then one Newton step), in place: the library call
+ * takes q by value and returns it through memory, and its frame with the copies stacks on the
+ * caller's (cold: the first sample, a heading snap, a norm far from 1). */
+COLD static void normalize_state(qimu_quat_q30 *q)
+{
+    int32_t c[4] = {q->w, q->x, q->y, q->z};
+    uint64_t n2 = sq64_sym(c[0]) + sq64_sym(c[1]) + sq64_sym(c[2]) + sq64_sym(c[3]);
+    if (n2 == 0u) {
+        q->w = ONE;
+        q->x = q->y = q->z = 0;
+        return;
+    }
+    qimu_fix_scaled r = qimu_fix_rsqrt_u64(n2);
+    unsigned shift = (unsigned)-r.exp;
+    for (unsigned i = 0; i < 4u; i++) {
+        int64_t v = c[i] == INT32_MIN ? -(int64_t)INT32_MAX : (int64_t)c[i];
+        v *= (int64_t)r.mant;
+        c[i] = qimu_sat32(shift == 0u ? v : qimu_rshift_round(v, shift));
+    }
+    n2 = sq64_sym(c[0]) + sq64_sym(c[1]) + sq64_sym(c[2]) + sq64_sym(c[3]);
+    const uint64_t one = (uint64_t)1 << 60;
+    const uint64_t band = (uint64_t)1 << (60 - QIMU_QUAT_Q30_RENORM_SHIFT);
+    if (n2 <= one + band && n2 >= one - band) {
+        int32_t f = ONE + (int32_t)qimu_rshift_round((int64_t)one - (int64_t)n2, 31u);
+        for (unsigned i = 0; i < 4u; i++) {
+            c[i] = qimu_sat32(qimu_rshift_round((int64_t)c[i] * f, 30u)); /* qimu_fix_mul_q30 */
+        }
+    }
+    q->w = c[0];
+    q->x = c[1];
+    q->y = c[2];
+    q->z = c[3];
+}
+
 /* As cf_f32.c snap_heading: rotate about the vertical so the horizontal field points north. */
 COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32_t h)
 {
@@ -283,7 +325,9 @@ COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32
         qz.w = 0;
         qz.z = ONE;
     }
-    cf->q = qimu_quat_normalize_q30(qimu_quat_mul_q30(qimu_quat_normalize_q30(qz), cf->q));
+    normalize_state(&qz);
+    cf->q = qimu_quat_mul_q30(qz, cf->q);
+    normalize_state(&cf->q);
 }
 
 COLD static void mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
@@ -294,9 +338,9 @@ COLD static void mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
     cf->t_mag_rej = 0u;
 }
 
-/* First valid accelerometer sample (as cf_f32.c init_from; a is not normalized here, the
- * quaternion is normalized at the end). */
-COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_vec3_i32 *m)
+/* The tilt from the first valid accelerometer sample (as cf_f32.c init_from; a is not
+ * normalized here, the quaternion is normalized at the end). */
+COLD static void init_tilt(qimu_cf_q30 *cf, const qimu_vec3_i32 *a)
 {
     uint32_t na = qimu_fix_isqrt_u64(sq64(a->x) + sq64(a->y) + sq64(a->z)); /* Q16.16 */
     qimu_quat_q30 q = {(int32_t)na + a->z, a->y, -a->x, 0};                 /* Q16.16, < 2^26 */
@@ -325,23 +369,33 @@ COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_v
             q.y = 0;
         }
     }
-    cf->q = qimu_quat_normalize_q30(q);
-    cf->bits |= STATE_INIT;
-    cf->t_phase = 0u;
-    if (m != NULL) {
-        qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
-        uint64_t h2 = sq64(me.x) + sq64(me.y);
-        if (h2 > 0u) {
-            snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
-            mag_learn(cf, m);
-            cf->bits |= STATE_HEADING;
-        }
+    cf->q = q;
+    normalize_state(&cf->q);
+}
+
+/* The heading from the first magnetometer sample (as cf_f32.c init_from). */
+COLD static void init_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
+{
+    qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
+    uint64_t h2 = sq64(me.x) + sq64(me.y);
+    if (h2 > 0u) {
+        snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
+        cf->bits |= STATE_HEADING;
+        mag_learn(cf, m);
     }
 }
 
-COLD static void normalize_state(qimu_quat_q30 *q)
+/* The first valid accelerometer sample (as cf_f32.c init_from), in two calls one after the
+ * other, so that the tilt's 64-bit values and the heading's library calls (each with its
+ * quaternion copies) do not stack. */
+COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_vec3_i32 *m)
 {
-    *q = qimu_quat_normalize_q30(*q);
+    init_tilt(cf, a);
+    cf->bits |= STATE_INIT;
+    cf->t_phase = 0u;
+    if (m != NULL) {
+        init_heading(cf, m);
+    }
 }
 
 static INLINE int renorm_try(qimu_quat_q30 *q, const int32_t n[4]);
@@ -408,18 +462,19 @@ static int wide_ok(const int32_t th[3])
     return t0 * t0 + t1 * t1 + t2 * t2 <= EXP_SERIES_MAX2;
 }
 
-/* The exact propagation (cold): theta = u dt / 2 + corr from the 64-bit products, any size;
- * beyond integrate_wide()'s range it is applied as 2^n equal steps (no sin/cos, no
- * division). */
-COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t dt,
-                                 const int32_t corr[3])
+/* The exact step's theta = u dt / 2 + corr from the 64-bit products, any size, halved until it
+ * is in integrate_wide()'s range: t = theta / 2^n; returns n. Apart from integrate_exact(), so
+ * that its 64-bit values are off the stack while the steps run. */
+NOINLINE static unsigned exact_theta(const qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                                     uint32_t dt, const int32_t corr[3], int32_t t[3])
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     int64_t th[3];
     for (unsigned i = 0; i < 3u; i++) {
-        th[i] = qimu_rshift_round((int64_t)u[i] * (int64_t)dt, 28u) + corr[i];
+        int32_t u = sub_sat(g[i], rnd32(cf->bias[i], 5u)); /* as propagate() */
+        th[i] = qimu_rshift_round((int64_t)u * (int64_t)dt, 28u) + corr[i];
     }
     unsigned n = 0;
-    int32_t t[3];
     for (;;) {
         int64_t lim = (int64_t)1 << 30;
         if (th[0] < lim && th[0] > -lim && th[1] < lim && th[1] > -lim && th[2] < lim &&
@@ -436,16 +491,28 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
         }
         n++;
     }
+    return n;
+}
+
+/* The exact propagation (cold): theta (exact_theta()) applied as 2^n equal steps within
+ * integrate_wide()'s range (no sin/cos, no division). */
+COLD static void integrate_exact(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
+                                 const int32_t corr[3])
+{
+    int32_t t[3];
+    unsigned n = exact_theta(cf, gyro_q25, dt, corr, t);
     for (uint32_t i = 0; i < ((uint32_t)1 << n); i++) {
-        if (!integrate_wide(q, t)) {
-            normalize_state(q);
+        if (!integrate_wide(&cf->q, t)) {
+            normalize_state(&cf->q);
         }
     }
 }
 
 /*
  * The fast propagation q <- q exp(theta) (docs/fixed-point.md, "Fast propagation"), for every
- * |theta_i| < 2^-4 rad, theta in Q2.30; qh/ql are the 16-bit halves of q.
+ * |theta_i| < 2^-4 rad, theta in Q2.30; qh/ql are the 16-bit halves of q (the update's rows
+ * have them too: formed again here, so that propagate() can end in a tail call, which takes
+ * its frame off the stack below this one).
  *   exp(theta) = (1 - h, (1 + sm1) theta), h = t2/2 - t2^2/24, sm1 = -t2/6 + t2^2/120, t2 =
  * |theta|^2 (the fourth-order series of cf_f32.c; truncation below 2e-8 here). q (1 - h) + q (0, v)
  * is formed from 16 x 16 products; the rounding of h is a common factor of all four components
@@ -453,9 +520,11 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
  * Then one first-order normalization step q <- q (1 + e/2), e = 1 - |q|^2 (exact to
  * 1.5 e^2 / 4; |e| <= 2^-16 here), with |q|^2 from the 16-bit halves.
  */
-NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const int32_t ql[4],
-                                    const int32_t th[3])
+NOINLINE static void integrate_fast(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
 {
+    const int32_t th[3] = {tx, ty, tz};
+    const int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
+    const int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
     int32_t t18[3], vh[3], vl[3];
     for (unsigned i = 0; i < 3u; i++) {
         t18[i] = rnd32(th[i], 12u); /* Q14.18, |t18| <= 2^14 */
@@ -530,9 +599,9 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
  * component sum qh theta / 2^14; the dropped ql theta / 2^30 is below 1 LSB and zero-mean.
  * Inlined into the update: at rest (where it runs) that saves 21 instructions on Cortex-M0+, in
  * motion it costs 21 (more spills in the update). */
-static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const int32_t th[3])
+static INLINE void integrate_tiny(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
 {
-    int32_t tx = th[0], ty = th[1], tz = th[2];
+    const int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
     int32_t n[4] = {q->w - rnd32(qh[1] * tx + qh[2] * ty + qh[3] * tz, 14u),
                     q->x + rnd32(qh[0] * tx + qh[2] * tz - qh[3] * ty, 14u),
                     q->y + rnd32(qh[0] * ty - qh[1] * tz + qh[3] * tx, 14u),
@@ -547,9 +616,8 @@ static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const i
  * 0 <= qb < 2^18): q theta / 2^30 = qa theta / 2^12 + qb theta / 2^30, the sums of three
  * qa theta below 2^12 sqrt(3) 2^18 < 2^31; theta >> 7 in the second (the dropped part below
  * 2^-5 LSB). */
-NOINLINE static void integrate_small(qimu_quat_q30 *q, const int32_t th[3])
+NOINLINE static void integrate_small(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
 {
-    int32_t tx = th[0], ty = th[1], tz = th[2];
     int32_t sx = asr32(tx, 7u), sy = asr32(ty, 7u), sz = asr32(tz, 7u);
     int32_t aw = asr32(q->w, 18u), ax = asr32(q->x, 18u), ay = asr32(q->y, 18u),
             az = asr32(q->z, 18u);
@@ -674,12 +742,12 @@ static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, i
     return 1;
 }
 
-/* R(q_es) from the 16-bit halves of q_es (qh Q2.14 and the remainder ql): the rows r1 (east)
- * and r2 (north) in sensor axes, Q2.14, from the nine products of the high halves (Q4.28;
- * half of each entry, rounded once); correct_heading() forms the third row (up) from qh (the
- * 6D update does not keep its products). */
+/* R(q_es) from the 16-bit high halves of q_es (qh, Q2.14): the rows r1 (east) and r2 (north)
+ * in sensor axes, Q2.14, from the nine products of the high halves (Q4.28; half of each entry,
+ * rounded once); correct_heading() forms the third row (up) from qh (the 6D update does not
+ * keep its products). The integrators form the halves they need themselves. */
 typedef struct {
-    int32_t qh[4], ql[4];
+    int32_t qh[4];
     int32_t r1[3], r2[3];
 } q30_rows;
 
@@ -689,10 +757,6 @@ static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
     rw->qh[1] = hi16(cf->q.x);
     rw->qh[2] = hi16(cf->q.y);
     rw->qh[3] = hi16(cf->q.z);
-    rw->ql[0] = lo16(cf->q.w);
-    rw->ql[1] = lo16(cf->q.x);
-    rw->ql[2] = lo16(cf->q.y);
-    rw->ql[3] = lo16(cf->q.z);
     int32_t w = rw->qh[0], x = rw->qh[1], y = rw->qh[2], z = rw->qh[3];
     int32_t xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;
     int32_t wx = w * x, wy = w * y, wz = w * z;
@@ -1234,10 +1298,13 @@ static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, in
 /* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
  * from four 16 x 16 products. Steps beyond the fast range (or a heading just set: big) take the
  * exact path (docs/filter.md, "Propagation"), which applies integrate_wide() once within its
- * range (a 2000 deg/s gyro at 100 Hz: over-range). */
-static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t g[3], uint32_t dt,
-                             const int32_t corr[3], int big)
+ * range (a 2000 deg/s gyro at 100 Hz: over-range). Out of the update's frame, after it: no local
+ * here has its address taken, so that each integrator is a tail call (its frame replaces this
+ * one) and the deepest of them is one frame below update(). */
+NOINLINE static void propagate(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
+                               const int32_t corr[3], int big)
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     int32_t ub[3];
     for (unsigned i = 0; i < 3u; i++) {
         ub[i] = sub_sat(g[i], rnd32(cf->bias[i], 5u));
@@ -1258,15 +1325,15 @@ static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t 
         big = th[i] >= FAST_TH_LIM || th[i] <= -FAST_TH_LIM;
     }
     if (big) {
-        integrate_exact(&cf->q, ub, dt, corr);
+        integrate_exact(cf, gyro_q25, dt, corr);
     } else if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
                th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
-        integrate_tiny(&cf->q, rw->qh, th);
+        integrate_tiny(&cf->q, th[0], th[1], th[2]);
     } else if (th[0] < SMALL_TH_LIM && th[0] > -SMALL_TH_LIM && th[1] < SMALL_TH_LIM &&
                th[1] > -SMALL_TH_LIM && th[2] < SMALL_TH_LIM && th[2] > -SMALL_TH_LIM) {
-        integrate_small(&cf->q, th);
+        integrate_small(&cf->q, th[0], th[1], th[2]);
     } else {
-        integrate_fast(&cf->q, rw->qh, rw->ql, th);
+        integrate_fast(&cf->q, th[0], th[1], th[2]);
     }
 }
 
@@ -1333,14 +1400,15 @@ NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     return 1;
 }
 
-/* One update of an initialized filter (first_sample()) with a valid time step dt and its
- * per-step gains gm / gs (docs/filter.md, "One update"); both entry points share it. It checks
- * the inputs (saturated by their formats; over-range against the full scale), then runs the
- * named steps in the order cf_f32.c's update runs them: rotation_rows, detect_rest,
- * correct_tilt, rest_and_bias, correct_heading, propagate, advance_startup. */
-NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+/* The corrections of one update (update()): the inputs checked (saturated by their formats;
+ * over-range against the full scale), then the named steps in the order cf_f32.c's update runs
+ * them: rotation_rows, detect_rest, correct_tilt, rest_and_bias, correct_heading, and
+ * advance_startup (which cf_f32.c runs after the propagation; the propagation reads neither
+ * the flags nor the start-up time). Writes half the correction rotation to corr; returns
+ * whether the heading was just set (the propagation then takes the exact path). */
+NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                             const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+                            uint32_t dt, const uint16_t *gm, const uint8_t *gs, int32_t corr[3])
 {
     uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
     int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
@@ -1352,7 +1420,7 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     rotation_rows(cf, &rw);
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
     unsigned ka = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
-    int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
+    corr[0] = corr[1] = corr[2] = 0;
     int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
     int still = detect_rest(cf, g, b, gm, gs, bits);
     uint32_t w = 65536u, dt_start = dt24; /* the start-up time this sample counts */
@@ -1375,8 +1443,37 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     } else if (cf->bits & QIMU_CF_FLAG_MAG_REJECTED) {
         bits |= QIMU_CF_FLAG_MAG_REJECTED;
     }
-    propagate(cf, &rw, g, dt, corr, resplit);
     cf->bits = advance_startup(cf, fast, dt_start, bits);
+    return resplit;
+}
+
+/* One update of an initialized filter (first_sample()) with a valid time step dt and its
+ * per-step gains gm / gs (docs/filter.md, "One update"). The corrections and the propagation
+ * are two frames side by side, not one inside the other: only corr, half the correction
+ * rotation over this step (Q2.30 rad), passes between them. */
+static INLINE void update_step(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                               uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+{
+    int32_t corr[3];
+    int big = correct(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs, corr);
+    propagate(cf, gyro_q25, dt, corr, big);
+}
+
+/* update_step() at the configured time step and gains: four arguments, all in registers, so
+ * that the entry points reach it by a tail call (their frames are gone below it). */
+NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    update_step(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+}
+
+/* update_step() at another time step, with the gains rescaled to it. */
+NOINLINE static void update_dt(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                               uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+{
+    update_step(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
 }
 
 /* The first sample, then (a tail call) the update; apart, so that the entry point stays a
@@ -1385,7 +1482,7 @@ COLD static void update_first(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
     if (first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
-        update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+        update(cf, gyro_q25, accel_q16, mag_q16);
     }
 }
 
@@ -1396,7 +1493,7 @@ void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         update_first(cf, gyro_q25, accel_q16, mag_q16);
         return;
     }
-    update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+    update(cf, gyro_q25, accel_q16, mag_q16);
 }
 
 void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
@@ -1424,7 +1521,7 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         return;
     }
     if (dt == c->dt) {
-        update(cf, gyro_q25, accel_q16, mag_q16, dt, c->gain_m, c->gain_s);
+        update(cf, gyro_q25, accel_q16, mag_q16);
         return;
     }
     if (dt > LONG_STEP_Q32 && dt / LONG_STEP_PERIODS > c->dt && (cf->bits & STATE_INIT)) {
@@ -1438,7 +1535,7 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     for (unsigned i = 0; i < (unsigned)QIMU_CF_Q30_GAINS; i++) {
         gain_scale(c->gain_m[i], c->gain_s[i], rho, &gm[i], &gs[i]);
     }
-    update(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
+    update_dt(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
 }
 
 uint16_t qimu_cf_flags_q30(const qimu_cf_q30 *cf)
