@@ -374,15 +374,16 @@ COLD static void init_tilt(qimu_cf_q30 *cf, const qimu_vec3_i32 *a)
 }
 
 /* The heading from the first magnetometer sample (as cf_f32.c init_from). */
-COLD static void init_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
+COLD static int init_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
 {
     qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
     uint64_t h2 = sq64(me.x) + sq64(me.y);
-    if (h2 > 0u) {
-        snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
-        cf->bits |= STATE_HEADING;
-        mag_learn(cf, m);
+    if (h2 == 0u) {
+        return 0;
     }
+    snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
+    cf->bits |= STATE_HEADING;
+    return 1;
 }
 
 /* The first valid accelerometer sample (as cf_f32.c init_from), in two calls one after the
@@ -393,8 +394,9 @@ COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_v
     init_tilt(cf, a);
     cf->bits |= STATE_INIT;
     cf->t_phase = 0u;
-    if (m != NULL) {
-        init_heading(cf, m);
+    if (m != NULL && init_heading(cf, m)) {
+        mag_learn(cf,
+                  m); /* after init_heading() returns: its frame and mag_learn()'s do not stack */
     }
 }
 
@@ -510,9 +512,8 @@ COLD static void integrate_exact(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
 
 /*
  * The fast propagation q <- q exp(theta) (docs/fixed-point.md, "Fast propagation"), for every
- * |theta_i| < 2^-4 rad, theta in Q2.30; qh/ql are the 16-bit halves of q (the update's rows
- * have them too: formed again here, so that propagate() can end in a tail call, which takes
- * its frame off the stack below this one).
+ * |theta_i| < 2^-4 rad, theta in Q2.30; qh/ql are the 16-bit halves of q (formed here from q:
+ * the rows that have them are gone with correct()'s frame).
  *   exp(theta) = (1 - h, (1 + sm1) theta), h = t2/2 - t2^2/24, sm1 = -t2/6 + t2^2/120, t2 =
  * |theta|^2 (the fourth-order series of cf_f32.c; truncation below 2e-8 here). q (1 - h) + q (0, v)
  * is formed from 16 x 16 products; the rounding of h is a common factor of all four components
@@ -809,12 +810,16 @@ static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, i
 
 /* The heading correction and the magnetic disturbance test (docs/filter.md, items 5 and 6);
  * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
- * out of the 6D update). */
-NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
-                                         const q30_rows *rw, int fast, uint32_t w, uint32_t dt24,
-                                         const uint16_t *gm, const uint8_t *gs, int32_t corr[3],
-                                         uint16_t bits)
+ * out of the 6D update). The rows are formed again here from q (unchanged since tilt_step()):
+ * kept from there, they would sit in the frame below which the rest phase's at_rest() runs. */
+NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16, uint32_t w,
+                                         uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
+                                         int32_t corr[3], uint16_t bits)
 {
+    q30_rows rows;
+    rotation_rows(cf, &rows);
+    const q30_rows *rw = &rows;
+    const int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
     const int32_t *r1 = rw->r1, *r2 = rw->r2;
     const int32_t half28 = (int32_t)1 << 27;
     const int32_t *qh = rw->qh; /* the products of rotation_rows() */
@@ -1162,9 +1167,10 @@ COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
 /* The rest detector's gyro test (docs/filter.md, "Rest"): the rate close to its low-pass
  * (which it updates; deviation in Q1.15 rad/s for the test) and, once the bias is known, close
  * to the bias. Out of line: fewer values live in the update on Cortex-M0+. */
-NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32_t b[3],
+NOINLINE static int detect_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, const int32_t b[3],
                                 const uint16_t *gm, const uint8_t *gs, uint16_t bits)
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     const qimu_cf_config_q30 *c = &cf->cfg;
     /* the gain in locals: gs is a byte pointer, which the stores to gyro_lp could alias */
     const int32_t km = gm[G_REST];
@@ -1295,15 +1301,20 @@ static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, in
     return bits;
 }
 
+/* What remains of the propagation after propagate(). */
+enum { STEP_DONE, STEP_SMALL, STEP_FAST, STEP_EXACT };
+
 /* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
  * from four 16 x 16 products. Steps beyond the fast range (or a heading just set: big) take the
  * exact path (docs/filter.md, "Propagation"), which applies integrate_wide() once within its
- * range (a 2000 deg/s gyro at 100 Hz: over-range). Out of the update's frame, after it: no local
- * here has its address taken, so that each integrator is a tail call (its frame replaces this
- * one) and the deepest of them is one frame below update(). */
-NOINLINE static void propagate(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
-                               const int32_t corr[3], int big)
+ * range (a 2000 deg/s gyro at 100 Hz: over-range). The tiny steps are integrated here; for the
+ * others theta replaces c in corr_th (the exact path keeps c) and the integrator to run is
+ * returned: update() calls it after this frame is gone, so that the integrators' frames (the
+ * largest of an update) stack on update()'s alone (Cortex-M0+ code has no tail calls). */
+NOINLINE static unsigned propagate(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
+                                   int32_t corr_th[3], int big)
 {
+    const int32_t *corr = corr_th;
     const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     int32_t ub[3];
     for (unsigned i = 0; i < 3u; i++) {
@@ -1325,15 +1336,32 @@ NOINLINE static void propagate(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, u
         big = th[i] >= FAST_TH_LIM || th[i] <= -FAST_TH_LIM;
     }
     if (big) {
-        integrate_exact(cf, gyro_q25, dt, corr);
-    } else if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
-               th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
+        return STEP_EXACT;
+    }
+    if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
+        th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
         integrate_tiny(&cf->q, th[0], th[1], th[2]);
-    } else if (th[0] < SMALL_TH_LIM && th[0] > -SMALL_TH_LIM && th[1] < SMALL_TH_LIM &&
-               th[1] > -SMALL_TH_LIM && th[2] < SMALL_TH_LIM && th[2] > -SMALL_TH_LIM) {
-        integrate_small(&cf->q, th[0], th[1], th[2]);
-    } else {
-        integrate_fast(&cf->q, th[0], th[1], th[2]);
+        return STEP_DONE;
+    }
+    corr_th[0] = th[0];
+    corr_th[1] = th[1];
+    corr_th[2] = th[2];
+    return th[0] < SMALL_TH_LIM && th[0] > -SMALL_TH_LIM && th[1] < SMALL_TH_LIM &&
+                   th[1] > -SMALL_TH_LIM && th[2] < SMALL_TH_LIM && th[2] > -SMALL_TH_LIM
+               ? STEP_SMALL
+               : STEP_FAST;
+}
+
+/* The integrator propagate() left to run: theta (or, for the exact path, c) in ct. */
+static INLINE void integrate_step(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
+                                  const int32_t ct[3], unsigned step)
+{
+    if (step == STEP_FAST) {
+        integrate_fast(&cf->q, ct[0], ct[1], ct[2]);
+    } else if (step == STEP_SMALL) {
+        integrate_small(&cf->q, ct[0], ct[1], ct[2]);
+    } else if (step == STEP_EXACT) {
+        integrate_exact(cf, gyro_q25, dt, ct);
     }
 }
 
@@ -1353,8 +1381,9 @@ static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24,
 
 /* The flags an update starts from: the carried state (INITIALIZING is the start-up phase's
  * state and is carried, as in cf_f32.c) and the gyro's over-range against the full scale. */
-static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
+static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25)
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     const qimu_cf_config_q30 *c = &cf->cfg;
     uint16_t bits =
         (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING | QIMU_CF_FLAG_BIAS_VALID |
@@ -1379,9 +1408,8 @@ static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
 NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                                  const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
-    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
-    uint16_t bits = input_bits(cf, g);
+    uint16_t bits = input_bits(cf, gyro_q25);
     if (a.x == 0 && a.y == 0 && a.z == 0) {
         cf->skipped.accel = sat_inc(cf->skipped.accel);
         cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
@@ -1394,11 +1422,37 @@ NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     cf->bits = bits;
     init_from(cf, &a, mag_q16 != NULL ? &m0 : NULL);
     /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
-    cf->gyro_lp[0] = g[0];
-    cf->gyro_lp[1] = g[1];
-    cf->gyro_lp[2] = g[2];
+    cf->gyro_lp[0] = gyro_q25->x;
+    cf->gyro_lp[1] = gyro_q25->y;
+    cf->gyro_lp[2] = gyro_q25->z;
     return 1;
 }
+
+/* The tilt step of one update: the rotation rows (rotation_rows()) and the tilt correction
+ * (correct_tilt()), out of correct()'s frame, so that their values are not on the stack when
+ * the rest phase's at_rest() and the heading correction run; the bias b is the filter's own
+ * (correct() clamps it in rest_and_bias()). */
+NOINLINE static uint16_t tilt_step(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, uint32_t dt24,
+                                   uint32_t w, const uint16_t *gm, const uint8_t *gs,
+                                   int32_t corr[3], uint16_t bits)
+{
+    q30_rows rw;
+    rotation_rows(cf, &rw);
+    int accel_ok = a->x != 0 || a->y != 0 || a->z != 0;
+    int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
+    unsigned ka = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
+    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
+    return correct_tilt(cf, &rw, a, accel_ok, fast, ka, was_rej, dt24, w, gm, gs, corr, cf->bias,
+                        bits);
+}
+
+/* A time step other than the configured one, and the per-step gains rescaled to it
+ * (qimu_cf_update_dt_q30()); NULL where the update takes the configured ones. */
+typedef struct {
+    uint32_t dt;
+    uint16_t gm[QIMU_CF_Q30_GAINS];
+    uint8_t gs[QIMU_CF_Q30_GAINS];
+} q30_rate;
 
 /* The corrections of one update (update()): the inputs checked (saturated by their formats;
  * over-range against the full scale), then the named steps in the order cf_f32.c's update runs
@@ -1408,21 +1462,20 @@ NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
  * whether the heading was just set (the propagation then takes the exact path). */
 NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                             const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                            uint32_t dt, const uint16_t *gm, const uint8_t *gs, int32_t corr[3])
+                            int32_t corr[3], const q30_rate *rate)
 {
-    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
-    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    const uint32_t dt = rate != NULL ? rate->dt : cf->cfg.dt;
+    const uint16_t *gm = rate != NULL ? rate->gm : cf->cfg.gain_m;
+    const uint8_t *gs = rate != NULL ? rate->gs : cf->cfg.gain_s;
     qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
     int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
     uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
-    uint16_t bits = input_bits(cf, g);
-    q30_rows rw;
-    rotation_rows(cf, &rw);
+    uint16_t bits = input_bits(cf, gyro_q25);
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
-    unsigned ka = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
     corr[0] = corr[1] = corr[2] = 0;
-    int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
-    int still = detect_rest(cf, g, b, gm, gs, bits);
+    /* the bias is worked on in place: each step reads it as the previous one left it, and
+     * rest_and_bias() clamps it */
+    int still = detect_rest(cf, gyro_q25, cf->bias, gm, gs, bits);
     uint32_t w = 65536u, dt_start = dt24; /* the start-up time this sample counts */
     if (fast && (bits & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
         /* re-converging after an over-range: the start-up gains and time weighted by how far
@@ -1433,12 +1486,12 @@ NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
             bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
         }
     }
-    bits = correct_tilt(cf, &rw, &a, accel_ok, fast, ka, was_rej, dt24, w, gm, gs, corr, b, bits);
-    bits = rest_and_bias(cf, &a, still, gm, gs, dt24, b, bits);
+    bits = tilt_step(cf, &a, dt24, w, gm, gs, corr, bits);
+    bits = rest_and_bias(cf, &a, still, gm, gs, dt24, cf->bias, bits);
     int resplit = 0;
     if (mag_q16 != NULL) {
         uint16_t before = bits;
-        bits = correct_heading(cf, mag_q16, &rw, fast, w, dt24, gm, gs, corr, bits);
+        bits = correct_heading(cf, mag_q16, w, dt24, gm, gs, corr, bits);
         resplit = (bits & STATE_HEADING) && !(before & STATE_HEADING);
     } else if (cf->bits & QIMU_CF_FLAG_MAG_REJECTED) {
         bits |= QIMU_CF_FLAG_MAG_REJECTED;
@@ -1447,33 +1500,30 @@ NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     return resplit;
 }
 
-/* One update of an initialized filter (first_sample()) with a valid time step dt and its
- * per-step gains gm / gs (docs/filter.md, "One update"). The corrections and the propagation
- * are two frames side by side, not one inside the other: only corr, half the correction
- * rotation over this step (Q2.30 rad), passes between them. */
-static INLINE void update_step(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                               uint32_t dt, const uint16_t *gm, const uint8_t *gs)
-{
-    int32_t corr[3];
-    int big = correct(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs, corr);
-    propagate(cf, gyro_q25, dt, corr, big);
-}
-
-/* update_step() at the configured time step and gains: four arguments, all in registers, so
- * that the entry points reach it by a tail call (their frames are gone below it). */
+/* One update of an initialized filter (first_sample()) at the configured time step, or at
+ * another one with its gains (rate; docs/filter.md, "One update"). The corrections and the
+ * propagation are two frames side by side, not one inside the other: only corr, half the
+ * correction rotation over this step (Q2.30 rad), passes between them. Four arguments, all in
+ * registers, so that the entry points reach it by a tail call (their frames are gone below
+ * it). */
 NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                             const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
-    update_step(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+    int32_t corr[3];
+    int big = correct(cf, gyro_q25, accel_q16, mag_q16, corr, NULL);
+    unsigned step = propagate(cf, gyro_q25, cf->cfg.dt, corr, big);
+    integrate_step(cf, gyro_q25, cf->cfg.dt, corr, step);
 }
 
-/* update_step() at another time step, with the gains rescaled to it. */
+/* The same at another time step (rate). */
 NOINLINE static void update_dt(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                                const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                               uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+                               const q30_rate *rate)
 {
-    update_step(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
+    int32_t corr[3];
+    int big = correct(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
+    unsigned step = propagate(cf, gyro_q25, rate->dt, corr, big);
+    integrate_step(cf, gyro_q25, rate->dt, corr, step);
 }
 
 /* The first sample, then (a tail call) the update; apart, so that the entry point stays a
@@ -1530,12 +1580,12 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         cf->bits |= QIMU_CF_FLAG_INITIALIZING;
     }
     uint32_t rho = dt_ratio(cf, dt); /* dt / dt_cfg, Q16.16 */
-    uint16_t gm[QIMU_CF_Q30_GAINS];
-    uint8_t gs[QIMU_CF_Q30_GAINS];
+    q30_rate r;
+    r.dt = dt;
     for (unsigned i = 0; i < (unsigned)QIMU_CF_Q30_GAINS; i++) {
-        gain_scale(c->gain_m[i], c->gain_s[i], rho, &gm[i], &gs[i]);
+        gain_scale(c->gain_m[i], c->gain_s[i], rho, &r.gm[i], &r.gs[i]);
     }
-    update_dt(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
+    update_dt(cf, gyro_q25, accel_q16, mag_q16, &r);
 }
 
 uint16_t qimu_cf_flags_q30(const qimu_cf_q30 *cf)
