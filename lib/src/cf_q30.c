@@ -317,6 +317,13 @@ COLD static void normalize_state(qimu_quat_q30 *q)
     q->z = c[3];
 }
 
+/* q <- qz q: a call of its own, so that the product's copies (quaternions by value, the result
+ * through memory) are not in snap_heading()'s frame while it normalizes. */
+COLD static void turn_state(qimu_cf_q30 *cf, const qimu_quat_q30 *qz)
+{
+    cf->q = qimu_quat_mul_q30(*qz, cf->q);
+}
+
 /* As cf_f32.c snap_heading: rotate about the vertical so the horizontal field points north. */
 COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32_t h)
 {
@@ -326,7 +333,7 @@ COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32
         qz.z = ONE;
     }
     normalize_state(&qz);
-    cf->q = qimu_quat_mul_q30(qz, cf->q);
+    turn_state(cf, &qz);
     normalize_state(&cf->q);
 }
 
@@ -339,7 +346,8 @@ COLD static void mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
 }
 
 /* The tilt from the first valid accelerometer sample (as cf_f32.c init_from; a is not
- * normalized here, the quaternion is normalized at the end). */
+ * normalized here, and neither is the quaternion it leaves in q: first_sample() normalizes
+ * it). */
 COLD static void init_tilt(qimu_cf_q30 *cf, const qimu_vec3_i32 *a)
 {
     uint32_t na = qimu_fix_isqrt_u64(sq64(a->x) + sq64(a->y) + sq64(a->z)); /* Q16.16 */
@@ -370,34 +378,22 @@ COLD static void init_tilt(qimu_cf_q30 *cf, const qimu_vec3_i32 *a)
         }
     }
     cf->q = q;
-    normalize_state(&cf->q);
 }
 
-/* The heading from the first magnetometer sample (as cf_f32.c init_from). */
-COLD static int init_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
+/* The first magnetometer sample's field in the earth frame (as cf_f32.c init_from): e the
+ * east and north components and the horizontal magnitude (Q16.16); 0 when it has no
+ * horizontal part. */
+COLD static int first_field(const qimu_cf_q30 *cf, const qimu_vec3_i32 *m, int32_t e[3])
 {
     qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
     uint64_t h2 = sq64(me.x) + sq64(me.y);
     if (h2 == 0u) {
         return 0;
     }
-    snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
-    cf->bits |= STATE_HEADING;
+    e[0] = me.x;
+    e[1] = me.y;
+    e[2] = (int32_t)qimu_fix_isqrt_u64(h2);
     return 1;
-}
-
-/* The first valid accelerometer sample (as cf_f32.c init_from), in two calls one after the
- * other, so that the tilt's 64-bit values and the heading's library calls (each with its
- * quaternion copies) do not stack. */
-COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_vec3_i32 *m)
-{
-    init_tilt(cf, a);
-    cf->bits |= STATE_INIT;
-    cf->t_phase = 0u;
-    if (m != NULL && init_heading(cf, m)) {
-        mag_learn(cf,
-                  m); /* after init_heading() returns: its frame and mag_learn()'s do not stack */
-    }
 }
 
 static INLINE int renorm_try(qimu_quat_q30 *q, const int32_t n[4]);
@@ -1408,19 +1404,33 @@ static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25
 NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                                  const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
-    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
     uint16_t bits = input_bits(cf, gyro_q25);
-    if (a.x == 0 && a.y == 0 && a.z == 0) {
-        cf->skipped.accel = sat_inc(cf->skipped.accel);
-        cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
-        return 0;
+    /* As cf_f32.c init_from, in calls one after the other (none inside another), so that the
+     * tilt's 64-bit values, the library calls with their quaternion copies and the
+     * normalizations do not stack; the blocks let the accelerometer's and the magnetometer's
+     * copies share their place in this frame. */
+    {
+        qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+        if (a.x == 0 && a.y == 0 && a.z == 0) {
+            cf->skipped.accel = sat_inc(cf->skipped.accel);
+            cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
+            return 0;
+        }
+        cf->bits = bits;
+        init_tilt(cf, &a);
     }
-    qimu_vec3_i32 m0 = {0, 0, 0};
+    normalize_state(&cf->q);
+    cf->bits |= STATE_INIT;
+    cf->t_phase = 0u;
     if (mag_q16 != NULL) {
-        m0 = clamp_vec(mag_q16, MAG_LIM);
+        qimu_vec3_i32 m0 = clamp_vec(mag_q16, MAG_LIM);
+        int32_t e[3];
+        if (first_field(cf, &m0, e)) {
+            snap_heading(cf, e[0], e[1], e[2]);
+            cf->bits |= STATE_HEADING;
+            mag_learn(cf, &m0);
+        }
     }
-    cf->bits = bits;
-    init_from(cf, &a, mag_q16 != NULL ? &m0 : NULL);
     /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
     cf->gyro_lp[0] = gyro_q25->x;
     cf->gyro_lp[1] = gyro_q25->y;
