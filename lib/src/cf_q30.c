@@ -1511,11 +1511,11 @@ NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
 }
 
 /* One update of an initialized filter (first_sample()) at the configured time step, or at
- * another one with its gains (rate; docs/filter.md, "One update"). The corrections and the
- * propagation are two frames side by side, not one inside the other: only corr, half the
- * correction rotation over this step (Q2.30 rad), passes between them. Four arguments, all in
- * registers, so that the entry points reach it by a tail call (their frames are gone below
- * it). */
+ * another one with its gains (rate; docs/filter.md, "One update"). The corrections, the
+ * propagation's theta and the integrator are three calls side by side, none inside another:
+ * only corr, half the correction rotation over this step (Q2.30 rad), then theta, passes
+ * between them. Four arguments, all in registers, so that the entry points reach it by a tail
+ * call where the target's code has them (their frames are then gone below it). */
 NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                             const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
