@@ -519,13 +519,13 @@ COLD static void integrate_exact(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
  */
 NOINLINE static void integrate_fast(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
 {
+    /* No loops over the arrays here: indexed by constants only, they stay in registers (a loop
+     * index kept them in memory, in this frame, which is the deepest of an update in motion). */
     const int32_t th[3] = {tx, ty, tz};
     const int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
     const int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
-    int32_t t18[3], vh[3], vl[3];
-    for (unsigned i = 0; i < 3u; i++) {
-        t18[i] = rnd32(th[i], 12u); /* Q14.18, |t18| <= 2^14 */
-    }
+    /* Q14.18, |t18| <= 2^14 */
+    const int32_t t18[3] = {rnd32(th[0], 12u), rnd32(th[1], 12u), rnd32(th[2], 12u)};
     int32_t t2 = t18[0] * t18[0] + t18[1] * t18[1] + t18[2] * t18[2]; /* Q36, <= 3 2^28 */
     int32_t t2h = t2 >> 16;                                           /* Q20 */
     int32_t t4 = (t2h * t2h) >> 8;                                    /* t2^2, Q32 */
@@ -534,12 +534,12 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, int32_t tx, int32_t ty, in
     int32_t sm1 = ((t4 * 546) >> 12) - (t2h * 10923 + (((t2 & 0xFFFF) * 10923) >> 16));
     int32_t h16 = rnd32(h, 16u); /* Q20 */
     int32_t sh = hi16(sm1), sl = lo16(sm1);
-    for (unsigned i = 0; i < 3u; i++) {
-        /* v = theta (1 + sm1): t18 (Q18) sm1 (Q36) / 2^24 -> Q30. */
-        int32_t v = th[i] + rnd32(t18[i] * sh + asr32(t18[i] * sl + 0x8000, 16u), 8u);
-        vh[i] = hi16(v);
-        vl[i] = lo16(v);
-    }
+    /* v = theta (1 + sm1): t18 (Q18) sm1 (Q36) / 2^24 -> Q30. */
+#define V(i) (th[i] + rnd32(t18[i] * sh + asr32(t18[i] * sl + 0x8000, 16u), 8u))
+    const int32_t v[3] = {V(0), V(1), V(2)};
+#undef V
+    const int32_t vh[3] = {hi16(v[0]), hi16(v[1]), hi16(v[2])};
+    const int32_t vl[3] = {lo16(v[0]), lo16(v[1]), lo16(v[2])};
     /* q (0, v): per component sum qh vh * 4 + (qh vl + ql vh) / 2^14 (Q2.30). */
 #define PH(a, b) (qh[a] * vh[b])
 #define PM(a, b) (qh[a] * vl[b] + ql[a] * vh[b])
@@ -549,11 +549,11 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, int32_t tx, int32_t ty, in
     int32_t pz = (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 + rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u);
 #undef PH
 #undef PM
-    int32_t n[4] = {q->w + pw, q->x + px, q->y + py, q->z + pz};
-    for (unsigned i = 0; i < 4u; i++) {
-        /* - q h: (qh h16 + ql h16 / 2^16) / 2^4 with h16 in Q20. */
-        n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
-    }
+    /* - q h: (qh h16 + ql h16 / 2^16) / 2^4 with h16 in Q20. */
+#define QH(i) rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u)
+    const int32_t n[4] = {q->w + pw - QH(0), q->x + px - QH(1), q->y + py - QH(2),
+                          q->z + pz - QH(3)};
+#undef QH
     renorm_store(q, n);
 }
 
@@ -863,9 +863,10 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
         kmm = (uint16_t)(((uint32_t)kmm * w) >> 16);
     }
     int32_t ke = mul16(e, kmm, kms + 1u); /* km e / 2, Q2.30 */
-    for (unsigned i = 0; i < 3u; i++) {
-        corr[i] += mul_q14(ke, v[i]);
-    }
+    /* per axis, not a loop: v indexed by a loop variable would be kept in this frame */
+    corr[0] += mul_q14(ke, v[0]);
+    corr[1] += mul_q14(ke, v[1]);
+    corr[2] += mul_q14(ke, v[2]);
     return bits;
 }
 
@@ -1148,8 +1149,9 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
 
 /* (g - b)^2 in Q1.15 rad/s, each axis saturated at 2^15: the slow-rotation test of the rest
  * detector for rates far from the bias (cold). */
-COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
+COLD static uint32_t rest_rate2_exact(const qimu_vec3_i32 *gyro_q25, const int32_t b[3])
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     uint32_t u2 = 0u;
     for (unsigned i = 0; i < 3u; i++) {
         /* g clamped to +-2^30 first: the difference then fits, and q16 saturates it at
@@ -1158,6 +1160,15 @@ COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
         u2 += (uint32_t)(uq * uq);
     }
     return u2;
+}
+
+/* One axis of the rest detector's gyro low-pass: lp moves by the gain km / 2^ks towards the
+ * rate g; returns their difference in Q1.15 rad/s (saturated), for the test. */
+static INLINE int32_t lp_step(int32_t *lp, int32_t g, int32_t km, unsigned ks)
+{
+    int32_t d = sub_sat(g, *lp);
+    *lp += mul16(d, km, ks);
+    return q16(d, 10u);
 }
 
 /* The rest detector's gyro test (docs/filter.md, "Rest"): the rate close to its low-pass
@@ -1171,13 +1182,11 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, 
     /* the gain in locals: gs is a byte pointer, which the stores to gyro_lp could alias */
     const int32_t km = gm[G_REST];
     const unsigned ks = gs[G_REST];
-    uint32_t d2 = 0u;
-    for (unsigned i = 0; i < 3u; i++) {
-        int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
-        cf->gyro_lp[i] += mul16(d, km, ks);
-        int32_t dq = q16(d, 10u);
-        d2 += (uint32_t)(dq * dq);
-    }
+    /* per axis, not a loop: g indexed by a loop variable would be kept in this frame */
+    int32_t dq0 = lp_step(&cf->gyro_lp[0], g[0], km, ks);
+    int32_t dq1 = lp_step(&cf->gyro_lp[1], g[1], km, ks);
+    int32_t dq2 = lp_step(&cf->gyro_lp[2], g[2], km, ks);
+    uint32_t d2 = (uint32_t)(dq0 * dq0) + (uint32_t)(dq1 * dq1) + (uint32_t)(dq2 * dq2);
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
     int still = d2 < rg2;
     if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
@@ -1194,7 +1203,7 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, 
             int32_t qz = asr32((int32_t)(uz + 512u), 10u);
             u2 = (uint32_t)(qx * qx) + (uint32_t)(qy * qy) + (uint32_t)(qz * qz);
         } else {
-            u2 = rest_rate2_exact(g, b);
+            u2 = rest_rate2_exact(gyro_q25, b);
         }
         still = u2 < ((rg2 >> 3) * 3u); /* REST_BIAS_BAND2 (3/8) of rest_gyro^2 */
     }
@@ -1268,13 +1277,19 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     if (!run) {
         return (uint16_t)(bits | QIMU_CF_FLAG_ACCEL_REJECTED);
     }
-    for (unsigned i = 0; i < 3u; i++) {
-        /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
-        int32_t e = (fy * rw->r1[i] - fx * rw->r2[i]) * 4;
-        corr[i] = mul16(e, km, ks + 1u); /* k2 e / 2 */
-        if (!fast) {
-            b[i] -= mul16(e, kbm, kbs);
-        }
+    /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30; k2 e / 2 into corr.
+     * Written out per axis, not as a loop: the rows indexed by a loop variable were kept in
+     * memory, in tilt_step()'s frame. */
+    const int32_t e[3] = {(fy * rw->r1[0] - fx * rw->r2[0]) * 4,
+                          (fy * rw->r1[1] - fx * rw->r2[1]) * 4,
+                          (fy * rw->r1[2] - fx * rw->r2[2]) * 4};
+    corr[0] = mul16(e[0], km, ks + 1u);
+    corr[1] = mul16(e[1], km, ks + 1u);
+    corr[2] = mul16(e[2], km, ks + 1u);
+    if (!fast) {
+        b[0] -= mul16(e[0], kbm, kbs);
+        b[1] -= mul16(e[1], kbm, kbs);
+        b[2] -= mul16(e[2], kbm, kbs);
     }
     return bits;
 }
