@@ -282,6 +282,21 @@ static uint64_t sq64_sym(int32_t v)
     return (uint64_t)(a * a);
 }
 
+/* c mant 2^-shift rounded and saturated, INT32_MIN counted as -INT32_MAX (quat_q30.c's scale to
+ * a unit vector, one component). */
+static INLINE int32_t scale_unit(int32_t c, uint32_t mant, unsigned shift)
+{
+    int64_t v = c == INT32_MIN ? -(int64_t)INT32_MAX : (int64_t)c;
+    v *= (int64_t)mant;
+    return qimu_sat32(shift == 0u ? v : qimu_rshift_round(v, shift));
+}
+
+/* round(a b / 2^30) saturated (qimu_fix_mul_q30). */
+static INLINE int32_t mul_q30(int32_t a, int32_t b)
+{
+    return qimu_sat32(qimu_rshift_round((int64_t)a * b, 30u));
+}
+
 /* q <- qimu_quat_normalize_q30(q), the same arithmetic step by step (the scale by the
  * reciprocal square root of the exact |q|^2, then one Newton step), in place: the library call
  * takes q by value and returns it through memory, and its frame with the copies stacks on the
@@ -297,24 +312,23 @@ COLD static void normalize_state(qimu_quat_q30 *q)
     }
     qimu_fix_scaled r = qimu_fix_rsqrt_u64(n2);
     unsigned shift = (unsigned)-r.exp;
-    for (unsigned i = 0; i < 4u; i++) {
-        int64_t v = c[i] == INT32_MIN ? -(int64_t)INT32_MAX : (int64_t)c[i];
-        v *= (int64_t)r.mant;
-        c[i] = qimu_sat32(shift == 0u ? v : qimu_rshift_round(v, shift));
-    }
-    n2 = sq64_sym(c[0]) + sq64_sym(c[1]) + sq64_sym(c[2]) + sq64_sym(c[3]);
+    /* per component, not loops: c indexed by a loop variable would be kept in this frame */
+    int32_t w = scale_unit(c[0], r.mant, shift), x = scale_unit(c[1], r.mant, shift);
+    int32_t y = scale_unit(c[2], r.mant, shift), z = scale_unit(c[3], r.mant, shift);
+    n2 = sq64_sym(w) + sq64_sym(x) + sq64_sym(y) + sq64_sym(z);
     const uint64_t one = (uint64_t)1 << 60;
     const uint64_t band = (uint64_t)1 << (60 - QIMU_QUAT_Q30_RENORM_SHIFT);
     if (n2 <= one + band && n2 >= one - band) {
         int32_t f = ONE + (int32_t)qimu_rshift_round((int64_t)one - (int64_t)n2, 31u);
-        for (unsigned i = 0; i < 4u; i++) {
-            c[i] = qimu_sat32(qimu_rshift_round((int64_t)c[i] * f, 30u)); /* qimu_fix_mul_q30 */
-        }
+        w = mul_q30(w, f);
+        x = mul_q30(x, f);
+        y = mul_q30(y, f);
+        z = mul_q30(z, f);
     }
-    q->w = c[0];
-    q->x = c[1];
-    q->y = c[2];
-    q->z = c[3];
+    q->w = w;
+    q->x = x;
+    q->y = y;
+    q->z = z;
 }
 
 /* q <- qz q: a call of its own, so that the product's copies (quaternions by value, the result
@@ -411,12 +425,11 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
  */
 NOINLINE static int integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
 {
-    int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
-    int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
-    int32_t t16[3], vh[3], vl[3];
-    for (unsigned i = 0; i < 3u; i++) {
-        t16[i] = rnd32(th[i], 14u); /* Q16.16, |t16| <= 2^14 */
-    }
+    /* indexed by constants only, as in integrate_fast(), so that the arrays stay in registers */
+    const int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
+    const int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
+    /* Q16.16, |t16| <= 2^14 */
+    const int32_t t16[3] = {rnd32(th[0], 14u), rnd32(th[1], 14u), rnd32(th[2], 14u)};
     int32_t t2 = t16[0] * t16[0] + t16[1] * t16[1] + t16[2] * t16[2]; /* Q32, <= 2^28 */
     int32_t t2h = t2 >> 16;                                           /* Q16 */
     int32_t t4 = (t2h * t2h) >> 8;                                    /* t2^2, Q24 */
@@ -426,25 +439,26 @@ NOINLINE static int integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
     int32_t sm1 = ((t4 * 546) >> 8) - (t2h * 10923 + (((t2 & 0xFFFF) * 10923) >> 16));
     int32_t h16 = rnd32(h, 12u); /* Q20, <= 2^15 */
     int32_t sh = hi16(sm1), sl = lo16(sm1);
-    for (unsigned i = 0; i < 3u; i++) {
-        /* v = theta (1 + sm1): theta (Q30) sm1 (Q32) / 2^32 from the halves. */
-        int32_t th_h = hi16(th[i]), th_l = lo16(th[i]);
-        int32_t v = th[i] + th_h * sh + rnd32(th_h * sl + th_l * sh, 16u);
-        vh[i] = hi16(v);
-        vl[i] = lo16(v);
-    }
+    /* v = theta (1 + sm1): theta (Q30) sm1 (Q32) / 2^32 from the halves. */
+#define V(i) (th[i] + hi16(th[i]) * sh + rnd32(hi16(th[i]) * sl + lo16(th[i]) * sh, 16u))
+    const int32_t v[3] = {V(0), V(1), V(2)};
+#undef V
+    const int32_t vh[3] = {hi16(v[0]), hi16(v[1]), hi16(v[2])};
+    const int32_t vl[3] = {lo16(v[0]), lo16(v[1]), lo16(v[2])};
 #define PH(a, b) (qh[a] * vh[b])
 #define PM(a, b) (qh[a] * vl[b] + ql[a] * vh[b])
-    int32_t n[4] = {
-        q->w - (PH(1, 0) + PH(2, 1) + PH(3, 2)) * 4 - rnd32(PM(1, 0) + PM(2, 1) + PM(3, 2), 14u),
-        q->x + (PH(0, 0) + PH(2, 2) - PH(3, 1)) * 4 + rnd32(PM(0, 0) + PM(2, 2) - PM(3, 1), 14u),
-        q->y + (PH(0, 1) - PH(1, 2) + PH(3, 0)) * 4 + rnd32(PM(0, 1) - PM(1, 2) + PM(3, 0), 14u),
-        q->z + (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 + rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u)};
+#define QH(i)    rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u)
+    const int32_t n[4] = {q->w - (PH(1, 0) + PH(2, 1) + PH(3, 2)) * 4 -
+                              rnd32(PM(1, 0) + PM(2, 1) + PM(3, 2), 14u) - QH(0),
+                          q->x + (PH(0, 0) + PH(2, 2) - PH(3, 1)) * 4 +
+                              rnd32(PM(0, 0) + PM(2, 2) - PM(3, 1), 14u) - QH(1),
+                          q->y + (PH(0, 1) - PH(1, 2) + PH(3, 0)) * 4 +
+                              rnd32(PM(0, 1) - PM(1, 2) + PM(3, 0), 14u) - QH(2),
+                          q->z + (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 +
+                              rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u) - QH(3)};
 #undef PH
 #undef PM
-    for (unsigned i = 0; i < 4u; i++) {
-        n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
-    }
+#undef QH
     return renorm_try(q, n);
 }
 
