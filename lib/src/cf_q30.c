@@ -1506,7 +1506,8 @@ NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     const uint32_t dt = rate != NULL ? rate->dt : cf->cfg.dt;
     const uint16_t *gm = rate != NULL ? rate->gm : cf->cfg.gain_m;
     const uint8_t *gs = rate != NULL ? rate->gs : cf->cfg.gain_s;
-    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    const qimu_vec3_i32 *pa = accel_q16; /* within ACCEL_LIM (correct_clamped()) */
+    const qimu_vec3_i32 a = *pa;
     int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
     uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
     uint16_t bits = input_bits(cf, gyro_q25);
@@ -1519,14 +1520,14 @@ NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     if (fast && (bits & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
         /* re-converging after an over-range: the start-up gains and time weighted by how far
          * the sample reads gravity alone (as cf_f32.c) */
-        w = accel_ok ? gravity_weight(&a) : 0u;
+        w = accel_ok ? gravity_weight(pa) : 0u;
         dt_start = (uint32_t)(((uint64_t)dt24 * w) >> 16);
         if (w == 0u) {
             bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
         }
     }
-    bits = tilt_step(cf, &a, dt24, w, gm, gs, corr, bits);
-    bits = rest_and_bias(cf, &a, still, gm, gs, dt24, cf->bias, bits);
+    bits = tilt_step(cf, pa, dt24, w, gm, gs, corr, bits);
+    bits = rest_and_bias(cf, pa, still, gm, gs, dt24, cf->bias, bits);
     int resplit = 0;
     if (mag_q16 != NULL) {
         uint16_t before = bits;
@@ -1539,6 +1540,29 @@ NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
     return resplit;
 }
 
+/* correct() for an accelerometer sample beyond ACCEL_LIM on some axis (cold): with the sample
+ * saturated to it, in this frame, so that the common sample needs no copy in correct()'s. */
+COLD static int correct_clamped(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                                const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                                int32_t corr[3], const q30_rate *rate)
+{
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    return correct(cf, gyro_q25, &a, mag_q16, corr, rate);
+}
+
+/* correct() on an accelerometer sample saturated to ACCEL_LIM per axis. */
+static INLINE int correct_any(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                              const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                              int32_t corr[3], const q30_rate *rate)
+{
+    const qimu_vec3_i32 *a = accel_q16;
+    if (a->x > ACCEL_LIM || a->x < -ACCEL_LIM || a->y > ACCEL_LIM || a->y < -ACCEL_LIM ||
+        a->z > ACCEL_LIM || a->z < -ACCEL_LIM) {
+        return correct_clamped(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
+    }
+    return correct(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
+}
+
 /* One update of an initialized filter (first_sample()) at the configured time step, or at
  * another one with its gains (rate; docs/filter.md, "One update"). The corrections, the
  * propagation's theta and the integrator are three calls side by side, none inside another:
@@ -1549,7 +1573,7 @@ NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                             const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
     int32_t corr[3];
-    int big = correct(cf, gyro_q25, accel_q16, mag_q16, corr, NULL);
+    int big = correct_any(cf, gyro_q25, accel_q16, mag_q16, corr, NULL);
     unsigned step = propagate(cf, gyro_q25, cf->cfg.dt, corr, big);
     integrate_step(cf, gyro_q25, cf->cfg.dt, corr, step);
 }
@@ -1560,7 +1584,7 @@ NOINLINE static void update_dt(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                                const q30_rate *rate)
 {
     int32_t corr[3];
-    int big = correct(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
+    int big = correct_any(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
     unsigned step = propagate(cf, gyro_q25, rate->dt, corr, big);
     integrate_step(cf, gyro_q25, rate->dt, corr, step);
 }
