@@ -818,6 +818,19 @@ static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, i
     return ok;
 }
 
+/* The heading from a first usable magnetometer sample in an update (correct_heading(), cold):
+ * the snap and the field's learning, with the field saturated again here, so that the common
+ * sample's copy in correct_heading() needs no place in memory. */
+COLD static uint16_t heading_first(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16, int32_t mex,
+                                   int32_t mey, uint16_t bits)
+{
+    qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
+    cf->bits = bits;
+    snap_heading(cf, mex, mey, (int32_t)qimu_fix_isqrt_u64(sq64(mex) + sq64(mey)));
+    mag_learn(cf, &m);
+    return (uint16_t)(cf->bits | STATE_HEADING);
+}
+
 /* The heading correction and the magnetic disturbance test (docs/filter.md, items 5 and 6);
  * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
  * out of the 6D update). The rows are formed again here from q (unchanged since tilt_step()):
@@ -848,10 +861,7 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
         return (uint16_t)(bits | QIMU_CF_FLAG_BAD_MAG);
     }
     if (!(bits & STATE_HEADING)) {
-        cf->bits = bits;
-        snap_heading(cf, mex, mey, (int32_t)qimu_fix_isqrt_u64(sq64(mex) + sq64(mey)));
-        mag_learn(cf, &m);
-        return (uint16_t)(cf->bits | STATE_HEADING);
+        return heading_first(cf, mag_q16, mex, mey, bits);
     }
     mag_eval me;
     if (!mag_eval_fast(mex, mey, mez, cf->mag_ref_h, cf->mag_ref_z, c->mag_tol2, &me)) {
