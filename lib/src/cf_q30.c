@@ -1435,40 +1435,55 @@ static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25
     return bits;
 }
 
-/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
- * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
- * ends here; otherwise update() follows with the filter initialized. Called by the entry
- * points before update(), so that the initialization's calls (64-bit square roots, the
- * heading snap) do not stack on the update's frame. */
-NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                                 const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+/* The first sample's tilt (first_sample()): the flags, and the tilt from a usable
+ * accelerometer sample (not normalized yet); 0 when the sample is zero (the filter stays
+ * uninitialized). */
+COLD static int first_tilt(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                           const qimu_vec3_i32 *accel_q16)
 {
     uint16_t bits = input_bits(cf, gyro_q25);
-    /* As cf_f32.c init_from, in calls one after the other (none inside another), so that the
-     * tilt's 64-bit values, the library calls with their quaternion copies and the
-     * normalizations do not stack; the blocks let the accelerometer's and the magnetometer's
-     * copies share their place in this frame. */
-    {
-        qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
-        if (a.x == 0 && a.y == 0 && a.z == 0) {
-            cf->skipped.accel = sat_inc(cf->skipped.accel);
-            cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
-            return 0;
-        }
-        cf->bits = bits;
-        init_tilt(cf, &a);
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    if (a.x == 0 && a.y == 0 && a.z == 0) {
+        cf->skipped.accel = sat_inc(cf->skipped.accel);
+        cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
+        return 0;
+    }
+    cf->bits = bits;
+    init_tilt(cf, &a);
+    return 1;
+}
+
+/* The first sample's heading (first_sample()): from a magnetometer sample with a horizontal
+ * part, the snap and the field's learning. */
+COLD static void first_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16)
+{
+    qimu_vec3_i32 m0 = clamp_vec(mag_q16, MAG_LIM);
+    int32_t e[3];
+    if (first_field(cf, &m0, e)) {
+        snap_heading(cf, e[0], e[1], e[2]);
+        cf->bits |= STATE_HEADING;
+        mag_learn(cf, &m0);
+    }
+}
+
+/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
+ * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
+ * ends here; otherwise update() follows with the filter initialized. Run by the entry points
+ * before update(), so that the initialization's calls (64-bit square roots, the heading snap)
+ * do not stack on the update's frame; as cf_f32.c init_from, in calls one after the other
+ * (none inside another: the tilt's 64-bit values, the library calls with their quaternion
+ * copies and the normalizations do not stack), from the entry point's frame. */
+static INLINE int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    if (!first_tilt(cf, gyro_q25, accel_q16)) {
+        return 0;
     }
     normalize_state(&cf->q);
     cf->bits |= STATE_INIT;
     cf->t_phase = 0u;
     if (mag_q16 != NULL) {
-        qimu_vec3_i32 m0 = clamp_vec(mag_q16, MAG_LIM);
-        int32_t e[3];
-        if (first_field(cf, &m0, e)) {
-            snap_heading(cf, e[0], e[1], e[2]);
-            cf->bits |= STATE_HEADING;
-            mag_learn(cf, &m0);
-        }
+        first_heading(cf, mag_q16);
     }
     /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
     cf->gyro_lp[0] = gyro_q25->x;
