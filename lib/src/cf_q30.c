@@ -276,6 +276,69 @@ void qimu_cf_reset_q30(qimu_cf_q30 *cf)
         (uint16_t)((cf->bits & (FRAME_MASK | QIMU_CF_FLAG_BIAS_VALID)) | QIMU_CF_FLAG_INITIALIZING);
 }
 
+/* v^2 with INT32_MIN counted as -INT32_MAX (as quat_q30.c), so that four squares fit. */
+static uint64_t sq64_sym(int32_t v)
+{
+    int64_t a = v == INT32_MIN ? -(int64_t)INT32_MAX : (int64_t)v;
+    return (uint64_t)(a * a);
+}
+
+/* c mant 2^-shift rounded and saturated, INT32_MIN counted as -INT32_MAX (quat_q30.c's scale to
+ * a unit vector, one component). */
+static INLINE int32_t scale_unit(int32_t c, uint32_t mant, unsigned shift)
+{
+    int64_t v = c == INT32_MIN ? -(int64_t)INT32_MAX : (int64_t)c;
+    v *= (int64_t)mant;
+    return qimu_sat32(shift == 0u ? v : qimu_rshift_round(v, shift));
+}
+
+/* round(a b / 2^30) saturated (qimu_fix_mul_q30). */
+static INLINE int32_t mul_q30(int32_t a, int32_t b)
+{
+    return qimu_sat32(qimu_rshift_round((int64_t)a * b, 30u));
+}
+
+/* q <- qimu_quat_normalize_q30(q), the same arithmetic step by step (the scale by the
+ * reciprocal square root of the exact |q|^2, then one Newton step), in place: the library call
+ * takes q by value and returns it through memory, and its frame with the copies stacks on the
+ * caller's (cold: the first sample, a heading snap, a norm far from 1). */
+COLD static void normalize_state(qimu_quat_q30 *q)
+{
+    int32_t c[4] = {q->w, q->x, q->y, q->z};
+    uint64_t n2 = sq64_sym(c[0]) + sq64_sym(c[1]) + sq64_sym(c[2]) + sq64_sym(c[3]);
+    if (n2 == 0u) {
+        q->w = ONE;
+        q->x = q->y = q->z = 0;
+        return;
+    }
+    qimu_fix_scaled r = qimu_fix_rsqrt_u64(n2);
+    unsigned shift = (unsigned)-r.exp;
+    /* per component, not loops: c indexed by a loop variable would be kept in this frame */
+    int32_t w = scale_unit(c[0], r.mant, shift), x = scale_unit(c[1], r.mant, shift);
+    int32_t y = scale_unit(c[2], r.mant, shift), z = scale_unit(c[3], r.mant, shift);
+    n2 = sq64_sym(w) + sq64_sym(x) + sq64_sym(y) + sq64_sym(z);
+    const uint64_t one = (uint64_t)1 << 60;
+    const uint64_t band = (uint64_t)1 << (60 - QIMU_QUAT_Q30_RENORM_SHIFT);
+    if (n2 <= one + band && n2 >= one - band) {
+        int32_t f = ONE + (int32_t)qimu_rshift_round((int64_t)one - (int64_t)n2, 31u);
+        w = mul_q30(w, f);
+        x = mul_q30(x, f);
+        y = mul_q30(y, f);
+        z = mul_q30(z, f);
+    }
+    q->w = w;
+    q->x = x;
+    q->y = y;
+    q->z = z;
+}
+
+/* q <- qz q: a call of its own, so that the product's copies (quaternions by value, the result
+ * through memory) are not in snap_heading()'s frame while it normalizes. */
+COLD static void turn_state(qimu_cf_q30 *cf, const qimu_quat_q30 *qz)
+{
+    cf->q = qimu_quat_mul_q30(*qz, cf->q);
+}
+
 /* As cf_f32.c snap_heading: rotate about the vertical so the horizontal field points north. */
 COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32_t h)
 {
@@ -284,7 +347,9 @@ COLD static void snap_heading(qimu_cf_q30 *cf, int32_t mx_e, int32_t my_e, int32
         qz.w = 0;
         qz.z = ONE;
     }
-    cf->q = qimu_quat_normalize_q30(qimu_quat_mul_q30(qimu_quat_normalize_q30(qz), cf->q));
+    normalize_state(&qz);
+    turn_state(cf, &qz);
+    normalize_state(&cf->q);
 }
 
 COLD static void mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
@@ -295,9 +360,10 @@ COLD static void mag_learn(qimu_cf_q30 *cf, const qimu_vec3_i32 *m)
     cf->t_mag_rej = 0u;
 }
 
-/* First valid accelerometer sample (as cf_f32.c init_from; a is not normalized here, the
- * quaternion is normalized at the end). */
-COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_vec3_i32 *m)
+/* The tilt from the first valid accelerometer sample (as cf_f32.c init_from; a is not
+ * normalized here, and neither is the quaternion it leaves in q: first_sample() normalizes
+ * it). */
+COLD static void init_tilt(qimu_cf_q30 *cf, const qimu_vec3_i32 *a)
 {
     uint32_t na = qimu_fix_isqrt_u64(sq64(a->x) + sq64(a->y) + sq64(a->z)); /* Q16.16 */
     qimu_quat_q30 q = {(int32_t)na + a->z, a->y, -a->x, 0};                 /* Q16.16, < 2^26 */
@@ -326,23 +392,23 @@ COLD static void init_from(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, const qimu_v
             q.y = 0;
         }
     }
-    cf->q = qimu_quat_normalize_q30(q);
-    cf->bits |= STATE_INIT;
-    cf->t_phase = 0u;
-    if (m != NULL) {
-        qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
-        uint64_t h2 = sq64(me.x) + sq64(me.y);
-        if (h2 > 0u) {
-            snap_heading(cf, me.x, me.y, (int32_t)qimu_fix_isqrt_u64(h2));
-            mag_learn(cf, m);
-            cf->bits |= STATE_HEADING;
-        }
-    }
+    cf->q = q;
 }
 
-COLD static void normalize_state(qimu_quat_q30 *q)
+/* The first magnetometer sample's field in the earth frame (as cf_f32.c init_from): e the
+ * east and north components and the horizontal magnitude (Q16.16); 0 when it has no
+ * horizontal part. */
+COLD static int first_field(const qimu_cf_q30 *cf, const qimu_vec3_i32 *m, int32_t e[3])
 {
-    *q = qimu_quat_normalize_q30(*q);
+    qimu_vec3_i32 me = qimu_quat_rotate_q30(cf->q, *m);
+    uint64_t h2 = sq64(me.x) + sq64(me.y);
+    if (h2 == 0u) {
+        return 0;
+    }
+    e[0] = me.x;
+    e[1] = me.y;
+    e[2] = (int32_t)qimu_fix_isqrt_u64(h2);
+    return 1;
 }
 
 static INLINE int renorm_try(qimu_quat_q30 *q, const int32_t n[4]);
@@ -360,12 +426,11 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4]);
  */
 NOINLINE static int integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
 {
-    int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
-    int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
-    int32_t t16[3], vh[3], vl[3];
-    for (unsigned i = 0; i < 3u; i++) {
-        t16[i] = rnd32(th[i], 14u); /* Q16.16, |t16| <= 2^14 */
-    }
+    /* indexed by constants only, as in integrate_fast(), so that the arrays stay in registers */
+    const int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
+    const int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
+    /* Q16.16, |t16| <= 2^14 */
+    const int32_t t16[3] = {rnd32(th[0], 14u), rnd32(th[1], 14u), rnd32(th[2], 14u)};
     int32_t t2 = t16[0] * t16[0] + t16[1] * t16[1] + t16[2] * t16[2]; /* Q32, <= 2^28 */
     int32_t t2h = t2 >> 16;                                           /* Q16 */
     int32_t t4 = (t2h * t2h) >> 8;                                    /* t2^2, Q24 */
@@ -375,25 +440,26 @@ NOINLINE static int integrate_wide(qimu_quat_q30 *q, const int32_t th[3])
     int32_t sm1 = ((t4 * 546) >> 8) - (t2h * 10923 + (((t2 & 0xFFFF) * 10923) >> 16));
     int32_t h16 = rnd32(h, 12u); /* Q20, <= 2^15 */
     int32_t sh = hi16(sm1), sl = lo16(sm1);
-    for (unsigned i = 0; i < 3u; i++) {
-        /* v = theta (1 + sm1): theta (Q30) sm1 (Q32) / 2^32 from the halves. */
-        int32_t th_h = hi16(th[i]), th_l = lo16(th[i]);
-        int32_t v = th[i] + th_h * sh + rnd32(th_h * sl + th_l * sh, 16u);
-        vh[i] = hi16(v);
-        vl[i] = lo16(v);
-    }
+    /* v = theta (1 + sm1): theta (Q30) sm1 (Q32) / 2^32 from the halves. */
+#define V(i) (th[i] + hi16(th[i]) * sh + rnd32(hi16(th[i]) * sl + lo16(th[i]) * sh, 16u))
+    const int32_t v[3] = {V(0), V(1), V(2)};
+#undef V
+    const int32_t vh[3] = {hi16(v[0]), hi16(v[1]), hi16(v[2])};
+    const int32_t vl[3] = {lo16(v[0]), lo16(v[1]), lo16(v[2])};
 #define PH(a, b) (qh[a] * vh[b])
 #define PM(a, b) (qh[a] * vl[b] + ql[a] * vh[b])
-    int32_t n[4] = {
-        q->w - (PH(1, 0) + PH(2, 1) + PH(3, 2)) * 4 - rnd32(PM(1, 0) + PM(2, 1) + PM(3, 2), 14u),
-        q->x + (PH(0, 0) + PH(2, 2) - PH(3, 1)) * 4 + rnd32(PM(0, 0) + PM(2, 2) - PM(3, 1), 14u),
-        q->y + (PH(0, 1) - PH(1, 2) + PH(3, 0)) * 4 + rnd32(PM(0, 1) - PM(1, 2) + PM(3, 0), 14u),
-        q->z + (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 + rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u)};
+#define QH(i)    rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u)
+    const int32_t n[4] = {q->w - (PH(1, 0) + PH(2, 1) + PH(3, 2)) * 4 -
+                              rnd32(PM(1, 0) + PM(2, 1) + PM(3, 2), 14u) - QH(0),
+                          q->x + (PH(0, 0) + PH(2, 2) - PH(3, 1)) * 4 +
+                              rnd32(PM(0, 0) + PM(2, 2) - PM(3, 1), 14u) - QH(1),
+                          q->y + (PH(0, 1) - PH(1, 2) + PH(3, 0)) * 4 +
+                              rnd32(PM(0, 1) - PM(1, 2) + PM(3, 0), 14u) - QH(2),
+                          q->z + (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 +
+                              rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u) - QH(3)};
 #undef PH
 #undef PM
-    for (unsigned i = 0; i < 4u; i++) {
-        n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
-    }
+#undef QH
     return renorm_try(q, n);
 }
 
@@ -409,18 +475,19 @@ static int wide_ok(const int32_t th[3])
     return t0 * t0 + t1 * t1 + t2 * t2 <= EXP_SERIES_MAX2;
 }
 
-/* The exact propagation (cold): theta = u dt / 2 + corr from the 64-bit products, any size;
- * beyond integrate_wide()'s range it is applied as 2^n equal steps (no sin/cos, no
- * division). */
-COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t dt,
-                                 const int32_t corr[3])
+/* The exact step's theta = u dt / 2 + corr from the 64-bit products, any size, halved until it
+ * is in integrate_wide()'s range: t = theta / 2^n; returns n. Apart from integrate_exact(), so
+ * that its 64-bit values are off the stack while the steps run. */
+NOINLINE static unsigned exact_theta(const qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                                     uint32_t dt, const int32_t corr[3], int32_t t[3])
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     int64_t th[3];
     for (unsigned i = 0; i < 3u; i++) {
-        th[i] = qimu_rshift_round((int64_t)u[i] * (int64_t)dt, 28u) + corr[i];
+        int32_t u = sub_sat(g[i], rnd32(cf->bias[i], 5u)); /* as propagate() */
+        th[i] = qimu_rshift_round((int64_t)u * (int64_t)dt, 28u) + corr[i];
     }
     unsigned n = 0;
-    int32_t t[3];
     for (;;) {
         int64_t lim = (int64_t)1 << 30;
         if (th[0] < lim && th[0] > -lim && th[1] < lim && th[1] > -lim && th[2] < lim &&
@@ -437,16 +504,27 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
         }
         n++;
     }
+    return n;
+}
+
+/* The exact propagation (cold): theta (exact_theta()) applied as 2^n equal steps within
+ * integrate_wide()'s range (no sin/cos, no division). */
+COLD static void integrate_exact(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
+                                 const int32_t corr[3])
+{
+    int32_t t[3];
+    unsigned n = exact_theta(cf, gyro_q25, dt, corr, t);
     for (uint32_t i = 0; i < ((uint32_t)1 << n); i++) {
-        if (!integrate_wide(q, t)) {
-            normalize_state(q);
+        if (!integrate_wide(&cf->q, t)) {
+            normalize_state(&cf->q);
         }
     }
 }
 
 /*
  * The fast propagation q <- q exp(theta) (docs/fixed-point.md, "Fast propagation"), for every
- * |theta_i| < 2^-4 rad, theta in Q2.30; qh/ql are the 16-bit halves of q.
+ * |theta_i| < 2^-4 rad, theta in Q2.30; qh/ql are the 16-bit halves of q (formed here from q:
+ * the rows that have them are gone with correct()'s frame).
  *   exp(theta) = (1 - h, (1 + sm1) theta), h = t2/2 - t2^2/24, sm1 = -t2/6 + t2^2/120, t2 =
  * |theta|^2 (the fourth-order series of cf_f32.c; truncation below 2e-8 here). q (1 - h) + q (0, v)
  * is formed from 16 x 16 products; the rounding of h is a common factor of all four components
@@ -454,13 +532,15 @@ COLD static void integrate_exact(qimu_quat_q30 *q, const int32_t u[3], uint32_t 
  * Then one first-order normalization step q <- q (1 + e/2), e = 1 - |q|^2 (exact to
  * 1.5 e^2 / 4; |e| <= 2^-16 here), with |q|^2 from the 16-bit halves.
  */
-NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const int32_t ql[4],
-                                    const int32_t th[3])
+NOINLINE static void integrate_fast(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
 {
-    int32_t t18[3], vh[3], vl[3];
-    for (unsigned i = 0; i < 3u; i++) {
-        t18[i] = rnd32(th[i], 12u); /* Q14.18, |t18| <= 2^14 */
-    }
+    /* No loops over the arrays here: indexed by constants only, they stay in registers (a loop
+     * index kept them in memory, in this frame, which is the deepest of an update in motion). */
+    const int32_t th[3] = {tx, ty, tz};
+    const int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
+    const int32_t ql[4] = {lo16(q->w), lo16(q->x), lo16(q->y), lo16(q->z)};
+    /* Q14.18, |t18| <= 2^14 */
+    const int32_t t18[3] = {rnd32(th[0], 12u), rnd32(th[1], 12u), rnd32(th[2], 12u)};
     int32_t t2 = t18[0] * t18[0] + t18[1] * t18[1] + t18[2] * t18[2]; /* Q36, <= 3 2^28 */
     int32_t t2h = t2 >> 16;                                           /* Q20 */
     int32_t t4 = (t2h * t2h) >> 8;                                    /* t2^2, Q32 */
@@ -469,12 +549,12 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const
     int32_t sm1 = ((t4 * 546) >> 12) - (t2h * 10923 + (((t2 & 0xFFFF) * 10923) >> 16));
     int32_t h16 = rnd32(h, 16u); /* Q20 */
     int32_t sh = hi16(sm1), sl = lo16(sm1);
-    for (unsigned i = 0; i < 3u; i++) {
-        /* v = theta (1 + sm1): t18 (Q18) sm1 (Q36) / 2^24 -> Q30. */
-        int32_t v = th[i] + rnd32(t18[i] * sh + asr32(t18[i] * sl + 0x8000, 16u), 8u);
-        vh[i] = hi16(v);
-        vl[i] = lo16(v);
-    }
+    /* v = theta (1 + sm1): t18 (Q18) sm1 (Q36) / 2^24 -> Q30. */
+#define V(i) (th[i] + rnd32(t18[i] * sh + asr32(t18[i] * sl + 0x8000, 16u), 8u))
+    const int32_t v[3] = {V(0), V(1), V(2)};
+#undef V
+    const int32_t vh[3] = {hi16(v[0]), hi16(v[1]), hi16(v[2])};
+    const int32_t vl[3] = {lo16(v[0]), lo16(v[1]), lo16(v[2])};
     /* q (0, v): per component sum qh vh * 4 + (qh vl + ql vh) / 2^14 (Q2.30). */
 #define PH(a, b) (qh[a] * vh[b])
 #define PM(a, b) (qh[a] * vl[b] + ql[a] * vh[b])
@@ -484,11 +564,11 @@ NOINLINE static void integrate_fast(qimu_quat_q30 *q, const int32_t qh[4], const
     int32_t pz = (PH(0, 2) + PH(1, 1) - PH(2, 0)) * 4 + rnd32(PM(0, 2) + PM(1, 1) - PM(2, 0), 14u);
 #undef PH
 #undef PM
-    int32_t n[4] = {q->w + pw, q->x + px, q->y + py, q->z + pz};
-    for (unsigned i = 0; i < 4u; i++) {
-        /* - q h: (qh h16 + ql h16 / 2^16) / 2^4 with h16 in Q20. */
-        n[i] -= rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u);
-    }
+    /* - q h: (qh h16 + ql h16 / 2^16) / 2^4 with h16 in Q20. */
+#define QH(i) rnd32(qh[i] * h16 + asr32(ql[i] * h16 + 0x8000, 16u), 4u)
+    const int32_t n[4] = {q->w + pw - QH(0), q->x + px - QH(1), q->y + py - QH(2),
+                          q->z + pz - QH(3)};
+#undef QH
     renorm_store(q, n);
 }
 
@@ -531,9 +611,9 @@ static INLINE void renorm_store(qimu_quat_q30 *q, const int32_t n[4])
  * component sum qh theta / 2^14; the dropped ql theta / 2^30 is below 1 LSB and zero-mean.
  * Inlined into the update: at rest (where it runs) that saves 21 instructions on Cortex-M0+, in
  * motion it costs 21 (more spills in the update). */
-static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const int32_t th[3])
+static INLINE void integrate_tiny(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
 {
-    int32_t tx = th[0], ty = th[1], tz = th[2];
+    const int32_t qh[4] = {hi16(q->w), hi16(q->x), hi16(q->y), hi16(q->z)};
     int32_t n[4] = {q->w - rnd32(qh[1] * tx + qh[2] * ty + qh[3] * tz, 14u),
                     q->x + rnd32(qh[0] * tx + qh[2] * tz - qh[3] * ty, 14u),
                     q->y + rnd32(qh[0] * ty - qh[1] * tz + qh[3] * tx, 14u),
@@ -548,9 +628,8 @@ static INLINE void integrate_tiny(qimu_quat_q30 *q, const int32_t qh[4], const i
  * 0 <= qb < 2^18): q theta / 2^30 = qa theta / 2^12 + qb theta / 2^30, the sums of three
  * qa theta below 2^12 sqrt(3) 2^18 < 2^31; theta >> 7 in the second (the dropped part below
  * 2^-5 LSB). */
-NOINLINE static void integrate_small(qimu_quat_q30 *q, const int32_t th[3])
+NOINLINE static void integrate_small(qimu_quat_q30 *q, int32_t tx, int32_t ty, int32_t tz)
 {
-    int32_t tx = th[0], ty = th[1], tz = th[2];
     int32_t sx = asr32(tx, 7u), sy = asr32(ty, 7u), sz = asr32(tz, 7u);
     int32_t aw = asr32(q->w, 18u), ax = asr32(q->x, 18u), ay = asr32(q->y, 18u),
             az = asr32(q->z, 18u);
@@ -675,12 +754,12 @@ static int mag_eval_fast(int32_t mex, int32_t mey, int32_t mez, int32_t ref_h, i
     return 1;
 }
 
-/* R(q_es) from the 16-bit halves of q_es (qh Q2.14 and the remainder ql): the rows r1 (east)
- * and r2 (north) in sensor axes, Q2.14, from the nine products of the high halves (Q4.28;
- * half of each entry, rounded once); correct_heading() forms the third row (up) from qh (the
- * 6D update does not keep its products). */
+/* R(q_es) from the 16-bit high halves of q_es (qh, Q2.14): the rows r1 (east) and r2 (north)
+ * in sensor axes, Q2.14, from the nine products of the high halves (Q4.28; half of each entry,
+ * rounded once); correct_heading() forms the third row (up) from qh (the 6D update does not
+ * keep its products). The integrators form the halves they need themselves. */
 typedef struct {
-    int32_t qh[4], ql[4];
+    int32_t qh[4];
     int32_t r1[3], r2[3];
 } q30_rows;
 
@@ -690,10 +769,6 @@ static INLINE void rotation_rows(const qimu_cf_q30 *cf, q30_rows *rw)
     rw->qh[1] = hi16(cf->q.x);
     rw->qh[2] = hi16(cf->q.y);
     rw->qh[3] = hi16(cf->q.z);
-    rw->ql[0] = lo16(cf->q.w);
-    rw->ql[1] = lo16(cf->q.x);
-    rw->ql[2] = lo16(cf->q.y);
-    rw->ql[3] = lo16(cf->q.z);
     int32_t w = rw->qh[0], x = rw->qh[1], y = rw->qh[2], z = rw->qh[3];
     int32_t xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;
     int32_t wx = w * x, wy = w * y, wz = w * z;
@@ -744,14 +819,31 @@ static INLINE int mag_accept(qimu_cf_q30 *cf, const mag_eval *me, int32_t mez, i
     return ok;
 }
 
+/* The heading from a first usable magnetometer sample in an update (correct_heading(), cold):
+ * the snap and the field's learning, with the field saturated again here, so that the common
+ * sample's copy in correct_heading() needs no place in memory. */
+COLD static uint16_t heading_first(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16, int32_t mex,
+                                   int32_t mey, uint16_t bits)
+{
+    qimu_vec3_i32 m = clamp_vec(mag_q16, MAG_LIM);
+    cf->bits = bits;
+    snap_heading(cf, mex, mey, (int32_t)qimu_fix_isqrt_u64(sq64(mex) + sq64(mey)));
+    mag_learn(cf, &m);
+    return (uint16_t)(cf->bits | STATE_HEADING);
+}
+
 /* The heading correction and the magnetic disturbance test (docs/filter.md, items 5 and 6);
  * out of line (cf_f32.c inlines its correct_heading: the Cortex-M0+ keeps this one's registers
- * out of the 6D update). */
-NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16,
-                                         const q30_rows *rw, int fast, uint32_t w, uint32_t dt24,
-                                         const uint16_t *gm, const uint8_t *gs, int32_t corr[3],
-                                         uint16_t bits)
+ * out of the 6D update). The rows are formed again here from q (unchanged since tilt_step()):
+ * kept from there, they would sit in the frame below which the rest phase's at_rest() runs. */
+NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16, uint32_t w,
+                                         uint32_t dt24, const uint16_t *gm, const uint8_t *gs,
+                                         int32_t corr[3], uint16_t bits)
 {
+    q30_rows rows;
+    rotation_rows(cf, &rows);
+    const q30_rows *rw = &rows;
+    const int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
     const int32_t *r1 = rw->r1, *r2 = rw->r2;
     const int32_t half28 = (int32_t)1 << 27;
     const int32_t *qh = rw->qh; /* the products of rotation_rows() */
@@ -770,10 +862,7 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
         return (uint16_t)(bits | QIMU_CF_FLAG_BAD_MAG);
     }
     if (!(bits & STATE_HEADING)) {
-        cf->bits = bits;
-        snap_heading(cf, mex, mey, (int32_t)qimu_fix_isqrt_u64(sq64(mex) + sq64(mey)));
-        mag_learn(cf, &m);
-        return (uint16_t)(cf->bits | STATE_HEADING);
+        return heading_first(cf, mag_q16, mex, mey, bits);
     }
     mag_eval me;
     if (!mag_eval_fast(mex, mey, mez, cf->mag_ref_h, cf->mag_ref_z, c->mag_tol2, &me)) {
@@ -799,9 +888,10 @@ NOINLINE static uint16_t correct_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *m
         kmm = (uint16_t)(((uint32_t)kmm * w) >> 16);
     }
     int32_t ke = mul16(e, kmm, kms + 1u); /* km e / 2, Q2.30 */
-    for (unsigned i = 0; i < 3u; i++) {
-        corr[i] += mul_q14(ke, v[i]);
-    }
+    /* per axis, not a loop: v indexed by a loop variable would be kept in this frame */
+    corr[0] += mul_q14(ke, v[0]);
+    corr[1] += mul_q14(ke, v[1]);
+    corr[2] += mul_q14(ke, v[2]);
     return bits;
 }
 
@@ -1109,8 +1199,9 @@ NOINLINE static uint16_t at_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *acc, cons
 
 /* (g - b)^2 in Q1.15 rad/s, each axis saturated at 2^15: the slow-rotation test of the rest
  * detector for rates far from the bias (cold). */
-COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
+COLD static uint32_t rest_rate2_exact(const qimu_vec3_i32 *gyro_q25, const int32_t b[3])
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     uint32_t u2 = 0u;
     for (unsigned i = 0; i < 3u; i++) {
         /* g clamped to +-2^30 first: the difference then fits, and q16 saturates it at
@@ -1121,23 +1212,31 @@ COLD static uint32_t rest_rate2_exact(const int32_t g[3], const int32_t b[3])
     return u2;
 }
 
+/* One axis of the rest detector's gyro low-pass: lp moves by the gain km / 2^ks towards the
+ * rate g; returns their difference in Q1.15 rad/s (saturated), for the test. */
+static INLINE int32_t lp_step(int32_t *lp, int32_t g, int32_t km, unsigned ks)
+{
+    int32_t d = sub_sat(g, *lp);
+    *lp += mul16(d, km, ks);
+    return q16(d, 10u);
+}
+
 /* The rest detector's gyro test (docs/filter.md, "Rest"): the rate close to its low-pass
  * (which it updates; deviation in Q1.15 rad/s for the test) and, once the bias is known, close
  * to the bias. Out of line: fewer values live in the update on Cortex-M0+. */
-NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32_t b[3],
+NOINLINE static int detect_rest(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, const int32_t b[3],
                                 const uint16_t *gm, const uint8_t *gs, uint16_t bits)
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     const qimu_cf_config_q30 *c = &cf->cfg;
     /* the gain in locals: gs is a byte pointer, which the stores to gyro_lp could alias */
     const int32_t km = gm[G_REST];
     const unsigned ks = gs[G_REST];
-    uint32_t d2 = 0u;
-    for (unsigned i = 0; i < 3u; i++) {
-        int32_t d = sub_sat(g[i], cf->gyro_lp[i]);
-        cf->gyro_lp[i] += mul16(d, km, ks);
-        int32_t dq = q16(d, 10u);
-        d2 += (uint32_t)(dq * dq);
-    }
+    /* per axis, not a loop: g indexed by a loop variable would be kept in this frame */
+    int32_t dq0 = lp_step(&cf->gyro_lp[0], g[0], km, ks);
+    int32_t dq1 = lp_step(&cf->gyro_lp[1], g[1], km, ks);
+    int32_t dq2 = lp_step(&cf->gyro_lp[2], g[2], km, ks);
+    uint32_t d2 = (uint32_t)(dq0 * dq0) + (uint32_t)(dq1 * dq1) + (uint32_t)(dq2 * dq2);
     uint32_t rg2 = (uint32_t)c->rest_gyro * c->rest_gyro;
     int still = d2 < rg2;
     if (still && (bits & QIMU_CF_FLAG_BIAS_VALID)) {
@@ -1154,7 +1253,7 @@ NOINLINE static int detect_rest(qimu_cf_q30 *cf, const int32_t g[3], const int32
             int32_t qz = asr32((int32_t)(uz + 512u), 10u);
             u2 = (uint32_t)(qx * qx) + (uint32_t)(qy * qy) + (uint32_t)(qz * qz);
         } else {
-            u2 = rest_rate2_exact(g, b);
+            u2 = rest_rate2_exact(gyro_q25, b);
         }
         still = u2 < ((rg2 >> 3) * 3u); /* REST_BIAS_BAND2 (3/8) of rest_gyro^2 */
     }
@@ -1228,13 +1327,19 @@ static INLINE uint16_t correct_tilt(qimu_cf_q30 *cf, const q30_rows *rw, const q
     if (!run) {
         return (uint16_t)(bits | QIMU_CF_FLAG_ACCEL_REJECTED);
     }
-    for (unsigned i = 0; i < 3u; i++) {
-        /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30. */
-        int32_t e = (fy * rw->r1[i] - fx * rw->r2[i]) * 4;
-        corr[i] = mul16(e, km, ks + 1u); /* k2 e / 2 */
-        if (!fast) {
-            b[i] -= mul16(e, kbm, kbs);
-        }
+    /* Earth-frame correction (f_y, -f_x, 0) / g in sensor axes, Q2.30; k2 e / 2 into corr.
+     * Written out per axis, not as a loop: the rows indexed by a loop variable were kept in
+     * memory, in tilt_step()'s frame. */
+    const int32_t e[3] = {(fy * rw->r1[0] - fx * rw->r2[0]) * 4,
+                          (fy * rw->r1[1] - fx * rw->r2[1]) * 4,
+                          (fy * rw->r1[2] - fx * rw->r2[2]) * 4};
+    corr[0] = mul16(e[0], km, ks + 1u);
+    corr[1] = mul16(e[1], km, ks + 1u);
+    corr[2] = mul16(e[2], km, ks + 1u);
+    if (!fast) {
+        b[0] -= mul16(e[0], kbm, kbs);
+        b[1] -= mul16(e[1], kbm, kbs);
+        b[2] -= mul16(e[2], kbm, kbs);
     }
     return bits;
 }
@@ -1258,13 +1363,21 @@ static INLINE uint16_t rest_and_bias(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, in
     return bits;
 }
 
+/* What remains of the propagation after propagate(). */
+enum { STEP_DONE, STEP_SMALL, STEP_FAST, STEP_EXACT };
+
 /* Half rotation vector theta = (w - b) dt / 2 + c / 2, Q2.30: u (Q7.25) dt (Q0.32) / 2^28
  * from four 16 x 16 products. Steps beyond the fast range (or a heading just set: big) take the
  * exact path (docs/filter.md, "Propagation"), which applies integrate_wide() once within its
- * range (a 2000 deg/s gyro at 100 Hz: over-range). */
-static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t g[3], uint32_t dt,
-                             const int32_t corr[3], int big)
+ * range (a 2000 deg/s gyro at 100 Hz: over-range). The tiny steps are integrated here; for the
+ * others theta replaces c in corr_th (the exact path keeps c) and the integrator to run is
+ * returned: update() calls it after this frame is gone, so that the integrators' frames (the
+ * largest of an update) stack on update()'s alone (Cortex-M0+ code has no tail calls). */
+NOINLINE static unsigned propagate(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
+                                   int32_t corr_th[3], int big)
 {
+    const int32_t *corr = corr_th;
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     int32_t ub[3];
     for (unsigned i = 0; i < 3u; i++) {
         ub[i] = sub_sat(g[i], rnd32(cf->bias[i], 5u));
@@ -1285,15 +1398,32 @@ static INLINE void propagate(qimu_cf_q30 *cf, const q30_rows *rw, const int32_t 
         big = th[i] >= FAST_TH_LIM || th[i] <= -FAST_TH_LIM;
     }
     if (big) {
-        integrate_exact(&cf->q, ub, dt, corr);
-    } else if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
-               th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
-        integrate_tiny(&cf->q, rw->qh, th);
-    } else if (th[0] < SMALL_TH_LIM && th[0] > -SMALL_TH_LIM && th[1] < SMALL_TH_LIM &&
-               th[1] > -SMALL_TH_LIM && th[2] < SMALL_TH_LIM && th[2] > -SMALL_TH_LIM) {
-        integrate_small(&cf->q, th);
-    } else {
-        integrate_fast(&cf->q, rw->qh, rw->ql, th);
+        return STEP_EXACT;
+    }
+    if (th[0] < TINY_TH_LIM && th[0] > -TINY_TH_LIM && th[1] < TINY_TH_LIM &&
+        th[1] > -TINY_TH_LIM && th[2] < TINY_TH_LIM && th[2] > -TINY_TH_LIM) {
+        integrate_tiny(&cf->q, th[0], th[1], th[2]);
+        return STEP_DONE;
+    }
+    corr_th[0] = th[0];
+    corr_th[1] = th[1];
+    corr_th[2] = th[2];
+    return th[0] < SMALL_TH_LIM && th[0] > -SMALL_TH_LIM && th[1] < SMALL_TH_LIM &&
+                   th[1] > -SMALL_TH_LIM && th[2] < SMALL_TH_LIM && th[2] > -SMALL_TH_LIM
+               ? STEP_SMALL
+               : STEP_FAST;
+}
+
+/* The integrator propagate() left to run: theta (or, for the exact path, c) in ct. */
+static INLINE void integrate_step(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25, uint32_t dt,
+                                  const int32_t ct[3], unsigned step)
+{
+    if (step == STEP_FAST) {
+        integrate_fast(&cf->q, ct[0], ct[1], ct[2]);
+    } else if (step == STEP_SMALL) {
+        integrate_small(&cf->q, ct[0], ct[1], ct[2]);
+    } else if (step == STEP_EXACT) {
+        integrate_exact(cf, gyro_q25, dt, ct);
     }
 }
 
@@ -1313,8 +1443,9 @@ static INLINE uint16_t advance_startup(qimu_cf_q30 *cf, int fast, uint32_t dt24,
 
 /* The flags an update starts from: the carried state (INITIALIZING is the start-up phase's
  * state and is carried, as in cf_f32.c) and the gyro's over-range against the full scale. */
-static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
+static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25)
 {
+    const int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
     const qimu_cf_config_q30 *c = &cf->cfg;
     uint16_t bits =
         (uint16_t)(cf->bits & (FRAME_MASK | STATE_INIT | STATE_HEADING | QIMU_CF_FLAG_BIAS_VALID |
@@ -1331,79 +1462,183 @@ static INLINE uint16_t input_bits(qimu_cf_q30 *cf, const int32_t g[3])
     return bits;
 }
 
-/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
- * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
- * ends here; otherwise update() follows with the filter initialized. Called by the entry
- * points before update(), so that the initialization's calls (64-bit square roots, the
- * heading snap) do not stack on the update's frame. */
-NOINLINE static int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                                 const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+/* The first sample's tilt (first_sample()): the flags, and the tilt from a usable
+ * accelerometer sample (not normalized yet); 0 when the sample is zero (the filter stays
+ * uninitialized). */
+COLD static int first_tilt(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                           const qimu_vec3_i32 *accel_q16)
 {
-    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
+    uint16_t bits = input_bits(cf, gyro_q25);
     qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
-    uint16_t bits = input_bits(cf, g);
     if (a.x == 0 && a.y == 0 && a.z == 0) {
         cf->skipped.accel = sat_inc(cf->skipped.accel);
         cf->bits = (uint16_t)(bits | QIMU_CF_FLAG_BAD_ACCEL | QIMU_CF_FLAG_INITIALIZING);
         return 0;
     }
-    qimu_vec3_i32 m0 = {0, 0, 0};
-    if (mag_q16 != NULL) {
-        m0 = clamp_vec(mag_q16, MAG_LIM);
-    }
     cf->bits = bits;
-    init_from(cf, &a, mag_q16 != NULL ? &m0 : NULL);
-    /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
-    cf->gyro_lp[0] = g[0];
-    cf->gyro_lp[1] = g[1];
-    cf->gyro_lp[2] = g[2];
+    init_tilt(cf, &a);
     return 1;
 }
 
-/* One update of an initialized filter (first_sample()) with a valid time step dt and its
- * per-step gains gm / gs (docs/filter.md, "One update"); both entry points share it. It checks
- * the inputs (saturated by their formats; over-range against the full scale), then runs the
- * named steps in the order cf_f32.c's update runs them: rotation_rows, detect_rest,
- * correct_tilt, rest_and_bias, correct_heading, propagate, advance_startup. */
-NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
-                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
-                            uint32_t dt, const uint16_t *gm, const uint8_t *gs)
+/* The first sample's heading (first_sample()): from a magnetometer sample with a horizontal
+ * part, the snap and the field's learning. */
+COLD static void first_heading(qimu_cf_q30 *cf, const qimu_vec3_i32 *mag_q16)
 {
-    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
-    int32_t g[3] = {gyro_q25->x, gyro_q25->y, gyro_q25->z};
-    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
-    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
-    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
-    uint16_t bits = input_bits(cf, g);
+    qimu_vec3_i32 m0 = clamp_vec(mag_q16, MAG_LIM);
+    int32_t e[3];
+    if (first_field(cf, &m0, e)) {
+        snap_heading(cf, e[0], e[1], e[2]);
+        cf->bits |= STATE_HEADING;
+        mag_learn(cf, &m0);
+    }
+}
+
+/* Until the tilt is known, the first usable accelerometer sample sets it (and a magnetometer
+ * sample the heading); a zero one leaves the filter uninitialized. Returns 0 when the sample
+ * ends here; otherwise update() follows with the filter initialized. Run by the entry points
+ * before update(), so that the initialization's calls (64-bit square roots, the heading snap)
+ * do not stack on the update's frame; as cf_f32.c init_from, in calls one after the other
+ * (none inside another: the tilt's 64-bit values, the library calls with their quaternion
+ * copies and the normalizations do not stack), from the entry point's frame. */
+static INLINE int first_sample(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    if (!first_tilt(cf, gyro_q25, accel_q16)) {
+        return 0;
+    }
+    normalize_state(&cf->q);
+    cf->bits |= STATE_INIT;
+    cf->t_phase = 0u;
+    if (mag_q16 != NULL) {
+        first_heading(cf, mag_q16);
+    }
+    /* The rest detector's low-pass starts at the first rate (as cf_f32.c). */
+    cf->gyro_lp[0] = gyro_q25->x;
+    cf->gyro_lp[1] = gyro_q25->y;
+    cf->gyro_lp[2] = gyro_q25->z;
+    return 1;
+}
+
+/* The tilt step of one update: the rotation rows (rotation_rows()) and the tilt correction
+ * (correct_tilt()), out of correct()'s frame, so that their values are not on the stack when
+ * the rest phase's at_rest() and the heading correction run; the bias b is the filter's own
+ * (correct() clamps it in rest_and_bias()). */
+NOINLINE static uint16_t tilt_step(qimu_cf_q30 *cf, const qimu_vec3_i32 *a, uint32_t dt24,
+                                   uint32_t w, const uint16_t *gm, const uint8_t *gs,
+                                   int32_t corr[3], uint16_t bits)
+{
     q30_rows rw;
     rotation_rows(cf, &rw);
+    int accel_ok = a->x != 0 || a->y != 0 || a->z != 0;
     int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
     unsigned ka = fast ? (unsigned)G_FAST : (unsigned)G_ACCEL;
-    int32_t corr[3] = {0, 0, 0}; /* half the correction rotation over this step, Q2.30 rad */
-    int32_t b[3] = {cf->bias[0], cf->bias[1], cf->bias[2]};
-    int still = detect_rest(cf, g, b, gm, gs, bits);
+    uint16_t was_rej = (uint16_t)(cf->bits & QIMU_CF_FLAG_ACCEL_REJECTED);
+    return correct_tilt(cf, &rw, a, accel_ok, fast, ka, was_rej, dt24, w, gm, gs, corr, cf->bias,
+                        bits);
+}
+
+/* A time step other than the configured one, and the per-step gains rescaled to it
+ * (qimu_cf_update_dt_q30()); NULL where the update takes the configured ones. */
+typedef struct {
+    uint32_t dt;
+    uint16_t gm[QIMU_CF_Q30_GAINS];
+    uint8_t gs[QIMU_CF_Q30_GAINS];
+} q30_rate;
+
+/* The corrections of one update (update()): the inputs checked (saturated by their formats;
+ * over-range against the full scale), then the named steps in the order cf_f32.c's update runs
+ * them: rotation_rows, detect_rest, correct_tilt, rest_and_bias, correct_heading, and
+ * advance_startup (which cf_f32.c runs after the propagation; the propagation reads neither
+ * the flags nor the start-up time). Writes half the correction rotation to corr; returns
+ * whether the heading was just set (the propagation then takes the exact path). */
+NOINLINE static int correct(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                            int32_t corr[3], const q30_rate *rate)
+{
+    const uint32_t dt = rate != NULL ? rate->dt : cf->cfg.dt;
+    const uint16_t *gm = rate != NULL ? rate->gm : cf->cfg.gain_m;
+    const uint8_t *gs = rate != NULL ? rate->gs : cf->cfg.gain_s;
+    const qimu_vec3_i32 *pa = accel_q16; /* within ACCEL_LIM (correct_clamped()) */
+    const qimu_vec3_i32 a = *pa;
+    int accel_ok = a.x != 0 || a.y != 0 || a.z != 0;
+    uint32_t dt24 = (dt >> 8) + ((dt >> 7) & 1u); /* Q8.24 s */
+    uint16_t bits = input_bits(cf, gyro_q25);
+    int fast = (bits & QIMU_CF_FLAG_INITIALIZING) != 0;
+    corr[0] = corr[1] = corr[2] = 0;
+    /* the bias is worked on in place: each step reads it as the previous one left it, and
+     * rest_and_bias() clamps it */
+    int still = detect_rest(cf, gyro_q25, cf->bias, gm, gs, bits);
     uint32_t w = 65536u, dt_start = dt24; /* the start-up time this sample counts */
     if (fast && (bits & QIMU_CF_FLAG_GYRO_OVERRANGE)) {
         /* re-converging after an over-range: the start-up gains and time weighted by how far
          * the sample reads gravity alone (as cf_f32.c) */
-        w = accel_ok ? gravity_weight(&a) : 0u;
+        w = accel_ok ? gravity_weight(pa) : 0u;
         dt_start = (uint32_t)(((uint64_t)dt24 * w) >> 16);
         if (w == 0u) {
             bits |= QIMU_CF_FLAG_ACCEL_REJECTED;
         }
     }
-    bits = correct_tilt(cf, &rw, &a, accel_ok, fast, ka, was_rej, dt24, w, gm, gs, corr, b, bits);
-    bits = rest_and_bias(cf, &a, still, gm, gs, dt24, b, bits);
+    bits = tilt_step(cf, pa, dt24, w, gm, gs, corr, bits);
+    bits = rest_and_bias(cf, pa, still, gm, gs, dt24, cf->bias, bits);
     int resplit = 0;
     if (mag_q16 != NULL) {
         uint16_t before = bits;
-        bits = correct_heading(cf, mag_q16, &rw, fast, w, dt24, gm, gs, corr, bits);
+        bits = correct_heading(cf, mag_q16, w, dt24, gm, gs, corr, bits);
         resplit = (bits & STATE_HEADING) && !(before & STATE_HEADING);
     } else if (cf->bits & QIMU_CF_FLAG_MAG_REJECTED) {
         bits |= QIMU_CF_FLAG_MAG_REJECTED;
     }
-    propagate(cf, &rw, g, dt, corr, resplit);
     cf->bits = advance_startup(cf, fast, dt_start, bits);
+    return resplit;
+}
+
+/* correct() for an accelerometer sample beyond ACCEL_LIM on some axis (cold): with the sample
+ * saturated to it, in this frame, so that the common sample needs no copy in correct()'s. */
+COLD static int correct_clamped(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                                const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                                int32_t corr[3], const q30_rate *rate)
+{
+    qimu_vec3_i32 a = clamp_vec(accel_q16, ACCEL_LIM);
+    return correct(cf, gyro_q25, &a, mag_q16, corr, rate);
+}
+
+/* correct() on an accelerometer sample saturated to ACCEL_LIM per axis. */
+static INLINE int correct_any(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                              const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                              int32_t corr[3], const q30_rate *rate)
+{
+    const qimu_vec3_i32 *a = accel_q16;
+    if (a->x > ACCEL_LIM || a->x < -ACCEL_LIM || a->y > ACCEL_LIM || a->y < -ACCEL_LIM ||
+        a->z > ACCEL_LIM || a->z < -ACCEL_LIM) {
+        return correct_clamped(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
+    }
+    return correct(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
+}
+
+/* One update of an initialized filter (first_sample()) at the configured time step, or at
+ * another one with its gains (rate; docs/filter.md, "One update"). The corrections, the
+ * propagation's theta and the integrator are three calls side by side, none inside another:
+ * only corr, half the correction rotation over this step (Q2.30 rad), then theta, passes
+ * between them. Four arguments, all in registers, so that the entry points reach it by a tail
+ * call where the target's code has them (their frames are then gone below it). */
+NOINLINE static void update(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                            const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
+{
+    int32_t corr[3];
+    int big = correct_any(cf, gyro_q25, accel_q16, mag_q16, corr, NULL);
+    unsigned step = propagate(cf, gyro_q25, cf->cfg.dt, corr, big);
+    integrate_step(cf, gyro_q25, cf->cfg.dt, corr, step);
+}
+
+/* The same at another time step (rate). */
+NOINLINE static void update_dt(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
+                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16,
+                               const q30_rate *rate)
+{
+    int32_t corr[3];
+    int big = correct_any(cf, gyro_q25, accel_q16, mag_q16, corr, rate);
+    unsigned step = propagate(cf, gyro_q25, rate->dt, corr, big);
+    integrate_step(cf, gyro_q25, rate->dt, corr, step);
 }
 
 /* The first sample, then (a tail call) the update; apart, so that the entry point stays a
@@ -1412,7 +1647,7 @@ COLD static void update_first(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
                               const qimu_vec3_i32 *accel_q16, const qimu_vec3_i32 *mag_q16)
 {
     if (first_sample(cf, gyro_q25, accel_q16, mag_q16)) {
-        update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+        update(cf, gyro_q25, accel_q16, mag_q16);
     }
 }
 
@@ -1423,7 +1658,7 @@ void qimu_cf_update_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         update_first(cf, gyro_q25, accel_q16, mag_q16);
         return;
     }
-    update(cf, gyro_q25, accel_q16, mag_q16, cf->cfg.dt, cf->cfg.gain_m, cf->cfg.gain_s);
+    update(cf, gyro_q25, accel_q16, mag_q16);
 }
 
 void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
@@ -1451,7 +1686,7 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         return;
     }
     if (dt == c->dt) {
-        update(cf, gyro_q25, accel_q16, mag_q16, dt, c->gain_m, c->gain_s);
+        update(cf, gyro_q25, accel_q16, mag_q16);
         return;
     }
     if (dt > LONG_STEP_Q32 && dt / LONG_STEP_PERIODS > c->dt && (cf->bits & STATE_INIT)) {
@@ -1460,12 +1695,12 @@ void qimu_cf_update_dt_q30(qimu_cf_q30 *cf, const qimu_vec3_i32 *gyro_q25,
         cf->bits |= QIMU_CF_FLAG_INITIALIZING;
     }
     uint32_t rho = dt_ratio(cf, dt); /* dt / dt_cfg, Q16.16 */
-    uint16_t gm[QIMU_CF_Q30_GAINS];
-    uint8_t gs[QIMU_CF_Q30_GAINS];
+    q30_rate r;
+    r.dt = dt;
     for (unsigned i = 0; i < (unsigned)QIMU_CF_Q30_GAINS; i++) {
-        gain_scale(c->gain_m[i], c->gain_s[i], rho, &gm[i], &gs[i]);
+        gain_scale(c->gain_m[i], c->gain_s[i], rho, &r.gm[i], &r.gs[i]);
     }
-    update(cf, gyro_q25, accel_q16, mag_q16, dt, gm, gs);
+    update_dt(cf, gyro_q25, accel_q16, mag_q16, &r);
 }
 
 uint16_t qimu_cf_flags_q30(const qimu_cf_q30 *cf)
