@@ -704,6 +704,8 @@ static INLINE unsigned rest_and_bias(qimu_cf_f32 *cf, float ax, float ay, float 
 {
     if (LIKELY(!still)) {
         cf->t_rest = 0.0f;
+        /* (at_rest() steps the age of a still sample: one step here before the branch would
+         * cost the update 8 bytes of stack on Cortex-M4F) */
         cf->t_bias_age += k->half_dt_s + k->half_dt_s;
     } else {
         bits = at_rest(cf, ax, ay, az, a2, cf->gyro_lp.x, cf->gyro_lp.y, cf->gyro_lp.z, k, prev, bx,
